@@ -1,0 +1,1 @@
+//! Benchmarks for smiarc (see docs/performance.md once written).

@@ -1,0 +1,614 @@
+//! The scenario format: every parameter of Table I and NOTES.md in one TOML document.
+//!
+//! Scenarios are loaded by name (embedded: `paper`, `paper-1khz`, …) or from a path, then
+//! `--set a.b.c=value` overrides are applied to the TOML tree by dotted path, then the
+//! document is deserialised (unknown keys and wrong types are errors naming the field),
+//! then [`Scenario::validate`] checks the rules that types cannot express.
+
+use crate::model::ModelStructure;
+use serde::{Deserialize, Serialize};
+use std::fmt;
+
+/// Scenarios embedded in the binary, so nothing needs a file: (name, TOML text).
+pub const EMBEDDED: &[(&str, &str)] = &[
+    ("paper", include_str!("../../scenarios/paper.toml")),
+    ("paper-1khz", include_str!("../../scenarios/paper-1khz.toml")),
+    ("small-epsilon", include_str!("../../scenarios/small-epsilon.toml")),
+];
+
+/// A configuration error: the offending field (dotted path) and the rule it breaks.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ConfigError {
+    pub field: String,
+    pub rule: String,
+}
+
+impl ConfigError {
+    pub fn new(field: impl Into<String>, rule: impl Into<String>) -> Self {
+        ConfigError { field: field.into(), rule: rule.into() }
+    }
+}
+
+impl fmt::Display for ConfigError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.field.is_empty() {
+            write!(f, "invalid scenario: {}", self.rule)
+        } else {
+            write!(f, "invalid scenario field `{}`: {}", self.field, self.rule)
+        }
+    }
+}
+
+impl std::error::Error for ConfigError {}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    pub name: String,
+    #[serde(default)]
+    pub description: String,
+    /// Simulated time, s.
+    pub duration_s: f64,
+    pub rates: Rates,
+    pub model: ModelStructure,
+    pub plant: PlantParams,
+    pub trajectory: Trajectory,
+    pub controller: ControllerParams,
+    pub identifier: IdentifierParams,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Rates {
+    /// h: controller and plant sample period, s.
+    pub control_period_s: f64,
+    /// T: SMI period, s; a whole multiple of h.
+    pub smi_period_s: f64,
+    /// RK4 sub-steps per control period.
+    pub plant_substeps: u32,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlantParams {
+    /// True θ = [θ_xn, θ_φ…] (order as `model.parameter_names`).
+    pub theta: Vec<f64>,
+    /// Initial state x̄(0) (n entries).
+    pub x0: Vec<f64>,
+    /// F_r(x) = a·sin(2πx/pitch): cogging (part of Δ, unknown to the controller).
+    pub cogging_amplitude: f64,
+    pub cogging_pitch: f64,
+    /// d(t) = a·sin(2πft): external disturbance (part of Δ).
+    pub disturbance_amplitude: f64,
+    pub disturbance_frequency_hz: f64,
+    /// Measurement outliers for fault scenarios: every `outlier_every` samples, add
+    /// `outlier_magnitude` to the measured x̄[`outlier_index`] (0 = off).
+    #[serde(default)]
+    pub outlier_every: u64,
+    #[serde(default)]
+    pub outlier_index: usize,
+    #[serde(default)]
+    pub outlier_magnitude: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TrajectoryKind {
+    Sine,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Trajectory {
+    pub kind: TrajectoryKind,
+    pub amplitude: f64,
+    pub frequency_hz: f64,
+    #[serde(default)]
+    pub phase: f64,
+    #[serde(default)]
+    pub offset: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Norm {
+    Euclidean,
+    /// |·|₁: a larger h than the Euclidean norm (still satisfies the inequality of (35)).
+    L1,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ShrinkProfile {
+    /// f(x) = x (the paper's choice for a digital implementation).
+    Linear,
+    /// f(x) = 3x² − 2x³ (f'(0) = f'(1) = 0: ρ̂ differentiable, as (24) asks in theory).
+    Smooth,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerParams {
+    pub lambda: f64,
+    pub ks1: f64,
+    pub ks2: f64,
+    pub epsilon: f64,
+    pub u_max: f64,
+    pub gamma: Vec<f64>,
+    pub theta_hat0: Vec<f64>,
+    pub rho_lower0: Vec<f64>,
+    pub rho_upper0: Vec<f64>,
+    pub norm: Norm,
+    pub shrink_profile: ShrinkProfile,
+    pub pid: PidParams,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PidParams {
+    pub kp: f64,
+    pub ki: f64,
+    pub kd: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DivergencePolicy {
+    /// Keep the last good ellipsoid; the offending sample is dropped.
+    Freeze,
+    /// Restart the OBE from P(0) = p0·I around θc(0).
+    Reset,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct IdentifierParams {
+    /// w of H_f(s) = w/(s + w), rad/s.
+    pub w: f64,
+    /// P(0) = p0·I.
+    pub p0: f64,
+    /// θc(0).
+    pub theta_c0: Vec<f64>,
+    /// δ used by the SMI = δ·(1 + delta_inflation): margin for discretisation error.
+    pub delta_inflation: f64,
+    pub divergence_policy: DivergencePolicy,
+    /// G = φ'ᵀPφ' below this carries no information: ω = 0.
+    pub min_gain: f64,
+}
+
+/// Finds an embedded scenario by name.
+pub fn embedded(name: &str) -> Option<&'static str> {
+    EMBEDDED.iter().find(|(n, _)| *n == name).map(|(_, t)| *t)
+}
+
+/// Loads a scenario by embedded name or path, applies `key=value` overrides, validates.
+pub fn load_scenario(name_or_path: &str, overrides: &[String]) -> Result<Scenario, ConfigError> {
+    let text = match embedded(name_or_path) {
+        Some(t) => t.to_string(),
+        None => std::fs::read_to_string(name_or_path).map_err(|e| {
+            let names: Vec<&str> = EMBEDDED.iter().map(|(n, _)| *n).collect();
+            ConfigError::new(
+                "",
+                format!(
+                    "`{name_or_path}` is neither an embedded scenario ({}) nor a readable file: {e}",
+                    names.join(", ")
+                ),
+            )
+        })?,
+    };
+    parse_scenario(&text, overrides)
+}
+
+/// Parses scenario TOML text, applies overrides, deserialises and validates.
+pub fn parse_scenario(text: &str, overrides: &[String]) -> Result<Scenario, ConfigError> {
+    let mut doc = resolve_base(text, 0)?;
+    for ov in overrides {
+        apply_override(&mut doc, ov)?;
+    }
+    let sc: Scenario = serde_path_to_error::deserialize(doc).map_err(|e| {
+        let path = e.path().to_string();
+        let inner = e.into_inner().to_string();
+        ConfigError::new(if path == "." { String::new() } else { path }, inner.trim().to_string())
+    })?;
+    sc.validate()?;
+    Ok(sc)
+}
+
+/// Applies one `a.b.c=value` override. The value is read as a TOML value
+/// (`5`, `1e-3`, `[1, 2]`, `"text"`, `true`); anything that does not parse is a string.
+/// The key must already exist in the document (so a typo is an error, not a new field),
+/// except that a missing *optional* leaf (one with a default) may be added.
+pub fn apply_override(doc: &mut toml::Value, ov: &str) -> Result<(), ConfigError> {
+    let (key, raw) = ov
+        .split_once('=')
+        .ok_or_else(|| ConfigError::new(ov, "an override is written key=value (e.g. controller.epsilon=5)"))?;
+    let key = key.trim();
+    let raw = raw.trim();
+    if key.is_empty() {
+        return Err(ConfigError::new(ov, "empty key"));
+    }
+    let value = parse_value(raw);
+    let parts: Vec<&str> = key.split('.').collect();
+    let mut node = doc;
+    for (i, part) in parts.iter().enumerate() {
+        let last = i + 1 == parts.len();
+        let path_so_far = parts[..=i].join(".");
+        match node {
+            toml::Value::Table(t) => {
+                if last {
+                    if let Some(old) = t.get(*part) {
+                        let value = coerce_like(old, value, &path_so_far)?;
+                        t.insert(part.to_string(), value);
+                    } else {
+                        // Unknown keys are caught by deserialisation with their full path.
+                        t.insert(part.to_string(), value);
+                    }
+                    return Ok(());
+                }
+                node = t
+                    .get_mut(*part)
+                    .ok_or_else(|| ConfigError::new(path_so_far.clone(), "no such section"))?;
+            }
+            toml::Value::Array(a) => {
+                let idx: usize = part
+                    .parse()
+                    .map_err(|_| ConfigError::new(path_so_far.clone(), "expected an array index"))?;
+                let len = a.len();
+                let slot = a.get_mut(idx).ok_or_else(|| {
+                    ConfigError::new(path_so_far.clone(), format!("index out of range (length {len})"))
+                })?;
+                if last {
+                    let v = coerce_like(slot, value, &path_so_far)?;
+                    *slot = v;
+                    return Ok(());
+                }
+                node = slot;
+            }
+            _ => {
+                return Err(ConfigError::new(
+                    parts[..i].join("."),
+                    "is a value, not a section: cannot go deeper",
+                ))
+            }
+        }
+    }
+    Ok(())
+}
+
+/// A scenario may start from another: `base = "paper"` (an embedded name or a path); its
+/// own tables are merged over the base's, key by key.
+fn resolve_base(text: &str, depth: usize) -> Result<toml::Value, ConfigError> {
+    let mut doc: toml::Value =
+        toml::from_str(text).map_err(|e| ConfigError::new("", format!("not valid TOML: {e}")))?;
+    let base = match doc.as_table_mut().and_then(|t| t.remove("base")) {
+        None => return Ok(doc),
+        Some(toml::Value::String(b)) => b,
+        Some(_) => return Err(ConfigError::new("base", "must be a scenario name or path")),
+    };
+    if depth > 8 {
+        return Err(ConfigError::new("base", "scenarios nest more than 8 levels deep"));
+    }
+    let base_text = match embedded(&base) {
+        Some(t) => t.to_string(),
+        None => std::fs::read_to_string(&base)
+            .map_err(|e| ConfigError::new("base", format!("cannot read `{base}`: {e}")))?,
+    };
+    let mut merged = resolve_base(&base_text, depth + 1)?;
+    merge(&mut merged, doc);
+    Ok(merged)
+}
+
+fn merge(into: &mut toml::Value, from: toml::Value) {
+    match (into, from) {
+        (toml::Value::Table(a), toml::Value::Table(b)) => {
+            for (k, v) in b {
+                match a.get_mut(&k) {
+                    Some(slot) if slot.is_table() && v.is_table() => merge(slot, v),
+                    _ => {
+                        a.insert(k, v);
+                    }
+                }
+            }
+        }
+        (slot, v) => *slot = v,
+    }
+}
+
+fn parse_value(raw: &str) -> toml::Value {
+    let wrapped = format!("v = {raw}");
+    match toml::from_str::<toml::Table>(&wrapped) {
+        Ok(mut t) => t.remove("v").unwrap_or(toml::Value::String(raw.to_string())),
+        Err(_) => toml::Value::String(raw.to_string()),
+    }
+}
+
+/// Integers given where floats are expected are widened (`--set controller.epsilon=5`).
+fn coerce_like(old: &toml::Value, new: toml::Value, field: &str) -> Result<toml::Value, ConfigError> {
+    Ok(match (old, &new) {
+        (toml::Value::Float(_), toml::Value::Integer(i)) => toml::Value::Float(*i as f64),
+        (toml::Value::Array(oa), toml::Value::Array(na))
+            if oa.first().is_some_and(|v| v.is_float()) =>
+        {
+            let mut out = Vec::with_capacity(na.len());
+            for v in na {
+                out.push(match v {
+                    toml::Value::Integer(i) => toml::Value::Float(*i as f64),
+                    other => other.clone(),
+                });
+            }
+            toml::Value::Array(out)
+        }
+        (toml::Value::Table(_), v) if !v.is_table() => {
+            return Err(ConfigError::new(field, "is a section; set one of its fields instead"))
+        }
+        _ => new,
+    })
+}
+
+fn positive(field: &str, v: f64) -> Result<(), ConfigError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(ConfigError::new(field, format!("must be a finite number > 0 (got {v})")))
+    }
+}
+
+fn non_negative(field: &str, v: f64) -> Result<(), ConfigError> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(ConfigError::new(field, format!("must be a finite number ≥ 0 (got {v})")))
+    }
+}
+
+fn finite_vec(field: &str, v: &[f64], len: usize) -> Result<(), ConfigError> {
+    if v.len() != len {
+        return Err(ConfigError::new(
+            field,
+            format!("must have {len} entries (one per parameter / state), got {}", v.len()),
+        ));
+    }
+    if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+        return Err(ConfigError::new(format!("{field}[{i}]"), "must be finite"));
+    }
+    Ok(())
+}
+
+/// Largest number of unknown parameters p a scenario may have (fixed-size messages).
+pub const MAX_PARAMS: usize = 32;
+/// Largest system order n.
+pub const MAX_ORDER: usize = 4;
+
+impl Scenario {
+    /// p: the number of unknown parameters.
+    pub fn n_params(&self) -> usize {
+        self.model.n_params()
+    }
+
+    /// Number of control periods per SMI period (T / h, exact after validation).
+    pub fn smi_ratio(&self) -> u64 {
+        (self.rates.smi_period_s / self.rates.control_period_s).round() as u64
+    }
+
+    /// Number of control periods in the run.
+    pub fn steps(&self) -> u64 {
+        (self.duration_s / self.rates.control_period_s).round() as u64
+    }
+
+    /// Checks every rule that the types cannot express. The first broken rule is returned.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        positive("duration_s", self.duration_s)?;
+        let r = &self.rates;
+        positive("rates.control_period_s", r.control_period_s)?;
+        positive("rates.smi_period_s", r.smi_period_s)?;
+        let ratio = r.smi_period_s / r.control_period_s;
+        if ratio < 1.0 - 1e-9 || (ratio - ratio.round()).abs() > 1e-6 * ratio.max(1.0) {
+            return Err(ConfigError::new(
+                "rates.smi_period_s",
+                format!(
+                    "must be a whole multiple (≥ 1) of rates.control_period_s (ratio {ratio})"
+                ),
+            ));
+        }
+        if r.plant_substeps == 0 {
+            return Err(ConfigError::new("rates.plant_substeps", "must be ≥ 1"));
+        }
+        let m = &self.model;
+        if m.order == 0 || m.order > MAX_ORDER {
+            return Err(ConfigError::new("model.order", format!("must be 1..={MAX_ORDER}")));
+        }
+        if m.sign_theta_xn != 1.0 && m.sign_theta_xn != -1.0 {
+            return Err(ConfigError::new("model.sign_theta_xn", "must be 1.0 or -1.0"));
+        }
+        positive("model.delta", m.delta)?;
+        if m.basis.is_empty() {
+            return Err(ConfigError::new("model.basis", "needs at least one basis function"));
+        }
+        let p = m.n_params();
+        if p > MAX_PARAMS {
+            return Err(ConfigError::new(
+                "model.basis",
+                format!("at most {} basis functions (p ≤ {MAX_PARAMS})", MAX_PARAMS - 1),
+            ));
+        }
+        for (j, b) in m.basis.iter().enumerate() {
+            if let Some(i) = b.state_index() {
+                if i >= m.order {
+                    return Err(ConfigError::new(
+                        format!("model.basis[{j}].index"),
+                        format!("must be < model.order = {} (x̄ has n entries)", m.order),
+                    ));
+                }
+            }
+            match *b {
+                crate::Basis::NegFriction { sigma, .. } => {
+                    positive(&format!("model.basis[{j}].sigma"), sigma)?
+                }
+                crate::Basis::NegSinPosition { pitch } => {
+                    positive(&format!("model.basis[{j}].pitch"), pitch)?
+                }
+                _ => {}
+            }
+        }
+        if m.parameter_names.len() != p {
+            return Err(ConfigError::new(
+                "model.parameter_names",
+                format!("must name all {p} parameters [θ_xn, θ_φ…]"),
+            ));
+        }
+        let pl = &self.plant;
+        finite_vec("plant.theta", &pl.theta, p)?;
+        if pl.theta[0] * m.sign_theta_xn <= 0.0 {
+            return Err(ConfigError::new(
+                "plant.theta[0]",
+                "θ_xn must be non-zero with the sign given by model.sign_theta_xn",
+            ));
+        }
+        finite_vec("plant.x0", &pl.x0, m.order)?;
+        non_negative("plant.cogging_amplitude", pl.cogging_amplitude)?;
+        positive("plant.cogging_pitch", pl.cogging_pitch)?;
+        non_negative("plant.disturbance_amplitude", pl.disturbance_amplitude)?;
+        non_negative("plant.disturbance_frequency_hz", pl.disturbance_frequency_hz)?;
+        if pl.outlier_every > 0 && pl.outlier_index >= m.order {
+            return Err(ConfigError::new("plant.outlier_index", "must be < model.order"));
+        }
+        if !pl.outlier_magnitude.is_finite() {
+            return Err(ConfigError::new("plant.outlier_magnitude", "must be finite"));
+        }
+        let t = &self.trajectory;
+        non_negative("trajectory.amplitude", t.amplitude)?;
+        non_negative("trajectory.frequency_hz", t.frequency_hz)?;
+        if !t.phase.is_finite() || !t.offset.is_finite() {
+            return Err(ConfigError::new("trajectory", "phase and offset must be finite"));
+        }
+        let c = &self.controller;
+        positive("controller.lambda", c.lambda)?;
+        non_negative("controller.ks1", c.ks1)?;
+        positive("controller.ks2", c.ks2)?;
+        positive("controller.epsilon", c.epsilon)?;
+        positive("controller.u_max", c.u_max)?;
+        finite_vec("controller.gamma", &c.gamma, p)?;
+        if let Some(i) = c.gamma.iter().position(|g| *g < 0.0) {
+            return Err(ConfigError::new(format!("controller.gamma[{i}]"), "must be ≥ 0"));
+        }
+        finite_vec("controller.theta_hat0", &c.theta_hat0, p)?;
+        finite_vec("controller.rho_lower0", &c.rho_lower0, p)?;
+        finite_vec("controller.rho_upper0", &c.rho_upper0, p)?;
+        for i in 0..p {
+            if c.rho_lower0[i] > c.rho_upper0[i] {
+                return Err(ConfigError::new(
+                    format!("controller.rho_lower0[{i}]"),
+                    format!(
+                        "ρ̂_l(0) must be ≤ ρ̂_u(0) (got {} > {})",
+                        c.rho_lower0[i], c.rho_upper0[i]
+                    ),
+                ));
+            }
+            if c.theta_hat0[i] < c.rho_lower0[i] || c.theta_hat0[i] > c.rho_upper0[i] {
+                return Err(ConfigError::new(
+                    format!("controller.theta_hat0[{i}]"),
+                    format!(
+                        "θ̂(0) must lie inside [ρ̂_l(0), ρ̂_u(0)] = [{}, {}] (got {})",
+                        c.rho_lower0[i], c.rho_upper0[i], c.theta_hat0[i]
+                    ),
+                ));
+            }
+        }
+        non_negative("controller.pid.kp", c.pid.kp)?;
+        non_negative("controller.pid.ki", c.pid.ki)?;
+        non_negative("controller.pid.kd", c.pid.kd)?;
+        let id = &self.identifier;
+        positive("identifier.w", id.w)?;
+        positive("identifier.p0", id.p0)?;
+        finite_vec("identifier.theta_c0", &id.theta_c0, p)?;
+        non_negative("identifier.delta_inflation", id.delta_inflation)?;
+        non_negative("identifier.min_gain", id.min_gain)?;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn paper() -> Scenario {
+        load_scenario("paper", &[]).expect("paper scenario is valid")
+    }
+
+    #[test]
+    fn embedded_scenarios_are_valid() {
+        for (name, _) in EMBEDDED {
+            load_scenario(name, &[]).unwrap_or_else(|e| panic!("{name}: {e}"));
+        }
+        let p = paper();
+        assert_eq!(p.controller.epsilon, 20.0);
+        assert_eq!(p.rates.control_period_s, 1e-4);
+        assert_eq!(p.duration_s, 20.0);
+        assert_eq!(p.smi_ratio(), 200);
+    }
+
+    #[test]
+    fn override_sets_dotted_field_and_widens_integers() {
+        let s = load_scenario("paper", &["controller.epsilon=5".into()]).unwrap();
+        assert_eq!(s.controller.epsilon, 5.0);
+        let s = load_scenario("paper", &["controller.gamma=[1, 2, 3, 4]".into()]).unwrap();
+        assert_eq!(s.controller.gamma, vec![1.0, 2.0, 3.0, 4.0]);
+        let s = load_scenario("paper", &["controller.rho_upper0.0=0.3".into()]).unwrap();
+        assert_eq!(s.controller.rho_upper0[0], 0.3);
+    }
+
+    #[test]
+    fn unknown_key_names_the_field() {
+        let e = load_scenario("paper", &["controller.epsilom=5".into()]).unwrap_err();
+        assert!(e.field.contains("controller"), "{e}");
+        assert!(e.to_string().contains("epsilom"), "{e}");
+    }
+
+    #[test]
+    fn wrong_type_names_the_field() {
+        let e = load_scenario("paper", &["controller.epsilon=\"big\"".into()]).unwrap_err();
+        assert_eq!(e.field, "controller.epsilon", "{e}");
+    }
+
+    #[test]
+    fn crossing_initial_bounds_are_rejected() {
+        let e = load_scenario("paper", &["controller.rho_lower0=[0.3, 0, 0, -0.5]".into()])
+            .unwrap_err();
+        assert_eq!(e.field, "controller.rho_lower0[0]", "{e}");
+        assert!(e.rule.contains("ρ̂_l(0) must be ≤ ρ̂_u(0)"));
+    }
+
+    #[test]
+    fn theta_hat_outside_bounds_is_rejected() {
+        let e = load_scenario("paper", &["controller.theta_hat0=[0.5, 0, 0, 0]".into()])
+            .unwrap_err();
+        assert_eq!(e.field, "controller.theta_hat0[0]", "{e}");
+    }
+
+    #[test]
+    fn non_positive_periods_are_rejected() {
+        let e = load_scenario("paper", &["rates.control_period_s=0".into()]).unwrap_err();
+        assert_eq!(e.field, "rates.control_period_s");
+        let e = load_scenario("paper", &["rates.smi_period_s=-1".into()]).unwrap_err();
+        assert_eq!(e.field, "rates.smi_period_s");
+        let e = load_scenario("paper", &["rates.smi_period_s=0.00015".into()]).unwrap_err();
+        assert!(e.rule.contains("whole multiple"), "{e}");
+    }
+
+    #[test]
+    fn bad_override_syntax_and_paths() {
+        assert!(load_scenario("paper", &["controller.epsilon".into()]).is_err());
+        let e = load_scenario("paper", &["nosuch.x=1".into()]).unwrap_err();
+        assert_eq!(e.field, "nosuch");
+        let e = load_scenario("paper", &["controller.gamma.9=1".into()]).unwrap_err();
+        assert!(e.rule.contains("out of range"));
+        let e = load_scenario("nonexistent-scenario", &[]).unwrap_err();
+        assert!(e.rule.contains("neither an embedded scenario"));
+    }
+
+    #[test]
+    fn length_mismatch_is_rejected() {
+        let e = load_scenario("paper", &["controller.gamma=[1, 2]".into()]).unwrap_err();
+        assert_eq!(e.field, "controller.gamma");
+    }
+}
