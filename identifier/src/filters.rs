@@ -184,7 +184,7 @@ mod tests {
     fn small_wh_coefficients_are_accurate() {
         let d = FirstOrderDiscretisation::new(1.0, 1e-9);
         assert!((d.b_ramp - (0.5e-9 - 1e-18 / 6.0)).abs() < 1e-24);
-        assert!((d.b_zoh - 1e-9).abs() < 1e-20);
+        assert!((d.b_zoh - (1e-9 - 0.5e-18)).abs() < 1e-24);
     }
 
     #[test]
