@@ -1,0 +1,13 @@
+//! Plant models of the paper's class (1) and their integration.
+//!
+//! * [`model`]: a plant of class (1) assembled from basis functions and a lumped
+//!   uncertainty Δ; the paper's linear motor (51) is one of them ([`model::linear_motor`]).
+//! * [`rk4`]: classical Runge–Kutta with a held input and a configurable number of
+//!   sub-steps per control period.
+//!
+//! Pure: no clocks, threads, files or IPC.
+
+pub mod model;
+pub mod rk4;
+
+pub use model::{ClassOnePlant, Uncertainty};
