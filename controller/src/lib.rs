@@ -1,0 +1,22 @@
+//! The continuous-time ARC loop of the paper, Section IV, as pure functions and structs.
+//!
+//! * [`trajectory`]: the desired trajectory x_d and its derivatives.
+//! * [`error_dynamics`]: s (30)–(31) and φ_c (32) for any order n.
+//! * [`bound_shrink`]: ρ̂(t) from the SMI bounds β (28)–(29).
+//! * [`dpvb`]: discontinuous projection with varying boundaries (24)–(25), discretised.
+//! * [`arc_law`]: the ARC law (33)–(35) with τ of (41) and input saturation.
+//! * [`pid`]: the PID baseline.
+//! * [`core`]: one control step of each variant (smi-arc, fixed-arc, drc, pid).
+//!
+//! Nothing here knows about clocks, threads or IPC. Nothing allocates after construction.
+
+pub mod arc_law;
+pub mod bound_shrink;
+pub mod core;
+pub mod dpvb;
+pub mod error_dynamics;
+pub mod pid;
+pub mod trajectory;
+
+pub use crate::core::{ControlOutput, ControllerCore, ControllerKind};
+pub use bound_shrink::BoundShrink;
