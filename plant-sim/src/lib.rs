@@ -2,12 +2,15 @@
 //!
 //! * [`model`]: a plant of class (1) assembled from basis functions and a lumped
 //!   uncertainty Δ; the paper's linear motor (51) is one of them ([`model::linear_motor`]).
+//! * [`measurement`]: what the sensor reports (with optional injected outliers).
 //! * [`rk4`]: classical Runge–Kutta with a held input and a configurable number of
 //!   sub-steps per control period.
 //!
 //! Pure: no clocks, threads, files or IPC.
 
+pub mod measurement;
 pub mod model;
 pub mod rk4;
 
+pub use measurement::Outliers;
 pub use model::{ClassOnePlant, Uncertainty};

@@ -116,6 +116,15 @@ impl ClassOnePlant {
         )
     }
 
+    /// The scenario's measurement outliers.
+    pub fn outliers_from_scenario(sc: &Scenario) -> crate::Outliers {
+        crate::Outliers {
+            every: sc.plant.outlier_every,
+            index: sc.plant.outlier_index,
+            magnitude: sc.plant.outlier_magnitude,
+        }
+    }
+
     /// x⁽ⁿ⁾ = (φ(x̄)ᵀθ_φ + u + Δ(x̄, t)) / θ_xn.
     #[inline]
     pub fn highest_derivative(&self, xbar: &[f64], t: f64, u: f64) -> f64 {

@@ -1,0 +1,14 @@
+//! smiarc: the driver crate. It composes the pure libraries (identifier, controller,
+//! plant-sim) into runs, and owns what every run writes:
+//!
+//! * [`simulate`]: plant, controller and identifier in one deterministic loop;
+//! * [`trace`]: the trace CSV (one row per control period, or decimated) and its SHA-256;
+//! * [`metrics`]: the run's summary figures, accumulated step by step;
+//! * [`summary`]: `summary.json` and the short human table;
+//! * [`run_dir`]: the run folder `runs/<id>/`.
+
+pub mod metrics;
+pub mod run_dir;
+pub mod simulate;
+pub mod summary;
+pub mod trace;

@@ -1,0 +1,190 @@
+//! `smiarc simulate`: plant, identifier and controller in one deterministic loop.
+//!
+//! Step k (t_k = k·h), in this order — the three-process stack in lock-step mode does
+//! exactly the same, message by message, so its trace is bit-identical:
+//!
+//! 1. the plant's sample k: measured x̄(t_k) and the input held over [t_{k−1}, t_k];
+//! 2. the identifier takes sample k; at t_k = jT (j ≥ 1) it runs one OBE update and its β
+//!    is handed to the controller *before* step k;
+//! 3. the controller computes u_k from x̄(t_k) (and advances θ̂);
+//! 4. the trace row and the metrics of step k are recorded;
+//! 5. the plant integrates [t_k, t_{k+1}] with u_k held.
+
+use crate::metrics::RunMetrics;
+use crate::summary::{Bounds, Summary};
+use crate::trace::{TraceRow, TraceWriter};
+use smiarc_contract::Scenario;
+use smiarc_controller::{ControlOutput, ControllerCore, ControllerKind};
+use smiarc_identifier::smi::SmiCounters;
+use smiarc_identifier::SmiCore;
+use smiarc_plant::ClassOnePlant;
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// One recorded control period.
+#[derive(Debug, Clone, Copy)]
+pub struct StepRecord<'a> {
+    pub t: f64,
+    pub xbar: &'a [f64],
+    pub out: ControlOutput,
+    pub theta_hat: &'a [f64],
+    pub rho_l: &'a [f64],
+    pub rho_u: &'a [f64],
+    pub beta_l: &'a [f64],
+    pub beta_u: &'a [f64],
+}
+
+/// Trace + metrics of a run, fed step by step; builds the summary at the end.
+pub struct Recorder {
+    scenario: Scenario,
+    kind: ControllerKind,
+    dir: PathBuf,
+    trace: TraceWriter<BufWriter<File>>,
+    metrics: RunMetrics,
+    started: Instant,
+}
+
+/// What the run's components report at the end.
+#[derive(Debug, Clone)]
+pub struct FinalState {
+    pub theta_hat: Vec<f64>,
+    pub rho_l: Vec<f64>,
+    pub rho_u: Vec<f64>,
+    pub beta_l: Vec<f64>,
+    pub beta_u: Vec<f64>,
+    pub smi: SmiCounters,
+    pub beta_entries_ignored: u64,
+    pub bounds_frozen: u64,
+}
+
+impl Recorder {
+    /// Opens `dir/trace.csv`. `trace_every`: 1 = every period, N = every N-th, 0 = none.
+    pub fn create(sc: &Scenario, kind: ControllerKind, dir: &Path, trace_every: u64) -> std::io::Result<Self> {
+        let f = BufWriter::with_capacity(1 << 20, File::create(dir.join("trace.csv"))?);
+        Ok(Recorder {
+            scenario: sc.clone(),
+            kind,
+            dir: dir.to_path_buf(),
+            trace: TraceWriter::new(f, sc.model.order, &sc.model.parameter_names, trace_every)?,
+            metrics: RunMetrics::new(sc.duration_s, &sc.plant.theta),
+            started: Instant::now(),
+        })
+    }
+
+    #[inline]
+    pub fn step(&mut self, r: &StepRecord<'_>) -> std::io::Result<()> {
+        self.metrics.control_step(r.t, r.out.e, r.out.u, r.out.saturated, r.rho_l, r.rho_u);
+        self.trace.row(&TraceRow {
+            t: r.t,
+            xbar: r.xbar,
+            x_d: r.out.x_d,
+            e: r.out.e,
+            u: r.out.u,
+            theta_hat: r.theta_hat,
+            rho_l: r.rho_l,
+            rho_u: r.rho_u,
+            beta_l: r.beta_l,
+            beta_u: r.beta_u,
+        })
+    }
+
+    /// An SMI sample's normalised datum, for the true-θ residual.
+    pub fn smi_datum(&mut self, phi_n: &[f64], y_n: f64) {
+        self.metrics.smi_residual(phi_n, y_n);
+    }
+
+    pub fn metrics(&self) -> &RunMetrics {
+        &self.metrics
+    }
+
+    /// Closes the trace, writes `summary.json`, returns the summary.
+    pub fn finish(self, fin: &FinalState, stack: Option<serde_json::Value>) -> std::io::Result<Summary> {
+        let (sha, rows) = self.trace.finish()?;
+        let sc = &self.scenario;
+        let c = &sc.controller;
+        let m = &self.metrics;
+        let initial = Bounds::new(&c.rho_lower0, &c.rho_upper0);
+        let fin_b = Bounds::new(&fin.rho_l, &fin.rho_u);
+        let ratio = fin_b.widths().iter().zip(initial.widths()).map(|(f, i)| if i > 0.0 { f / i } else { 1.0 }).collect();
+        let summary = Summary {
+            scenario: sc.name.clone(),
+            controller: self.kind.to_string(),
+            duration_s: sc.duration_s,
+            control_period_s: sc.rates.control_period_s,
+            smi_period_s: sc.rates.smi_period_s,
+            parameter_names: sc.model.parameter_names.clone(),
+            max_abs_error_last2s: m.max_abs_error_last2s(),
+            rms_error_last2s: m.rms_error_last2s(),
+            max_abs_error: m.max_abs_error(),
+            max_abs_u: m.max_abs_u(),
+            saturated_fraction: m.saturated_fraction(),
+            theta_true: sc.plant.theta.clone(),
+            theta_hat_final: fin.theta_hat.clone(),
+            bounds_initial: initial,
+            bounds_final: fin_b,
+            width_ratio_final: ratio,
+            beta_final: Bounds::new(&fin.beta_l, &fin.beta_u),
+            theta_inside_bounds_always: m.theta_inside_bounds_always(),
+            first_time_theta_outside_s: m.first_time_outside(),
+            obe_updates: fin.smi.updates,
+            obe_skipped: fin.smi.skipped,
+            obe_divergences: fin.smi.divergences,
+            obe_resets: fin.smi.resets,
+            beta_entries_ignored: fin.beta_entries_ignored,
+            bounds_frozen: fin.bounds_frozen,
+            max_normalized_residual_true_theta: m.max_normalized_residual_true_theta(),
+            steps: m.steps(),
+            trace_rows: rows,
+            trace_sha256: sha,
+            wall_time_s: self.started.elapsed().as_secs_f64(),
+            run_dir: self.dir.display().to_string(),
+            stack,
+        };
+        let json = serde_json::to_string_pretty(&summary).map_err(std::io::Error::other)?;
+        std::fs::write(self.dir.join("summary.json"), json + "\n")?;
+        Ok(summary)
+    }
+}
+
+/// Runs the scenario in one process and records it into `dir`.
+pub fn simulate(sc: &Scenario, kind: ControllerKind, dir: &Path, trace_every: u64) -> std::io::Result<Summary> {
+    let mut plant = ClassOnePlant::from_scenario(sc);
+    let outliers = ClassOnePlant::outliers_from_scenario(sc);
+    let mut smi = SmiCore::from_scenario(sc);
+    let mut ctrl = ControllerCore::from_scenario(sc, kind);
+    let mut rec = Recorder::create(sc, kind, dir, trace_every)?;
+    let h = sc.rates.control_period_s;
+    let mut xbar = vec![0.0; sc.model.order];
+    let mut u_held = 0.0;
+    for k in 0..sc.steps() {
+        let t = k as f64 * h;
+        outliers.measure(k, plant.state(), &mut xbar);
+        if smi.push_sample(&xbar, u_held, t).is_some() {
+            let (phi_n, y_n) = smi.last_datum();
+            rec.smi_datum(phi_n.as_slice(), y_n);
+            let (bl, bu) = smi.bounds();
+            ctrl.apply_bounds(t, bl, bu);
+        }
+        let out = ctrl.step(t, &xbar);
+        let (rl, ru) = ctrl.rho();
+        let (bl, bu) = ctrl.beta();
+        rec.step(&StepRecord { t, xbar: &xbar, out, theta_hat: ctrl.theta_hat(), rho_l: rl, rho_u: ru, beta_l: bl, beta_u: bu })?;
+        plant.step(out.u);
+        u_held = out.u;
+    }
+    let (rl, ru) = ctrl.rho();
+    let (bl, bu) = smi.bounds();
+    let fin = FinalState {
+        theta_hat: ctrl.theta_hat().to_vec(),
+        rho_l: rl.to_vec(),
+        rho_u: ru.to_vec(),
+        beta_l: bl.to_vec(),
+        beta_u: bu.to_vec(),
+        smi: smi.counters(),
+        beta_entries_ignored: ctrl.shrink_counters().ignored_entries,
+        bounds_frozen: ctrl.shrink_counters().frozen,
+    };
+    rec.finish(&fin, None)
+}

@@ -1,0 +1,82 @@
+//! `summary.json`: what a run reports, with the exact field names of the project's issues.
+//! Bounds are `{ "lower": [...], "upper": [...] }` in the order of `parameter_names`.
+
+use serde::Serialize;
+
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct Bounds {
+    pub lower: Vec<f64>,
+    pub upper: Vec<f64>,
+}
+
+impl Bounds {
+    pub fn new(lower: &[f64], upper: &[f64]) -> Self {
+        Bounds { lower: lower.to_vec(), upper: upper.to_vec() }
+    }
+    pub fn widths(&self) -> Vec<f64> {
+        self.lower.iter().zip(&self.upper).map(|(l, u)| u - l).collect()
+    }
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Summary {
+    pub scenario: String,
+    pub controller: String,
+    pub duration_s: f64,
+    pub control_period_s: f64,
+    pub smi_period_s: f64,
+    pub parameter_names: Vec<String>,
+    pub max_abs_error_last2s: f64,
+    pub rms_error_last2s: f64,
+    pub max_abs_error: f64,
+    pub max_abs_u: f64,
+    pub saturated_fraction: f64,
+    pub theta_true: Vec<f64>,
+    pub theta_hat_final: Vec<f64>,
+    pub bounds_initial: Bounds,
+    pub bounds_final: Bounds,
+    /// Final width / initial width per parameter.
+    pub width_ratio_final: Vec<f64>,
+    /// The last SMI bounds β.
+    pub beta_final: Bounds,
+    pub theta_inside_bounds_always: bool,
+    pub first_time_theta_outside_s: Option<f64>,
+    pub obe_updates: u64,
+    pub obe_skipped: u64,
+    pub obe_divergences: u64,
+    pub obe_resets: u64,
+    pub beta_entries_ignored: u64,
+    pub bounds_frozen: u64,
+    pub max_normalized_residual_true_theta: f64,
+    pub steps: u64,
+    pub trace_rows: u64,
+    pub trace_sha256: String,
+    pub wall_time_s: f64,
+    pub run_dir: String,
+    /// Fields only stack runs have.
+    #[serde(flatten, skip_serializing_if = "Option::is_none")]
+    pub stack: Option<serde_json::Value>,
+}
+
+impl Summary {
+    /// A short human-readable table.
+    pub fn human(&self) -> String {
+        let mut s = String::new();
+        s.push_str(&format!("scenario {}  controller {}  {} s at {} Hz (SMI every {} s)\n",
+            self.scenario, self.controller, self.duration_s, (1.0 / self.control_period_s).round(), self.smi_period_s));
+        s.push_str(&format!("  max |e| last 2 s   {:.3e} m\n", self.max_abs_error_last2s));
+        s.push_str(&format!("  rms e last 2 s     {:.3e} m\n", self.rms_error_last2s));
+        s.push_str(&format!("  max |u|            {:.3}   saturated {:.2} %\n", self.max_abs_u, 100.0 * self.saturated_fraction));
+        s.push_str(&format!("  θ inside ρ̂ always  {}\n", self.theta_inside_bounds_always));
+        s.push_str(&format!("  OBE updates {} skipped {} divergences {}   max true residual {:.3}\n",
+            self.obe_updates, self.obe_skipped, self.obe_divergences, self.max_normalized_residual_true_theta));
+        s.push_str("  parameter      true    θ̂ final     ρ̂_l        ρ̂_u     width/initial\n");
+        for (i, name) in self.parameter_names.iter().enumerate() {
+            s.push_str(&format!("  {:<8} {:>9.4} {:>10.4} {:>10.4} {:>10.4} {:>10.4}\n",
+                name, self.theta_true[i], self.theta_hat_final[i], self.bounds_final.lower[i],
+                self.bounds_final.upper[i], self.width_ratio_final[i]));
+        }
+        s.push_str(&format!("  trace {} ({} rows)  wall {:.2} s\n", self.run_dir, self.trace_rows, self.wall_time_s));
+        s
+    }
+}

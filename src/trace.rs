@@ -1,0 +1,108 @@
+//! The trace: one CSV row per control period (or every `every`-th), columns
+//!
+//! `t, x, xdot[, x2, …], x_d, e, u, theta_hat_<name>…, rho_l_<name>…, rho_u_<name>…,
+//! beta_l_<name>…, beta_u_<name>…`
+//!
+//! Floats are written in Rust's shortest round-trip form, so a trace read back gives the
+//! exact values, and two identical runs give identical bytes (hence `trace_sha256`).
+//! The SHA-256 is computed over exactly the bytes written.
+
+use sha2::{Digest, Sha256};
+use std::fmt::Write as _;
+use std::io::{self, Write};
+
+/// One trace row, borrowed from the run's state.
+#[derive(Debug, Clone, Copy)]
+pub struct TraceRow<'a> {
+    pub t: f64,
+    pub xbar: &'a [f64],
+    pub x_d: f64,
+    pub e: f64,
+    pub u: f64,
+    pub theta_hat: &'a [f64],
+    pub rho_l: &'a [f64],
+    pub rho_u: &'a [f64],
+    pub beta_l: &'a [f64],
+    pub beta_u: &'a [f64],
+}
+
+/// The state column names for order n: x, xdot, x2, x3, …
+pub fn state_names(order: usize) -> Vec<String> {
+    (0..order)
+        .map(|i| match i {
+            0 => "x".to_string(),
+            1 => "xdot".to_string(),
+            i => format!("x{i}"),
+        })
+        .collect()
+}
+
+/// The header line (without newline).
+pub fn header(order: usize, names: &[String]) -> String {
+    let mut cols = vec!["t".to_string()];
+    cols.extend(state_names(order));
+    cols.extend(["x_d", "e", "u"].map(String::from));
+    for prefix in ["theta_hat", "rho_l", "rho_u", "beta_l", "beta_u"] {
+        cols.extend(names.iter().map(|n| format!("{prefix}_{n}")));
+    }
+    cols.join(",")
+}
+
+/// Writes trace rows to any sink, hashing what it writes.
+pub struct TraceWriter<W: Write> {
+    out: W,
+    hasher: Sha256,
+    line: String,
+    every: u64,
+    count: u64,
+    rows: u64,
+}
+
+impl<W: Write> TraceWriter<W> {
+    /// `every` = 0 writes only the header (no rows); 1 writes every row.
+    pub fn new(mut out: W, order: usize, names: &[String], every: u64) -> io::Result<Self> {
+        let mut hasher = Sha256::new();
+        let mut h = header(order, names);
+        h.push('\n');
+        out.write_all(h.as_bytes())?;
+        hasher.update(h.as_bytes());
+        Ok(TraceWriter { out, hasher, line: String::with_capacity(1024), every, count: 0, rows: 0 })
+    }
+
+    /// Offers one row; written if it falls on the decimation grid.
+    pub fn row(&mut self, r: &TraceRow<'_>) -> io::Result<()> {
+        let take = self.every > 0 && self.count % self.every == 0;
+        self.count += 1;
+        if !take {
+            return Ok(());
+        }
+        self.line.clear();
+        let l = &mut self.line;
+        let _ = write!(l, "{}", r.t);
+        for v in r.xbar {
+            let _ = write!(l, ",{v}");
+        }
+        let _ = write!(l, ",{},{},{}", r.x_d, r.e, r.u);
+        for group in [r.theta_hat, r.rho_l, r.rho_u, r.beta_l, r.beta_u] {
+            for v in group {
+                let _ = write!(l, ",{v}");
+            }
+        }
+        l.push('\n');
+        self.out.write_all(l.as_bytes())?;
+        self.hasher.update(l.as_bytes());
+        self.rows += 1;
+        Ok(())
+    }
+
+    /// Flushes and returns the hex SHA-256 of everything written and the row count.
+    pub fn finish(mut self) -> io::Result<(String, u64)> {
+        self.out.flush()?;
+        let digest = self.hasher.finalize();
+        let mut hex = String::with_capacity(64);
+        for b in digest {
+            let _ = write!(hex, "{b:02x}");
+        }
+        Ok((hex, self.rows))
+    }
+}
