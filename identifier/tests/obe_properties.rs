@@ -82,7 +82,8 @@ fn contain_case() -> impl Strategy<Value = ContainCase> {
             (
                 vec(-5.0f64..5.0, p),
                 vec(-3.0f64..3.0, p),
-                0.005f64..3.0,
+                // θ near the boundary of the initial ball, at times
+                prop_oneof![1 => 1e-6f64..1e-3, 3 => 1e-3f64..3.0],
                 prop_oneof![Just(1u32), Just(16u32)],
                 // a pool of regressors; `poor` excitation draws the data from a few of them
                 vec(regressor(p), 1..=p + 2),
@@ -93,7 +94,7 @@ fn contain_case() -> impl Strategy<Value = ContainCase> {
         .prop_map(|(theta, off, log_factor, pd_check_every, pool, poor, raw)| {
             let theta_c0: Vec<f64> = theta.iter().zip(&off).map(|(t, o)| t + o).collect();
             let d2: f64 = off.iter().map(|o| o * o).sum();
-            // the ball ‖θ − θc0‖² ≤ p0 contains θ, with a margin factor 10^[0.005, 3]
+            // the ball ‖θ − θc0‖² ≤ p0 contains θ, with a margin factor 10^[1e-6, 3]
             let p0 = d2.max(1e-2) * 10f64.powf(log_factor);
             let data = raw
                 .into_iter()
