@@ -45,7 +45,11 @@ fn log_det_spd(a: &DMatrix<f64>) -> Option<f64> {
 /// (θ − θc)ᵀ P⁻¹ (θ − θc).
 fn quad_form(obe: &Obe, theta: &DVector<f64>) -> f64 {
     let d = theta - obe.center();
-    let ch = obe.shape().clone().cholesky().expect("P is positive definite");
+    let ch = obe
+        .shape()
+        .clone()
+        .cholesky()
+        .expect("P is positive definite");
     d.dot(&ch.solve(&d))
 }
 
@@ -88,28 +92,43 @@ fn contain_case() -> impl Strategy<Value = ContainCase> {
                 // a pool of regressors; `poor` excitation draws the data from a few of them
                 vec(regressor(p), 1..=p + 2),
                 any::<bool>(),
-                vec((any::<prop::sample::Index>(), regressor(p), noise()), 20..=60),
+                vec(
+                    (any::<prop::sample::Index>(), regressor(p), noise()),
+                    20..=60,
+                ),
             )
         })
-        .prop_map(|(theta, off, log_factor, pd_check_every, pool, poor, raw)| {
-            let theta_c0: Vec<f64> = theta.iter().zip(&off).map(|(t, o)| t + o).collect();
-            let d2: f64 = off.iter().map(|o| o * o).sum();
-            // the ball ‖θ − θc0‖² ≤ p0 contains θ, with a margin factor 10^[1e-6, 3]
-            let p0 = d2.max(1e-2) * 10f64.powf(log_factor);
-            let data = raw
-                .into_iter()
-                .map(|(idx, fresh, nz)| {
-                    let phi = if poor { pool[idx.index(pool.len())].clone() } else { fresh };
-                    let y = phi.iter().zip(&theta).map(|(a, b)| a * b).sum::<f64>() + nz;
-                    (phi, y)
-                })
-                .collect();
-            ContainCase { theta, theta_c0, p0, pd_check_every, data }
-        })
+        .prop_map(
+            |(theta, off, log_factor, pd_check_every, pool, poor, raw)| {
+                let theta_c0: Vec<f64> = theta.iter().zip(&off).map(|(t, o)| t + o).collect();
+                let d2: f64 = off.iter().map(|o| o * o).sum();
+                // the ball ‖θ − θc0‖² ≤ p0 contains θ, with a margin factor 10^[1e-6, 3]
+                let p0 = d2.max(1e-2) * 10f64.powf(log_factor);
+                let data = raw
+                    .into_iter()
+                    .map(|(idx, fresh, nz)| {
+                        let phi = if poor {
+                            pool[idx.index(pool.len())].clone()
+                        } else {
+                            fresh
+                        };
+                        let y = phi.iter().zip(&theta).map(|(a, b)| a * b).sum::<f64>() + nz;
+                        (phi, y)
+                    })
+                    .collect();
+                ContainCase {
+                    theta,
+                    theta_c0,
+                    p0,
+                    pd_check_every,
+                    data,
+                }
+            },
+        )
 }
 
 proptest! {
-    #![proptest_config(config(512, 0x5A1A_0001))]
+    #![proptest_config(config(1024, 0x5A1A_0001))]
 
     #[test]
     fn a_ellipsoid_always_contains_true_theta(case in contain_case()) {
@@ -256,7 +275,7 @@ fn golden(f: impl Fn(f64) -> f64, mut a: f64, mut b: f64) -> (f64, f64) {
 }
 
 proptest! {
-    #![proptest_config(config(400, 0x5A1A_0002))]
+    #![proptest_config(config(600, 0x5A1A_0002))]
 
     #[test]
     fn b_optimal_weight_minimises_det(case in weight_case()) {
@@ -341,12 +360,17 @@ fn bounds_case() -> impl Strategy<Value = BoundsCase> {
                     (phi, y)
                 })
                 .collect();
-            BoundsCase { theta, theta_c0, p0, data }
+            BoundsCase {
+                theta,
+                theta_c0,
+                p0,
+                data,
+            }
         })
 }
 
 proptest! {
-    #![proptest_config(config(200, 0x5A1A_0003))]
+    #![proptest_config(config(300, 0x5A1A_0003))]
 
     #[test]
     fn c_sqrt_diag_bounds_match_paper_recursion(case in bounds_case()) {
@@ -432,7 +456,10 @@ fn exact_bound(
     let mut q = vec![0.0; p];
     q[i] = sign;
     let cones = [NonnegativeConeT(2 * n), SecondOrderConeT(p + 1)];
-    let settings = DefaultSettings { verbose: false, ..DefaultSettings::default() };
+    let settings = DefaultSettings {
+        verbose: false,
+        ..DefaultSettings::default()
+    };
     let mut solver = DefaultSolver::new(&pz, &q, &a, &b, &cones, settings).ok()?;
     solver.solve();
     if solver.solution.status == SolverStatus::Solved {
@@ -475,7 +502,13 @@ fn feasible_case() -> impl Strategy<Value = FeasibleCase> {
                     (phi, y)
                 })
                 .collect();
-            FeasibleCase { theta, theta_c0, p0, data, mid }
+            FeasibleCase {
+                theta,
+                theta_c0,
+                p0,
+                data,
+                mid,
+            }
         })
 }
 
@@ -483,14 +516,17 @@ fn feasible_case() -> impl Strategy<Value = FeasibleCase> {
 fn d_beta_contains_exact_feasible_set_bounds() {
     let solves = Cell::new(0usize);
     let solved = Cell::new(0usize);
-    let mut runner = TestRunner::new(config(60, 0x5A1A_0004));
+    let mut runner = TestRunner::new(config(300, 0x5A1A_0004));
     let result = runner.run(&feasible_case(), |case| {
         let p = case.theta.len();
         let mut obe = Obe::new(dv(&case.theta_c0), case.p0, DivergencePolicy::Freeze, 1e-12);
         let (mut lo, mut hi) = (vec![0.0; p], vec![0.0; p]);
         for (j, (phi, y)) in case.data.iter().enumerate() {
             let out = obe.update(&dv(phi), *y);
-            prop_assert!(!matches!(out, ObeOutcome::Diverged(_)), "update {j}: {out:?}");
+            prop_assert!(
+                !matches!(out, ObeOutcome::Diverged(_)),
+                "update {j}: {out:?}"
+            );
             let seen = j + 1;
             if seen != case.mid && seen != case.data.len() {
                 continue;
@@ -499,7 +535,8 @@ fn d_beta_contains_exact_feasible_set_bounds() {
             for i in 0..p {
                 for (sign, beta) in [(1.0, lo[i]), (-1.0, hi[i])] {
                     solves.set(solves.get() + 1);
-                    let Some(ext) = exact_bound(&case.theta_c0, case.p0, &case.data[..seen], i, sign)
+                    let Some(ext) =
+                        exact_bound(&case.theta_c0, case.p0, &case.data[..seen], i, sign)
                     else {
                         continue;
                     };
@@ -555,8 +592,11 @@ fn first_steps(overrides: &[String]) -> (u64, Vec<(u64, u64)>) {
 
 #[test]
 fn e_smi_core_first_step_is_at_sample_ratio_with_k_one() {
-    for overrides in [vec![], vec!["rates.smi_period_s=3e-4".to_string()], vec!["rates.smi_period_s=1e-4".to_string()]]
-    {
+    for overrides in [
+        vec![],
+        vec!["rates.smi_period_s=3e-4".to_string()],
+        vec!["rates.smi_period_s=1e-4".to_string()],
+    ] {
         let (ratio, steps) = first_steps(&overrides);
         assert!(ratio >= 1);
         assert_eq!(

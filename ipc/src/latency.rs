@@ -1,0 +1,90 @@
+//! Latency histograms (hdrhistogram): record in the hot loop without allocating, report
+//! p50/p90/p99/p99.9/p99.99/max, save a percentile table into the run folder.
+
+use hdrhistogram::Histogram;
+use serde::Serialize;
+
+/// A latency histogram from 1 ns to 10 s at 3 significant digits (allocated once).
+pub struct Latency {
+    name: String,
+    h: Histogram<u64>,
+    overflow: u64,
+}
+
+/// The percentiles a report gives, ns.
+#[derive(Debug, Clone, Copy, Default, Serialize, PartialEq)]
+pub struct Percentiles {
+    pub count: u64,
+    pub p50: u64,
+    pub p90: u64,
+    pub p99: u64,
+    pub p999: u64,
+    pub p9999: u64,
+    pub max: u64,
+    pub mean: f64,
+}
+
+impl Latency {
+    pub fn new(name: &str) -> Self {
+        Latency { name: name.to_string(), h: Histogram::new_with_bounds(1, 10_000_000_000, 3).expect("valid histogram bounds"), overflow: 0 }
+    }
+
+    /// Records one value (ns). Values beyond the range are clamped and counted.
+    #[inline]
+    pub fn record(&mut self, ns: u64) {
+        if self.h.record(ns.max(1)).is_err() {
+            self.overflow += 1;
+            let _ = self.h.record(self.h.high());
+        }
+    }
+
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    pub fn percentiles(&self) -> Percentiles {
+        let h = &self.h;
+        if h.is_empty() {
+            return Percentiles::default();
+        }
+        Percentiles {
+            count: h.len(),
+            p50: h.value_at_quantile(0.5),
+            p90: h.value_at_quantile(0.9),
+            p99: h.value_at_quantile(0.99),
+            p999: h.value_at_quantile(0.999),
+            p9999: h.value_at_quantile(0.9999),
+            max: h.max(),
+            mean: h.mean(),
+        }
+    }
+
+    /// A percentile table (value_ns, quantile, count, 1/(1−q)), HdrHistogram's text layout.
+    pub fn percentile_table(&self) -> String {
+        let mut s = String::from("       Value     Percentile TotalCount 1/(1-Percentile)\n\n");
+        let mut total = 0u64;
+        for v in self.h.iter_quantiles(2) {
+            total += v.count_since_last_iteration();
+            let q = v.quantile_iterated_to();
+            let inv = if q < 1.0 { 1.0 / (1.0 - q) } else { f64::INFINITY };
+            s.push_str(&format!("{:12} {:14.12} {:10} {:14.2}\n", v.value_iterated_to(), q, total, inv));
+        }
+        let p = self.percentiles();
+        s.push_str(&format!("#[Mean = {:.1}, Max = {}, Total count = {}, Overflow = {}]\n", p.mean, p.max, p.count, self.overflow));
+        s
+    }
+
+    /// Writes `<dir>/<name>.hgrm`.
+    pub fn save(&self, dir: &std::path::Path) -> std::io::Result<()> {
+        std::fs::write(dir.join(format!("{}.hgrm", self.name)), self.percentile_table())
+    }
+
+    /// One line for logs.
+    pub fn line(&self) -> String {
+        let p = self.percentiles();
+        format!(
+            "{}: n={} p50={} p90={} p99={} p99.9={} p99.99={} max={} ns",
+            self.name, p.count, p.p50, p.p90, p.p99, p.p999, p.p9999, p.max
+        )
+    }
+}

@@ -1,0 +1,169 @@
+//! The stack's services, opened with the same sizes by every process (iceoryx2 requires
+//! openers' requirements to be met by the creator's settings), with retries for the
+//! transient states iceoryx2 reports while another process creates or cleans a service.
+//!
+//! Sizing (from the scenario's rates):
+//! * samples and telemetry: subscriber buffers hold `stream_buffer_s` (0.5 s) of samples
+//!   (5000 at 10 kHz), at least two SMI periods, so a subscriber that stalls briefly loses
+//!   nothing; on overflow the oldest is dropped (safe overflow: a real-time publisher never
+//!   blocks), and the subscriber sees the gap in `k`/`seq` and counts it.
+//! * commands: 16; bounds: 64 with history 1 (a late controller gets the last β);
+//!   status: 64; control: 16 with history 1 (a process that rejoins sees Start).
+//! * up to 4 publishers per service (the real one, a fault injector, spares), 8 subscribers.
+
+use crate::domain::Domain;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use iceoryx2::service::builder::publish_subscribe::{PublishSubscribeCreateError, PublishSubscribeOpenError, PublishSubscribeOpenOrCreateError};
+use iceoryx2::service::port_factory::event::PortFactory as EventFactory;
+use iceoryx2::service::port_factory::publish_subscribe::PortFactory;
+use smiarc_contract::messages::{Bounds, Command, PlantSample, ProcessStatus, RunControl, Telemetry};
+use smiarc_contract::Scenario;
+use std::fmt::Debug;
+use std::time::{Duration, Instant};
+
+pub type Pub<T> = Publisher<ipc::Service, T, ()>;
+pub type Sub<T> = Subscriber<ipc::Service, T, ()>;
+pub type Factory<T> = PortFactory<ipc::Service, T, ()>;
+
+/// Seconds of samples a stream subscriber can buffer.
+pub const STREAM_BUFFER_S: f64 = 0.5;
+pub const MAX_PUBLISHERS: usize = 4;
+pub const MAX_SUBSCRIBERS: usize = 8;
+pub const MAX_NODES: usize = 16;
+
+/// Buffer sizes of a stack, from its rates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Sizing {
+    pub stream: usize,
+    pub command: usize,
+    pub bounds: usize,
+    pub status: usize,
+    pub control: usize,
+}
+
+impl Sizing {
+    pub fn for_scenario(sc: &Scenario) -> Self {
+        let rate = 1.0 / sc.rates.control_period_s;
+        let stream = ((rate * STREAM_BUFFER_S).ceil() as usize).max(2 * sc.smi_ratio() as usize + 16).clamp(64, 16_384);
+        Sizing { stream, command: 16, bounds: 64, status: 64, control: 16 }
+    }
+}
+
+fn retryable(e: &PublishSubscribeOpenOrCreateError) -> bool {
+    use PublishSubscribeCreateError as C;
+    use PublishSubscribeOpenError as O;
+    use PublishSubscribeOpenOrCreateError as E;
+    matches!(
+        e,
+        E::SystemInFlux
+            | E::PublishSubscribeOpenError(O::IsMarkedForDestruction | O::ServiceInCorruptedState | O::HangsInCreation | O::DoesNotExist)
+            | E::PublishSubscribeCreateError(C::AlreadyExists | C::IsBeingCreatedByAnotherInstance | C::ServiceInCorruptedState | C::HangsInCreation)
+    )
+}
+
+/// Opens (or creates) a publish/subscribe service, retrying transient states for up to 3 s.
+pub fn open_pubsub<T: Debug + ZeroCopySend + 'static>(d: &Domain, name: &str, buffer: usize, history: usize) -> Result<Factory<T>, String> {
+    let sname = ServiceName::new(name).map_err(|e| format!("service name `{name}`: {e:?}"))?;
+    let until = Instant::now() + Duration::from_secs(3);
+    loop {
+        let r = d
+            .node
+            .service_builder(&sname)
+            .publish_subscribe::<T>()
+            .history_size(history)
+            .subscriber_max_buffer_size(buffer.max(history).max(1))
+            .subscriber_max_borrowed_samples(4)
+            .enable_safe_overflow(true)
+            .max_publishers(MAX_PUBLISHERS)
+            .max_subscribers(MAX_SUBSCRIBERS)
+            .max_nodes(MAX_NODES)
+            .open_or_create();
+        match r {
+            Ok(f) => return Ok(f),
+            Err(e) if retryable(&e) && Instant::now() < until => {
+                let _ = d.cleanup_dead_nodes();
+                std::thread::sleep(Duration::from_millis(5));
+            }
+            Err(e) => return Err(format!("cannot open service `{name}`: {e:?}")),
+        }
+    }
+}
+
+/// Opens (or creates) an event service.
+pub fn open_event(d: &Domain, name: &str) -> Result<EventFactory<ipc::Service>, String> {
+    let sname = ServiceName::new(name).map_err(|e| format!("service name `{name}`: {e:?}"))?;
+    let until = Instant::now() + Duration::from_secs(3);
+    loop {
+        let r = d.node.service_builder(&sname).event().max_notifiers(MAX_PUBLISHERS).max_listeners(MAX_SUBSCRIBERS).max_nodes(MAX_NODES).open_or_create();
+        match r {
+            Ok(f) => return Ok(f),
+            Err(_) if Instant::now() < until => {
+                let _ = d.cleanup_dead_nodes();
+                std::thread::sleep(Duration::from_millis(5));
+            }
+            Err(e) => return Err(format!("cannot open event service `{name}`: {e:?}")),
+        }
+    }
+}
+
+/// Every service of a stack (factories; each process makes the ports it needs).
+pub struct StackPorts {
+    pub sizing: Sizing,
+    pub sample: Factory<PlantSample>,
+    pub command: Factory<Command>,
+    pub telemetry: Factory<Telemetry>,
+    pub bounds: Factory<Bounds>,
+    pub status: Factory<ProcessStatus>,
+    pub control: Factory<RunControl>,
+    pub sample_ready: EventFactory<ipc::Service>,
+}
+
+impl StackPorts {
+    pub fn open(d: &Domain, sc: &Scenario) -> Result<Self, String> {
+        let s = Sizing::for_scenario(sc);
+        let n = &d.names;
+        Ok(StackPorts {
+            sizing: s,
+            sample: open_pubsub(d, &n.sample, s.stream, 0)?,
+            command: open_pubsub(d, &n.command, s.command, 0)?,
+            telemetry: open_pubsub(d, &n.telemetry, s.stream, 0)?,
+            bounds: open_pubsub(d, &n.bounds, s.bounds, 1)?,
+            status: open_pubsub(d, &n.status, s.status, 0)?,
+            control: open_pubsub(d, &n.control, s.control, 1)?,
+            sample_ready: open_event(d, &n.sample_ready)?,
+        })
+    }
+}
+
+/// A publisher for a factory.
+pub fn publisher<T: Debug + ZeroCopySend + 'static>(f: &Factory<T>) -> Result<Pub<T>, String> {
+    f.publisher_builder().max_loaned_samples(2).create().map_err(|e| format!("cannot create publisher: {e:?}"))
+}
+
+/// A subscriber with the service's full buffer.
+pub fn subscriber<T: Debug + ZeroCopySend + 'static>(f: &Factory<T>, buffer: usize) -> Result<Sub<T>, String> {
+    f.subscriber_builder().buffer_size(buffer).create().map_err(|e| format!("cannot create subscriber: {e:?}"))
+}
+
+/// Sends a copy of `v` zero-copy (loan, write, send). Returns the number of receivers, or
+/// `None` on failure (the caller counts it; nothing panics).
+#[inline]
+pub fn send<T: Debug + ZeroCopySend + Copy + 'static>(p: &Pub<T>, v: T) -> Option<usize> {
+    match p.loan_uninit() {
+        Ok(s) => s.write_payload(v).send().ok(),
+        Err(_) => None,
+    }
+}
+
+/// Takes the next message, copied out (the sample is released at once). `Err` on a port
+/// failure, which the caller counts.
+#[inline]
+pub fn recv<T: Debug + ZeroCopySend + Copy + 'static>(s: &Sub<T>) -> Result<Option<T>, ()> {
+    match s.receive() {
+        Ok(Some(smp)) => Ok(Some(*smp.payload())),
+        Ok(None) => Ok(None),
+        Err(_) => Err(()),
+    }
+}
