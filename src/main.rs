@@ -8,7 +8,11 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(name = "smiarc", version, about = "SMI-based adaptive robust control: simulator and shared-memory control stack")]
+#[command(
+    name = "smiarc",
+    version,
+    about = "SMI-based adaptive robust control: simulator and shared-memory control stack"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Option<Command>,

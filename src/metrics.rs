@@ -59,11 +59,7 @@ impl RunMetrics {
             self.n_last2 += 1;
         }
         if self.theta_inside_always {
-            let inside = self
-                .theta_true
-                .iter()
-                .zip(rho_l.iter().zip(rho_u))
-                .all(|(th, (l, u))| *l <= *th && *th <= *u);
+            let inside = self.theta_true.iter().zip(rho_l.iter().zip(rho_u)).all(|(th, (l, u))| *l <= *th && *th <= *u);
             if !inside {
                 self.theta_inside_always = false;
                 self.first_outside_t = Some(t);
@@ -71,9 +67,9 @@ impl RunMetrics {
         }
     }
 
-    /// One SMI sample: the normalised residual of the true θ, |u'_f − φ'_fᵀθ_true|.
-    pub fn smi_residual(&mut self, phi_n: &[f64], y_n: f64) {
-        let r = (y_n - phi_n.iter().zip(&self.theta_true).map(|(a, b)| a * b).sum::<f64>()).abs();
+    /// One SMI sample: the normalised residual of the true θ, |u'_f − φ'_fᵀθ_true|
+    /// (`SmiCore::residual`).
+    pub fn smi_residual(&mut self, r: f64) {
         if r.is_finite() {
             self.max_residual_true = self.max_residual_true.max(r);
         }

@@ -26,13 +26,9 @@ pub fn utc_stamp() -> String {
 pub fn create(out: Option<&Path>, scenario: &str, controller: &str) -> std::io::Result<PathBuf> {
     let dir = match out {
         Some(p) => p.to_path_buf(),
-        None => PathBuf::from("runs").join(format!(
-            "{}-{}-{}-{}",
-            utc_stamp(),
-            scenario,
-            controller,
-            std::process::id()
-        )),
+        None => {
+            PathBuf::from("runs").join(format!("{}-{}-{}-{}", utc_stamp(), scenario, controller, std::process::id()))
+        }
     };
     std::fs::create_dir_all(&dir)?;
     Ok(dir)

@@ -90,9 +90,9 @@ impl Recorder {
         })
     }
 
-    /// An SMI sample's normalised datum, for the true-θ residual.
-    pub fn smi_datum(&mut self, phi_n: &[f64], y_n: f64) {
-        self.metrics.smi_residual(phi_n, y_n);
+    /// An SMI sample's normalised residual of the true θ.
+    pub fn smi_residual(&mut self, r: f64) {
+        self.metrics.smi_residual(r);
     }
 
     pub fn metrics(&self) -> &RunMetrics {
@@ -107,7 +107,8 @@ impl Recorder {
         let m = &self.metrics;
         let initial = Bounds::new(&c.rho_lower0, &c.rho_upper0);
         let fin_b = Bounds::new(&fin.rho_l, &fin.rho_u);
-        let ratio = fin_b.widths().iter().zip(initial.widths()).map(|(f, i)| if i > 0.0 { f / i } else { 1.0 }).collect();
+        let ratio =
+            fin_b.widths().iter().zip(initial.widths()).map(|(f, i)| if i > 0.0 { f / i } else { 1.0 }).collect();
         let summary = Summary {
             scenario: sc.name.clone(),
             controller: self.kind.to_string(),
@@ -162,15 +163,23 @@ pub fn simulate(sc: &Scenario, kind: ControllerKind, dir: &Path, trace_every: u6
         let t = k as f64 * h;
         outliers.measure(k, plant.state(), &mut xbar);
         if smi.push_sample(&xbar, u_held, t).is_some() {
-            let (phi_n, y_n) = smi.last_datum();
-            rec.smi_datum(phi_n.as_slice(), y_n);
+            rec.smi_residual(smi.residual(&sc.plant.theta));
             let (bl, bu) = smi.bounds();
             ctrl.apply_bounds(t, bl, bu);
         }
         let out = ctrl.step(t, &xbar);
         let (rl, ru) = ctrl.rho();
         let (bl, bu) = ctrl.beta();
-        rec.step(&StepRecord { t, xbar: &xbar, out, theta_hat: ctrl.theta_hat(), rho_l: rl, rho_u: ru, beta_l: bl, beta_u: bu })?;
+        rec.step(&StepRecord {
+            t,
+            xbar: &xbar,
+            out,
+            theta_hat: ctrl.theta_hat(),
+            rho_l: rl,
+            rho_u: ru,
+            beta_l: bl,
+            beta_u: bu,
+        })?;
         plant.step(out.u);
         u_held = out.u;
     }

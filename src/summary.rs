@@ -62,19 +62,37 @@ impl Summary {
     /// A short human-readable table.
     pub fn human(&self) -> String {
         let mut s = String::new();
-        s.push_str(&format!("scenario {}  controller {}  {} s at {} Hz (SMI every {} s)\n",
-            self.scenario, self.controller, self.duration_s, (1.0 / self.control_period_s).round(), self.smi_period_s));
+        s.push_str(&format!(
+            "scenario {}  controller {}  {} s at {} Hz (SMI every {} s)\n",
+            self.scenario,
+            self.controller,
+            self.duration_s,
+            (1.0 / self.control_period_s).round(),
+            self.smi_period_s
+        ));
         s.push_str(&format!("  max |e| last 2 s   {:.3e} m\n", self.max_abs_error_last2s));
         s.push_str(&format!("  rms e last 2 s     {:.3e} m\n", self.rms_error_last2s));
-        s.push_str(&format!("  max |u|            {:.3}   saturated {:.2} %\n", self.max_abs_u, 100.0 * self.saturated_fraction));
+        s.push_str(&format!(
+            "  max |u|            {:.3}   saturated {:.2} %\n",
+            self.max_abs_u,
+            100.0 * self.saturated_fraction
+        ));
         s.push_str(&format!("  θ inside ρ̂ always  {}\n", self.theta_inside_bounds_always));
-        s.push_str(&format!("  OBE updates {} skipped {} divergences {}   max true residual {:.3}\n",
-            self.obe_updates, self.obe_skipped, self.obe_divergences, self.max_normalized_residual_true_theta));
+        s.push_str(&format!(
+            "  OBE updates {} skipped {} divergences {}   max true residual {:.3}\n",
+            self.obe_updates, self.obe_skipped, self.obe_divergences, self.max_normalized_residual_true_theta
+        ));
         s.push_str("  parameter      true    θ̂ final     ρ̂_l        ρ̂_u     width/initial\n");
         for (i, name) in self.parameter_names.iter().enumerate() {
-            s.push_str(&format!("  {:<8} {:>9.4} {:>10.4} {:>10.4} {:>10.4} {:>10.4}\n",
-                name, self.theta_true[i], self.theta_hat_final[i], self.bounds_final.lower[i],
-                self.bounds_final.upper[i], self.width_ratio_final[i]));
+            s.push_str(&format!(
+                "  {:<8} {:>9.4} {:>10.4} {:>10.4} {:>10.4} {:>10.4}\n",
+                name,
+                self.theta_true[i],
+                self.theta_hat_final[i],
+                self.bounds_final.lower[i],
+                self.bounds_final.upper[i],
+                self.width_ratio_final[i]
+            ));
         }
         s.push_str(&format!("  trace {} ({} rows)  wall {:.2} s\n", self.run_dir, self.trace_rows, self.wall_time_s));
         s

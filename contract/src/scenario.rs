@@ -245,14 +245,11 @@ pub fn apply_override(doc: &mut toml::Value, ov: &str) -> Result<(), ConfigError
                     }
                     return Ok(());
                 }
-                node = t
-                    .get_mut(*part)
-                    .ok_or_else(|| ConfigError::new(path_so_far.clone(), "no such section"))?;
+                node = t.get_mut(*part).ok_or_else(|| ConfigError::new(path_so_far.clone(), "no such section"))?;
             }
             toml::Value::Array(a) => {
-                let idx: usize = part
-                    .parse()
-                    .map_err(|_| ConfigError::new(path_so_far.clone(), "expected an array index"))?;
+                let idx: usize =
+                    part.parse().map_err(|_| ConfigError::new(path_so_far.clone(), "expected an array index"))?;
                 let len = a.len();
                 let slot = a.get_mut(idx).ok_or_else(|| {
                     ConfigError::new(path_so_far.clone(), format!("index out of range (length {len})"))
@@ -264,12 +261,7 @@ pub fn apply_override(doc: &mut toml::Value, ov: &str) -> Result<(), ConfigError
                 }
                 node = slot;
             }
-            _ => {
-                return Err(ConfigError::new(
-                    parts[..i].join("."),
-                    "is a value, not a section: cannot go deeper",
-                ))
-            }
+            _ => return Err(ConfigError::new(parts[..i].join("."), "is a value, not a section: cannot go deeper")),
         }
     }
     Ok(())
@@ -326,9 +318,7 @@ fn parse_value(raw: &str) -> toml::Value {
 fn coerce_like(old: &toml::Value, new: toml::Value, field: &str) -> Result<toml::Value, ConfigError> {
     Ok(match (old, &new) {
         (toml::Value::Float(_), toml::Value::Integer(i)) => toml::Value::Float(*i as f64),
-        (toml::Value::Array(oa), toml::Value::Array(na))
-            if oa.first().is_some_and(|v| v.is_float()) =>
-        {
+        (toml::Value::Array(oa), toml::Value::Array(na)) if oa.first().is_some_and(|v| v.is_float()) => {
             let mut out = Vec::with_capacity(na.len());
             for v in na {
                 out.push(match v {
@@ -405,9 +395,7 @@ impl Scenario {
         if ratio < 1.0 - 1e-9 || (ratio - ratio.round()).abs() > 1e-6 * ratio.max(1.0) {
             return Err(ConfigError::new(
                 "rates.smi_period_s",
-                format!(
-                    "must be a whole multiple (≥ 1) of rates.control_period_s (ratio {ratio})"
-                ),
+                format!("must be a whole multiple (≥ 1) of rates.control_period_s (ratio {ratio})"),
             ));
         }
         if r.plant_substeps == 0 {
@@ -441,12 +429,8 @@ impl Scenario {
                 }
             }
             match *b {
-                crate::Basis::NegFriction { sigma, .. } => {
-                    positive(&format!("model.basis[{j}].sigma"), sigma)?
-                }
-                crate::Basis::NegSinPosition { pitch } => {
-                    positive(&format!("model.basis[{j}].pitch"), pitch)?
-                }
+                crate::Basis::NegFriction { sigma, .. } => positive(&format!("model.basis[{j}].sigma"), sigma)?,
+                crate::Basis::NegSinPosition { pitch } => positive(&format!("model.basis[{j}].pitch"), pitch)?,
                 _ => {}
             }
         }
@@ -498,10 +482,7 @@ impl Scenario {
             if c.rho_lower0[i] > c.rho_upper0[i] {
                 return Err(ConfigError::new(
                     format!("controller.rho_lower0[{i}]"),
-                    format!(
-                        "ρ̂_l(0) must be ≤ ρ̂_u(0) (got {} > {})",
-                        c.rho_lower0[i], c.rho_upper0[i]
-                    ),
+                    format!("ρ̂_l(0) must be ≤ ρ̂_u(0) (got {} > {})", c.rho_lower0[i], c.rho_upper0[i]),
                 ));
             }
             if c.theta_hat0[i] < c.rho_lower0[i] || c.theta_hat0[i] > c.rho_upper0[i] {
@@ -572,16 +553,14 @@ mod tests {
 
     #[test]
     fn crossing_initial_bounds_are_rejected() {
-        let e = load_scenario("paper", &["controller.rho_lower0=[0.3, 0, 0, -0.5]".into()])
-            .unwrap_err();
+        let e = load_scenario("paper", &["controller.rho_lower0=[0.3, 0, 0, -0.5]".into()]).unwrap_err();
         assert_eq!(e.field, "controller.rho_lower0[0]", "{e}");
         assert!(e.rule.contains("ρ̂_l(0) must be ≤ ρ̂_u(0)"));
     }
 
     #[test]
     fn theta_hat_outside_bounds_is_rejected() {
-        let e = load_scenario("paper", &["controller.theta_hat0=[0.5, 0, 0, 0]".into()])
-            .unwrap_err();
+        let e = load_scenario("paper", &["controller.theta_hat0=[0.5, 0, 0, 0]".into()]).unwrap_err();
         assert_eq!(e.field, "controller.theta_hat0[0]", "{e}");
     }
 

@@ -20,7 +20,8 @@ pub enum Reject {
 }
 
 impl Reject {
-    pub const ALL: [Reject; 5] = [Reject::ForeignRun, Reject::OldSeq, Reject::NonFinite, Reject::Absurd, Reject::BadShape];
+    pub const ALL: [Reject; 5] =
+        [Reject::ForeignRun, Reject::OldSeq, Reject::NonFinite, Reject::Absurd, Reject::BadShape];
     pub fn as_str(&self) -> &'static str {
         match self {
             Reject::ForeignRun => "foreign_run",

@@ -38,7 +38,15 @@ pub struct ArcTerms {
 
 /// (33)–(35): the unsaturated ARC input.
 #[inline]
-pub fn arc_input(phi_c: &[f64], theta_hat: &[f64], s: f64, h: f64, ks1: f64, epsilon: f64, sign_theta_xn: f64) -> ArcTerms {
+pub fn arc_input(
+    phi_c: &[f64],
+    theta_hat: &[f64],
+    s: f64,
+    h: f64,
+    ks1: f64,
+    epsilon: f64,
+    sign_theta_xn: f64,
+) -> ArcTerms {
     let u_a = -phi_c.iter().zip(theta_hat).map(|(a, b)| a * b).sum::<f64>();
     let u_s1 = -ks1 * s;
     let u_s2 = -h * h / (4.0 * epsilon) * s;

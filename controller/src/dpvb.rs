@@ -42,7 +42,13 @@ pub fn dpvb_step(
 }
 
 /// P2 (27): θ̃ᵀ[Γ⁻¹Proj(Γτ) − τ] ≤ 0 for θ inside the bounds (Γ_i > 0 entries only).
-pub fn p2_value(theta_hat: &[f64], theta: &[f64], gamma: &[f64], tau: &[f64], bounds_now: (&[f64], &[f64], &[f64], &[f64])) -> f64 {
+pub fn p2_value(
+    theta_hat: &[f64],
+    theta: &[f64],
+    gamma: &[f64],
+    tau: &[f64],
+    bounds_now: (&[f64], &[f64], &[f64], &[f64]),
+) -> f64 {
     let (lo, up, dlo, dup) = bounds_now;
     let mut acc = 0.0;
     for i in 0..theta_hat.len() {

@@ -16,6 +16,7 @@ use proptest::test_runner::Config as ProptestConfig;
 use smiarc_contract::scenario::ShrinkProfile;
 use smiarc_controller::bound_shrink::{BoundShrink, ShrinkCounters};
 use smiarc_controller::dpvb;
+use smiarc_controller::{ControllerCore, ControllerKind};
 
 // ---------------------------------------------------------------------------------------
 // helpers
@@ -306,11 +307,7 @@ fn run_dpvb(case: &DpvbCase, contain: bool) -> Result<(), TestCaseError> {
                 rng.log_uniform(4.0, 14.0)
             };
             rate[i] = sign[i] * mag;
-            tau[i] = if gamma[i] > 0.0 {
-                rate[i] / gamma[i]
-            } else {
-                sign[i] * rng.log_uniform(-3.0, 3.0)
-            };
+            tau[i] = if gamma[i] > 0.0 { rate[i] / gamma[i] } else { sign[i] * rng.log_uniform(-3.0, 3.0) };
             // the rate dpvb_step will use
             rate[i] = gamma[i] * tau[i];
         }
@@ -338,6 +335,9 @@ fn run_dpvb(case: &DpvbCase, contain: bool) -> Result<(), TestCaseError> {
                  θ̂={theta_hat:?} θ={theta:?} Γ={gamma:?} τ={tau:?} bounds={now:?}"
             );
         }
+        // bounds_next at the time the next step will evaluate them, (k + 1)·h: that is the
+        // contract of dpvb_step. (ControllerCore uses t + h instead, which differs from
+        // (k + 1)·h by rounding; see controller_core_keeps_p1_at_its_sample_times.)
         next.eval(&shrink, (k + 1) as f64 * h);
         dpvb::dpvb_step(&mut theta_hat, &gamma, &tau, h, now.now(), (&next.lo, &next.up));
         for i in 0..p {
@@ -352,7 +352,7 @@ fn run_dpvb(case: &DpvbCase, contain: bool) -> Result<(), TestCaseError> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 384, failure_persistence: None, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 1024, failure_persistence: None, ..ProptestConfig::default() })]
 
     /// (e) P1 at every step, with every kind of β, crossing ones included.
     #[test]
@@ -364,6 +364,91 @@ proptest! {
     #[test]
     fn dpvb_p2_holds_when_bounds_contain_theta(case in dpvb_case(false)) {
         run_dpvb(&case, true)?;
+    }
+}
+
+/// The same property through the real loop: `ControllerCore` (smi-arc, paper scenario) at the
+/// sample times t_k = k·h that `simulate` uses, random states x̄ (so Γτ = Γφ_c s is large and
+/// θ̂ rides on the moving bounds), β sequences as above (containing the true θ or not).
+/// P1 is checked on what `step` reports: `theta_hat()` (θ̂ used at t_k) against `rho()` (ρ̂(t_k)).
+fn run_core(events: &[Event], contain: bool, seed: u64) -> Result<(), TestCaseError> {
+    let sc = smiarc_contract::load_scenario("paper", &[]).expect("paper scenario");
+    let theta = sc.plant.theta.clone();
+    let p = theta.len();
+    let h = sc.rates.control_period_s;
+    let ratio = sc.smi_ratio() as usize;
+    let mut core = ControllerCore::from_scenario(&sc, ControllerKind::SmiArc);
+    let steps = event_steps(events, ratio);
+    let n_steps = steps.last().copied().unwrap_or(0) + ratio + 3;
+    let mut rng = SplitMix(seed);
+    let (mut bl, mut bu) = (vec![0.0; p], vec![0.0; p]);
+    let mut ev = 0usize;
+    let mut x = [0.0f64; 2];
+    for k in 0..n_steps {
+        let t = k as f64 * h;
+        while ev < steps.len() && steps[ev] == k {
+            let (tl, tu) = core.shrink().targets();
+            for i in 0..p {
+                let th = if contain { Some(theta[i]) } else { None };
+                (bl[i], bu[i]) = make_beta(&events[ev].entries[i], tl[i], tu[i], th);
+            }
+            core.apply_bounds(t, &bl, &bu);
+            ev += 1;
+        }
+        // a wandering state, now and then a jump
+        if rng.unit() < 0.02 {
+            x = [2.0 * rng.unit() - 1.0, 20.0 * rng.unit() - 10.0];
+        } else {
+            x[0] += 0.01 * (rng.unit() - 0.5);
+            x[1] += 0.5 * (rng.unit() - 0.5);
+        }
+        let out = core.step(t, &x);
+        prop_assert!(out.u.abs() <= core.u_max());
+        let th = core.theta_hat();
+        let (lo, up) = core.rho();
+        for i in 0..p {
+            prop_assert!(
+                lo[i] <= th[i] && th[i] <= up[i],
+                "P1 violated by ControllerCore at k={k} (t={t}) i={i}: ρ̂_l={:e} θ̂={:e} ρ̂_u={:e} \
+                 (θ̂ − ρ̂_l = {:e}, ρ̂_u − θ̂ = {:e})",
+                lo[i],
+                th[i],
+                up[i],
+                th[i] - lo[i],
+                up[i] - th[i]
+            );
+        }
+    }
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 128, failure_persistence: None, ..ProptestConfig::default() })]
+
+    /// (e) P1 through `ControllerCore::step` at t_k = k·h.
+    #[test]
+    fn controller_core_keeps_p1_at_its_sample_times(
+        events in events_strategy(4, true),
+        contain in any::<bool>(),
+        seed in any::<u64>(),
+    ) {
+        let events: Vec<Event> = if contain {
+            // no crossing β when θ must stay inside: turn them into tightening ones
+            events
+                .into_iter()
+                .map(|mut e| {
+                    for en in &mut e.entries {
+                        if en.kind == Kind::Cross {
+                            en.kind = Kind::Tighten;
+                        }
+                    }
+                    e
+                })
+                .collect()
+        } else {
+            events
+        };
+        run_core(&events, contain, seed)?;
     }
 }
 
@@ -409,7 +494,8 @@ fn run_shrink(case: &ShrinkCase) -> Result<(), TestCaseError> {
     let mut b = BoundShrink::new(&lo0, &up0, period, case.profile);
     // the twin gets a harmless loose interval wherever `b` gets an entry the rule ignores
     let mut twin = BoundShrink::new(&lo0, &up0, period, case.profile);
-    let mut rf = Reference { tl: lo0.clone(), tu: up0.clone(), frozen: vec![false; p], counters: ShrinkCounters::default() };
+    let mut rf =
+        Reference { tl: lo0.clone(), tu: up0.clone(), frozen: vec![false; p], counters: ShrinkCounters::default() };
     let mut frozen_at: Vec<Option<(f64, f64)>> = vec![None; p];
     let steps = event_steps(&case.events, case.ratio);
     let n_steps = steps.last().copied().unwrap_or(0) + 2 * case.ratio + 3;
@@ -421,14 +507,24 @@ fn run_shrink(case: &ShrinkCase) -> Result<(), TestCaseError> {
     let mut ev = 0usize;
 
     // one sample: monotone, ordered, frozen constant, equal to the twin, at target after the ramp
-    let check = |cur: &Bounds, tw: &Bounds, prev: &mut Option<Bounds>, rf: &Reference,
-                     frozen_at: &[Option<(f64, f64)>], t: f64, last_apply: f64|
+    let check = |cur: &Bounds,
+                 tw: &Bounds,
+                 prev: &mut Option<Bounds>,
+                 rf: &Reference,
+                 frozen_at: &[Option<(f64, f64)>],
+                 t: f64,
+                 last_apply: f64|
      -> Result<(), TestCaseError> {
         for i in 0..p {
             prop_assert!(cur.lo[i] <= cur.up[i], "t={t} i={i}: ρ̂_l {:e} > ρ̂_u {:e}", cur.lo[i], cur.up[i]);
             prop_assert!(cur.lo[i] >= lo0[i] && cur.up[i] <= up0[i], "t={t} i={i}: outside ρ̂(0)");
             prop_assert!(cur.lo[i] <= rf.tl[i] && cur.up[i] >= rf.tu[i], "t={t} i={i}: beyond the target");
-            prop_assert!(cur.dlo[i] >= 0.0 && cur.dup[i] <= 0.0, "t={t} i={i}: rate widens ({:e}, {:e})", cur.dlo[i], cur.dup[i]);
+            prop_assert!(
+                cur.dlo[i] >= 0.0 && cur.dup[i] <= 0.0,
+                "t={t} i={i}: rate widens ({:e}, {:e})",
+                cur.dlo[i],
+                cur.dup[i]
+            );
             if let Some(pr) = prev.as_ref() {
                 prop_assert!(
                     cur.lo[i] >= pr.lo[i],
@@ -532,7 +628,7 @@ fn run_shrink(case: &ShrinkCase) -> Result<(), TestCaseError> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 512, failure_persistence: None, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 1024, failure_persistence: None, ..ProptestConfig::default() })]
 
     /// (f) never widens, follows the reference rule, ignores non-finite and reversed β,
     /// freezes crossing parameters, for both profiles.

@@ -106,6 +106,18 @@ impl FilterBank {
         }
     }
 
+    /// Forgets everything: the next sample is treated as the first (after a gap).
+    pub fn restart(&mut self) {
+        self.v = 0.0;
+        self.last_top = 0.0;
+        self.neg_phi_f.fill(0.0);
+        self.last_neg_phi.fill(0.0);
+        self.u_f = 0.0;
+        self.delta_f = 0.0;
+        self.last_delta = 0.0;
+        self.started = false;
+    }
+
     /// Whether the first sample has been seen.
     pub fn started(&self) -> bool {
         self.started

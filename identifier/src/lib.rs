@@ -18,4 +18,4 @@ pub mod smi;
 
 pub use filters::FilterBank;
 pub use obe::{DivergenceReason, Obe, ObeOutcome};
-pub use smi::{SmiCore, SmiStep, SmiStatus};
+pub use smi::{SmiCore, SmiStatus, SmiStep};

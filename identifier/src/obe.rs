@@ -67,11 +67,14 @@ pub fn optimal_weight(p: usize, g: f64, eps2: f64) -> f64 {
     if disc < 0.0 {
         return 0.0;
     }
-    let num = -a2 + disc.sqrt();
-    if num <= 0.0 {
-        0.0
+    let root = disc.sqrt();
+    // (17): ω = (−α₂ + √disc)/(2α₁). For α₂ > 0 the numerator cancels (ω ≈ 0 comes out as
+    // ±1e-15); the equal form −2α₃/(α₂ + √disc) does not, and is > 0 exactly when α₃ < 0.
+    let omega = if a2 > 0.0 { -2.0 * a3 / (a2 + root) } else { (-a2 + root) / (2.0 * a1) };
+    if omega > 0.0 {
+        omega
     } else {
-        num / (2.0 * a1) // (17)
+        0.0
     }
 }
 

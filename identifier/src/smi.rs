@@ -55,6 +55,8 @@ pub struct SmiCore {
     ratio: u64,
     delta_scale: f64,
     samples: u64,
+    next_index: u64,
+    restarts: u64,
     neg_phi: Vec<f64>,
     phi_n: DVector<f64>,
     y_n: f64,
@@ -76,6 +78,8 @@ impl SmiCore {
             ratio: sc.smi_ratio(),
             delta_scale: 1.0 + id.delta_inflation,
             samples: 0,
+            next_index: 0,
+            restarts: 0,
             neg_phi: vec![0.0; p - 1],
             phi_n: DVector::zeros(p),
             y_n: 0.0,
@@ -91,17 +95,30 @@ impl SmiCore {
         coordinate_bounds(self.obe.center(), self.obe.shape(), &mut self.beta_l, &mut self.beta_u);
     }
 
-    /// Feeds the sample with index `k` (k = 0, 1, … at h-spaced instants): state x̄ and the
-    /// input held over the interval ending at it. Returns `Some` at every SMI instant k·ratio
-    /// with k ≥ 1. The caller guarantees consecutive samples (a gap restarts nothing here;
-    /// the shell counts gaps).
+    /// Feeds the next sample (index = the number of samples fed so far): state x̄ and the
+    /// input held over the interval ending at it. Returns `Some` at every SMI instant.
+    /// See [`SmiCore::push_sample_at`] for streams that may have gaps.
     pub fn push_sample(&mut self, xbar: &[f64], u_held: f64, t: f64) -> Option<SmiStep> {
+        let k = self.samples;
+        self.push_sample_at(k, xbar, u_held, t)
+    }
+
+    /// Feeds the sample with index `index` (t = index·h). Samples must come in increasing
+    /// order; after a gap (`index` > last + 1) the filters restart from this sample (their
+    /// discretisation assumes consecutive samples; a restart keeps (4) exact, as at t = 0).
+    /// Returns `Some` at every SMI instant index = k·ratio, k ≥ 1, for which the filters
+    /// have data (otherwise the step reports `NoData`).
+    pub fn push_sample_at(&mut self, index: u64, xbar: &[f64], u_held: f64, t: f64) -> Option<SmiStep> {
         for (o, b) in self.neg_phi.iter_mut().zip(self.model.basis.iter()) {
             *o = -b.eval(xbar);
         }
         let delta = self.model.delta_bound(xbar, t) * self.delta_scale;
-        let index = self.samples;
+        if self.samples > 0 && index != self.next_index {
+            self.filters.restart();
+            self.restarts += 1;
+        }
         self.samples += 1;
+        self.next_index = index + 1;
         let reg = self.filters.push(xbar, &self.neg_phi, delta, u_held);
         if index == 0 || index % self.ratio != 0 {
             return None;
@@ -149,6 +166,15 @@ impl SmiCore {
     /// The normalised datum (φ', y') of the last SMI step.
     pub fn last_datum(&self) -> (&DVector<f64>, f64) {
         (&self.phi_n, self.y_n)
+    }
+    /// |u'_f − φ'_fᵀθ| of the last SMI datum for a given θ (e.g. the true one: ≤ 1 when the
+    /// noise model holds).
+    pub fn residual(&self, theta: &[f64]) -> f64 {
+        (self.y_n - self.phi_n.iter().zip(theta).map(|(a, b)| a * b).sum::<f64>()).abs()
+    }
+    /// Filter restarts after sample gaps.
+    pub fn filter_restarts(&self) -> u64 {
+        self.restarts
     }
     pub fn counters(&self) -> SmiCounters {
         self.counters

@@ -45,11 +45,7 @@ fn log_det_spd(a: &DMatrix<f64>) -> Option<f64> {
 /// (θ − θc)ᵀ P⁻¹ (θ − θc).
 fn quad_form(obe: &Obe, theta: &DVector<f64>) -> f64 {
     let d = theta - obe.center();
-    let ch = obe
-        .shape()
-        .clone()
-        .cholesky()
-        .expect("P is positive definite");
+    let ch = obe.shape().clone().cholesky().expect("P is positive definite");
     d.dot(&ch.solve(&d))
 }
 
@@ -92,39 +88,24 @@ fn contain_case() -> impl Strategy<Value = ContainCase> {
                 // a pool of regressors; `poor` excitation draws the data from a few of them
                 vec(regressor(p), 1..=p + 2),
                 any::<bool>(),
-                vec(
-                    (any::<prop::sample::Index>(), regressor(p), noise()),
-                    20..=60,
-                ),
+                vec((any::<prop::sample::Index>(), regressor(p), noise()), 20..=60),
             )
         })
-        .prop_map(
-            |(theta, off, log_factor, pd_check_every, pool, poor, raw)| {
-                let theta_c0: Vec<f64> = theta.iter().zip(&off).map(|(t, o)| t + o).collect();
-                let d2: f64 = off.iter().map(|o| o * o).sum();
-                // the ball ‖θ − θc0‖² ≤ p0 contains θ, with a margin factor 10^[1e-6, 3]
-                let p0 = d2.max(1e-2) * 10f64.powf(log_factor);
-                let data = raw
-                    .into_iter()
-                    .map(|(idx, fresh, nz)| {
-                        let phi = if poor {
-                            pool[idx.index(pool.len())].clone()
-                        } else {
-                            fresh
-                        };
-                        let y = phi.iter().zip(&theta).map(|(a, b)| a * b).sum::<f64>() + nz;
-                        (phi, y)
-                    })
-                    .collect();
-                ContainCase {
-                    theta,
-                    theta_c0,
-                    p0,
-                    pd_check_every,
-                    data,
-                }
-            },
-        )
+        .prop_map(|(theta, off, log_factor, pd_check_every, pool, poor, raw)| {
+            let theta_c0: Vec<f64> = theta.iter().zip(&off).map(|(t, o)| t + o).collect();
+            let d2: f64 = off.iter().map(|o| o * o).sum();
+            // the ball ‖θ − θc0‖² ≤ p0 contains θ, with a margin factor 10^[1e-6, 3]
+            let p0 = d2.max(1e-2) * 10f64.powf(log_factor);
+            let data = raw
+                .into_iter()
+                .map(|(idx, fresh, nz)| {
+                    let phi = if poor { pool[idx.index(pool.len())].clone() } else { fresh };
+                    let y = phi.iter().zip(&theta).map(|(a, b)| a * b).sum::<f64>() + nz;
+                    (phi, y)
+                })
+                .collect();
+            ContainCase { theta, theta_c0, p0, pd_check_every, data }
+        })
 }
 
 proptest! {
@@ -360,12 +341,7 @@ fn bounds_case() -> impl Strategy<Value = BoundsCase> {
                     (phi, y)
                 })
                 .collect();
-            BoundsCase {
-                theta,
-                theta_c0,
-                p0,
-                data,
-            }
+            BoundsCase { theta, theta_c0, p0, data }
         })
 }
 
@@ -413,13 +389,7 @@ proptest! {
 
 /// Minimises (`sign` = 1) or maximises (`sign` = −1) θ_i over
 /// {‖θ − θc0‖² ≤ p0} ∩ {|y_j − φ_jᵀθ| ≤ 1}. Returns θ_i at the optimum if solved.
-fn exact_bound(
-    theta_c0: &[f64],
-    p0: f64,
-    data: &[(Vec<f64>, f64)],
-    i: usize,
-    sign: f64,
-) -> Option<f64> {
+fn exact_bound(theta_c0: &[f64], p0: f64, data: &[(Vec<f64>, f64)], i: usize, sign: f64) -> Option<f64> {
     use clarabel::algebra::CscMatrix;
     use clarabel::solver::{
         DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SecondOrderConeT, SolverStatus,
@@ -456,10 +426,7 @@ fn exact_bound(
     let mut q = vec![0.0; p];
     q[i] = sign;
     let cones = [NonnegativeConeT(2 * n), SecondOrderConeT(p + 1)];
-    let settings = DefaultSettings {
-        verbose: false,
-        ..DefaultSettings::default()
-    };
+    let settings = DefaultSettings { verbose: false, ..DefaultSettings::default() };
     let mut solver = DefaultSolver::new(&pz, &q, &a, &b, &cones, settings).ok()?;
     solver.solve();
     if solver.solution.status == SolverStatus::Solved {
@@ -502,13 +469,7 @@ fn feasible_case() -> impl Strategy<Value = FeasibleCase> {
                     (phi, y)
                 })
                 .collect();
-            FeasibleCase {
-                theta,
-                theta_c0,
-                p0,
-                data,
-                mid,
-            }
+            FeasibleCase { theta, theta_c0, p0, data, mid }
         })
 }
 
@@ -523,10 +484,7 @@ fn d_beta_contains_exact_feasible_set_bounds() {
         let (mut lo, mut hi) = (vec![0.0; p], vec![0.0; p]);
         for (j, (phi, y)) in case.data.iter().enumerate() {
             let out = obe.update(&dv(phi), *y);
-            prop_assert!(
-                !matches!(out, ObeOutcome::Diverged(_)),
-                "update {j}: {out:?}"
-            );
+            prop_assert!(!matches!(out, ObeOutcome::Diverged(_)), "update {j}: {out:?}");
             let seen = j + 1;
             if seen != case.mid && seen != case.data.len() {
                 continue;
@@ -535,9 +493,7 @@ fn d_beta_contains_exact_feasible_set_bounds() {
             for i in 0..p {
                 for (sign, beta) in [(1.0, lo[i]), (-1.0, hi[i])] {
                     solves.set(solves.get() + 1);
-                    let Some(ext) =
-                        exact_bound(&case.theta_c0, case.p0, &case.data[..seen], i, sign)
-                    else {
+                    let Some(ext) = exact_bound(&case.theta_c0, case.p0, &case.data[..seen], i, sign) else {
                         continue;
                     };
                     solved.set(solved.get() + 1);
@@ -545,15 +501,9 @@ fn d_beta_contains_exact_feasible_set_bounds() {
                     prop_assert!(sign * (case.theta[i] - ext) >= -1e-6 * (1.0 + ext.abs()));
                     let tol = 1e-6 * (1.0 + ext.abs());
                     if sign > 0.0 {
-                        prop_assert!(
-                            beta <= ext + tol,
-                            "{seen} data, θ_{i}: β_l = {beta} > exact min {ext}"
-                        );
+                        prop_assert!(beta <= ext + tol, "{seen} data, θ_{i}: β_l = {beta} > exact min {ext}");
                     } else {
-                        prop_assert!(
-                            beta >= ext - tol,
-                            "{seen} data, θ_{i}: β_u = {beta} < exact max {ext}"
-                        );
+                        prop_assert!(beta >= ext - tol, "{seen} data, θ_{i}: β_u = {beta} < exact max {ext}");
                     }
                 }
             }
@@ -592,11 +542,8 @@ fn first_steps(overrides: &[String]) -> (u64, Vec<(u64, u64)>) {
 
 #[test]
 fn e_smi_core_first_step_is_at_sample_ratio_with_k_one() {
-    for overrides in [
-        vec![],
-        vec!["rates.smi_period_s=3e-4".to_string()],
-        vec!["rates.smi_period_s=1e-4".to_string()],
-    ] {
+    for overrides in [vec![], vec!["rates.smi_period_s=3e-4".to_string()], vec!["rates.smi_period_s=1e-4".to_string()]]
+    {
         let (ratio, steps) = first_steps(&overrides);
         assert!(ratio >= 1);
         assert_eq!(

@@ -19,10 +19,14 @@ pub fn now_ns() -> u64 {
 pub fn sleep_until(deadline_ns: u64, spin_ns: u64) -> u64 {
     let wake = deadline_ns.saturating_sub(spin_ns);
     if now_ns() < wake {
-        let ts = libc::timespec { tv_sec: (wake / 1_000_000_000) as libc::time_t, tv_nsec: (wake % 1_000_000_000) as libc::c_long };
+        let ts = libc::timespec {
+            tv_sec: (wake / 1_000_000_000) as libc::time_t,
+            tv_nsec: (wake % 1_000_000_000) as libc::c_long,
+        };
         loop {
             // SAFETY: valid timespec; a null remainder is allowed with TIMER_ABSTIME.
-            let r = unsafe { libc::clock_nanosleep(libc::CLOCK_MONOTONIC, libc::TIMER_ABSTIME, &ts, std::ptr::null_mut()) };
+            let r =
+                unsafe { libc::clock_nanosleep(libc::CLOCK_MONOTONIC, libc::TIMER_ABSTIME, &ts, std::ptr::null_mut()) };
             if r != libc::EINTR {
                 break;
             }
@@ -42,7 +46,8 @@ pub fn sleep_until(deadline_ns: u64, spin_ns: u64) -> u64 {
 
 /// Sleeps for `ns` (relative), without spinning.
 pub fn nap(ns: u64) {
-    let ts = libc::timespec { tv_sec: (ns / 1_000_000_000) as libc::time_t, tv_nsec: (ns % 1_000_000_000) as libc::c_long };
+    let ts =
+        libc::timespec { tv_sec: (ns / 1_000_000_000) as libc::time_t, tv_nsec: (ns % 1_000_000_000) as libc::c_long };
     // SAFETY: valid timespec.
     unsafe { libc::clock_nanosleep(libc::CLOCK_MONOTONIC, 0, &ts, std::ptr::null_mut()) };
 }

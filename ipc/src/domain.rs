@@ -18,8 +18,11 @@ pub fn root_dir(prefix: &str) -> String {
 pub fn config(prefix: &str) -> Result<Config, String> {
     check_prefix(prefix)?;
     let mut c = Config::default();
-    c.global.prefix = FileName::new(format!("smiarc_{prefix}_").as_bytes()).map_err(|e| format!("prefix `{prefix}`: {e:?}"))?;
-    c.global.set_root_path(&Path::new(root_dir(prefix).as_bytes()).map_err(|e| format!("root path for `{prefix}`: {e:?}"))?);
+    c.global.prefix =
+        FileName::new(format!("smiarc_{prefix}_").as_bytes()).map_err(|e| format!("prefix `{prefix}`: {e:?}"))?;
+    c.global.set_root_path(
+        &Path::new(root_dir(prefix).as_bytes()).map_err(|e| format!("root path for `{prefix}`: {e:?}"))?,
+    );
     Ok(c)
 }
 

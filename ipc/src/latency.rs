@@ -26,7 +26,11 @@ pub struct Percentiles {
 
 impl Latency {
     pub fn new(name: &str) -> Self {
-        Latency { name: name.to_string(), h: Histogram::new_with_bounds(1, 10_000_000_000, 3).expect("valid histogram bounds"), overflow: 0 }
+        Latency {
+            name: name.to_string(),
+            h: Histogram::new_with_bounds(1, 10_000_000_000, 3).expect("valid histogram bounds"),
+            overflow: 0,
+        }
     }
 
     /// Records one value (ns). Values beyond the range are clamped and counted.
@@ -70,7 +74,10 @@ impl Latency {
             s.push_str(&format!("{:12} {:14.12} {:10} {:14.2}\n", v.value_iterated_to(), q, total, inv));
         }
         let p = self.percentiles();
-        s.push_str(&format!("#[Mean = {:.1}, Max = {}, Total count = {}, Overflow = {}]\n", p.mean, p.max, p.count, self.overflow));
+        s.push_str(&format!(
+            "#[Mean = {:.1}, Max = {}, Total count = {}, Overflow = {}]\n",
+            p.mean, p.max, p.count, self.overflow
+        ));
         s
     }
 

@@ -15,7 +15,9 @@ use crate::domain::Domain;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
-use iceoryx2::service::builder::publish_subscribe::{PublishSubscribeCreateError, PublishSubscribeOpenError, PublishSubscribeOpenOrCreateError};
+use iceoryx2::service::builder::publish_subscribe::{
+    PublishSubscribeCreateError, PublishSubscribeOpenError, PublishSubscribeOpenOrCreateError,
+};
 use iceoryx2::service::port_factory::event::PortFactory as EventFactory;
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory;
 use smiarc_contract::messages::{Bounds, Command, PlantSample, ProcessStatus, RunControl, Telemetry};
@@ -58,13 +60,22 @@ fn retryable(e: &PublishSubscribeOpenOrCreateError) -> bool {
     matches!(
         e,
         E::SystemInFlux
-            | E::PublishSubscribeOpenError(O::IsMarkedForDestruction | O::ServiceInCorruptedState | O::HangsInCreation | O::DoesNotExist)
-            | E::PublishSubscribeCreateError(C::AlreadyExists | C::IsBeingCreatedByAnotherInstance | C::ServiceInCorruptedState | C::HangsInCreation)
+            | E::PublishSubscribeOpenError(
+                O::IsMarkedForDestruction | O::ServiceInCorruptedState | O::HangsInCreation | O::DoesNotExist
+            )
+            | E::PublishSubscribeCreateError(
+                C::AlreadyExists | C::IsBeingCreatedByAnotherInstance | C::ServiceInCorruptedState | C::HangsInCreation
+            )
     )
 }
 
 /// Opens (or creates) a publish/subscribe service, retrying transient states for up to 3 s.
-pub fn open_pubsub<T: Debug + ZeroCopySend + 'static>(d: &Domain, name: &str, buffer: usize, history: usize) -> Result<Factory<T>, String> {
+pub fn open_pubsub<T: Debug + ZeroCopySend + 'static>(
+    d: &Domain,
+    name: &str,
+    buffer: usize,
+    history: usize,
+) -> Result<Factory<T>, String> {
     let sname = ServiceName::new(name).map_err(|e| format!("service name `{name}`: {e:?}"))?;
     let until = Instant::now() + Duration::from_secs(3);
     loop {
@@ -96,7 +107,14 @@ pub fn open_event(d: &Domain, name: &str) -> Result<EventFactory<ipc::Service>, 
     let sname = ServiceName::new(name).map_err(|e| format!("service name `{name}`: {e:?}"))?;
     let until = Instant::now() + Duration::from_secs(3);
     loop {
-        let r = d.node.service_builder(&sname).event().max_notifiers(MAX_PUBLISHERS).max_listeners(MAX_SUBSCRIBERS).max_nodes(MAX_NODES).open_or_create();
+        let r = d
+            .node
+            .service_builder(&sname)
+            .event()
+            .max_notifiers(MAX_PUBLISHERS)
+            .max_listeners(MAX_SUBSCRIBERS)
+            .max_nodes(MAX_NODES)
+            .open_or_create();
         match r {
             Ok(f) => return Ok(f),
             Err(_) if Instant::now() < until => {

@@ -8,7 +8,9 @@ pub fn last_core() -> Option<usize> {
 
 /// The other cores than `core` (where plant and identifier go).
 pub fn other_cores(core: usize) -> Vec<usize> {
-    core_affinity::get_core_ids().map(|ids| ids.iter().map(|c| c.id).filter(|c| *c != core).collect()).unwrap_or_default()
+    core_affinity::get_core_ids()
+        .map(|ids| ids.iter().map(|c| c.id).filter(|c| *c != core).collect())
+        .unwrap_or_default()
 }
 
 /// Pins the calling thread to `core`; returns whether it worked (warns if not).
@@ -16,7 +18,10 @@ pub fn pin_to_core(core: usize) -> bool {
     let ids = core_affinity::get_core_ids().unwrap_or_default();
     let ok = ids.iter().find(|c| c.id == core).map(|c| core_affinity::set_for_current(*c)).unwrap_or(false);
     if !ok {
-        eprintln!("warning: could not pin to core {core} (available: {:?}); running unpinned", ids.iter().map(|c| c.id).collect::<Vec<_>>());
+        eprintln!(
+            "warning: could not pin to core {core} (available: {:?}); running unpinned",
+            ids.iter().map(|c| c.id).collect::<Vec<_>>()
+        );
     }
     ok
 }
@@ -47,7 +52,10 @@ pub fn realtime(priority: i32) -> bool {
     unsafe {
         let param = libc::sched_param { sched_priority: priority };
         if libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) != 0 {
-            eprintln!("warning: SCHED_FIFO priority {priority} not permitted ({}); running with the default scheduler", std::io::Error::last_os_error());
+            eprintln!(
+                "warning: SCHED_FIFO priority {priority} not permitted ({}); running with the default scheduler",
+                std::io::Error::last_os_error()
+            );
             ok = false;
         }
         if libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) != 0 {

@@ -179,18 +179,22 @@ pub fn linear_motor_structure(sigma: f64, delta: f64) -> ModelStructure {
         order: 2,
         sign_theta_xn: 1.0,
         delta,
-        basis: vec![
-            Basis::NegState { index: 1 },
-            Basis::NegFriction { index: 1, sigma },
-            Basis::NegConstant,
-        ],
+        basis: vec![Basis::NegState { index: 1 }, Basis::NegFriction { index: 1, sigma }, Basis::NegConstant],
         parameter_names: vec!["M".into(), "B".into(), "A_f".into(), "d_bar".into()],
     }
 }
 
 /// The linear motor (51) with mass `m`, viscous friction `b`, Coulomb level `a_f`, nominal
 /// force `d_bar`, at rest at x = 0.
-pub fn linear_motor(m: f64, b: f64, a_f: f64, d_bar: f64, unc: Uncertainty, period: f64, substeps: u32) -> ClassOnePlant {
+pub fn linear_motor(
+    m: f64,
+    b: f64,
+    a_f: f64,
+    d_bar: f64,
+    unc: Uncertainty,
+    period: f64,
+    substeps: u32,
+) -> ClassOnePlant {
     let s = linear_motor_structure(1000.0, 0.05);
     ClassOnePlant::new(&s, &[m, b, a_f, d_bar], unc, &[0.0, 0.0], period, substeps)
 }
