@@ -10,5 +10,6 @@
 pub mod metrics;
 pub mod run_dir;
 pub mod simulate;
+pub mod stack_run;
 pub mod summary;
 pub mod trace;

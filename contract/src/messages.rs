@@ -126,6 +126,9 @@ pub struct Bounds {
     pub resets: u64,
     /// Sequence gaps seen on the sample stream (samples lost to the identifier).
     pub samples_lost: u64,
+    /// |u'_f − φ'_fᵀθ| of this step's datum for the scenario's true θ (simulation
+    /// diagnostics; NaN where the truth is unknown, e.g. behind a real drive).
+    pub residual_true: f64,
 }
 
 /// Status bits of a [`Telemetry`].

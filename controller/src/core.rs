@@ -97,8 +97,10 @@ pub struct ControllerCore {
     u_max: f64,
     norm: Norm,
     gamma: Vec<f64>,
+    /// θ̂ used by the last step (θ̂_k).
     theta_hat: Vec<f64>,
-    theta_used: Vec<f64>,
+    /// θ̂ for the next step (θ̂_{k+1}).
+    theta_next: Vec<f64>,
     shrink: BoundShrink,
     pid: Pid,
     beta_l: Vec<f64>,
@@ -139,7 +141,7 @@ impl ControllerCore {
             norm: c.norm,
             gamma,
             theta_hat: c.theta_hat0.clone(),
-            theta_used: c.theta_hat0.clone(),
+            theta_next: c.theta_hat0.clone(),
             shrink: BoundShrink::new(&c.rho_lower0, &c.rho_upper0, sc.rates.smi_period_s, c.shrink_profile),
             pid: Pid::new(c.pid.kp, c.pid.ki, c.pid.kd, c.u_max, sc.rates.control_period_s),
             beta_l: vec![f64::NAN; p],
@@ -180,7 +182,12 @@ impl ControllerCore {
         self.traj.derivatives(t, &mut self.xd);
         let s = s_and_phi_c(&self.model, &self.lambda_bar, xbar, &self.xd, &mut self.e_bar, &mut self.phi_c);
         self.shrink.evaluate(t, &mut self.lo, &mut self.up, &mut self.dlo, &mut self.dup);
-        self.theta_used.copy_from_slice(&self.theta_hat);
+        // θ̂ was clamped into ρ̂(t + h) by the last step; the caller's t_k may differ from
+        // that t + h in the last bit, so clamp again at t_k: P1 (26) holds exactly here.
+        for i in 0..self.theta_next.len() {
+            self.theta_next[i] = self.theta_next[i].max(self.lo[i]).min(self.up[i]);
+        }
+        self.theta_hat.copy_from_slice(&self.theta_next);
         let e = self.e_bar[0];
         if self.kind == ControllerKind::Pid {
             let de = if self.model.order >= 2 { self.e_bar[1] } else { 0.0 };
@@ -189,13 +196,17 @@ impl ControllerCore {
         }
         let sign = self.model.sign_theta_xn;
         let h = robust_gain_h(&self.phi_c, &self.lo, &self.up, self.ks2, self.model.delta, self.norm);
-        let terms = arc_input(&self.phi_c, &self.theta_hat, s, h, self.ks1, self.epsilon, sign);
+        let terms = arc_input(&self.phi_c, &self.theta_next, s, h, self.ks1, self.epsilon, sign);
         let u = saturate(terms.u_unsat, self.u_max);
         // adaptation (24) with τ (41), towards θ̂_{k+1}
         adaptation_function(&self.phi_c, s, sign, &mut self.tau);
+        if !self.tau.iter().all(|v| v.is_finite()) {
+            // a non-finite state gives no information: keep θ̂ (u is already safe: NaN → 0)
+            return ControlOutput { u, u_unsat: terms.u_unsat, e, s, x_d: self.xd[0], h, saturated: u != terms.u_unsat };
+        }
         self.shrink.evaluate(t + self.period, &mut self.lo1, &mut self.up1, &mut self.dlo1, &mut self.dup1);
         dpvb_step(
-            &mut self.theta_hat,
+            &mut self.theta_next,
             &self.gamma,
             &self.tau,
             self.period,
@@ -207,11 +218,11 @@ impl ControllerCore {
 
     /// θ̂ used by the last step.
     pub fn theta_hat(&self) -> &[f64] {
-        &self.theta_used
+        &self.theta_hat
     }
     /// θ̂ for the next step.
     pub fn theta_hat_next(&self) -> &[f64] {
-        &self.theta_hat
+        &self.theta_next
     }
     /// ρ̂_l, ρ̂_u at the last step.
     pub fn rho(&self) -> (&[f64], &[f64]) {

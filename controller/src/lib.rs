@@ -20,3 +20,6 @@ pub mod trajectory;
 
 pub use crate::core::{ControlOutput, ControllerCore, ControllerKind};
 pub use bound_shrink::BoundShrink;
+
+#[cfg(feature = "process")]
+pub mod process;

@@ -11,6 +11,9 @@
 //!     instead gives bit-identical ρ̂ and ρ̂̇ at every sample), and a parameter whose bounds
 //!     would cross freezes where it is, for good. Both shrink profiles.
 
+// θ̂, θ, Γ, τ and the bounds are parallel arrays indexed by parameter.
+#![allow(clippy::needless_range_loop)]
+
 use proptest::prelude::*;
 use proptest::test_runner::Config as ProptestConfig;
 use smiarc_contract::scenario::ShrinkProfile;

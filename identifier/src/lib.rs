@@ -19,3 +19,6 @@ pub mod smi;
 pub use filters::FilterBank;
 pub use obe::{DivergenceReason, Obe, ObeOutcome};
 pub use smi::{SmiCore, SmiStatus, SmiStep};
+
+#[cfg(feature = "process")]
+pub mod process;

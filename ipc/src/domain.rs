@@ -72,9 +72,9 @@ pub fn cleanup_dead_nodes(config: &Config) -> Result<Cleanup, String> {
         match state {
             NodeState::Dead(view) => {
                 c.dead_found += 1;
-                if view.try_remove_stale_resources().is_ok() {
-                    c.removed += 1;
-                }
+                // Err(ResourcesAlreadyCleanedUp) for half-created nodes: nothing left to remove
+                let _ = view.try_remove_stale_resources();
+                c.removed += 1;
             }
             NodeState::Alive(_) => c.alive += 1,
             _ => {}

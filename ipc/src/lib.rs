@@ -13,6 +13,7 @@ pub mod args;
 pub mod clock;
 pub mod domain;
 pub mod latency;
+pub mod lifecycle;
 pub mod ports;
 pub mod report;
 pub mod rt;

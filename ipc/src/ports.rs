@@ -95,11 +95,37 @@ pub fn open_pubsub<T: Debug + ZeroCopySend + 'static>(
             Ok(f) => return Ok(f),
             Err(e) if retryable(&e) && Instant::now() < until => {
                 let _ = d.cleanup_dead_nodes();
+                if matches!(
+                    e,
+                    PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(PublishSubscribeOpenError::HangsInCreation)
+                ) {
+                    remove_stuck_service_configs(d, Duration::from_secs(2));
+                }
                 std::thread::sleep(Duration::from_millis(5));
             }
             Err(e) => return Err(format!("cannot open service `{name}`: {e:?}")),
         }
     }
+}
+
+/// A creator SIGKILLed while writing a service's static config leaves a file of mode 0600
+/// that makes every later open report `HangsInCreation` for good; iceoryx2's dead-node
+/// cleanup does not remove it. Such files older than `min_age` (twice iceoryx2's 1 s
+/// creation timeout: no live creator takes that long) are removed. Nothing in /dev/shm is
+/// touched.
+pub fn remove_stuck_service_configs(d: &Domain, min_age: Duration) -> usize {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = d.config.global.service_dir().to_string();
+    let mut n = 0;
+    for e in std::fs::read_dir(&dir).into_iter().flatten().flatten() {
+        let Ok(md) = e.metadata() else { continue };
+        let name = e.file_name().to_string_lossy().into_owned();
+        let old = md.modified().ok().and_then(|m| m.elapsed().ok()).is_some_and(|a| a >= min_age);
+        if md.is_file() && name.ends_with(".service") && md.permissions().mode() & 0o777 == 0o600 && old && std::fs::remove_file(e.path()).is_ok() {
+            n += 1;
+        }
+    }
+    n
 }
 
 /// Opens (or creates) an event service.

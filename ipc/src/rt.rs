@@ -65,3 +65,12 @@ pub fn realtime(priority: i32) -> bool {
     }
     ok
 }
+
+/// Sets this thread's timer slack (ns). The default 50 µs would make every short sleep of
+/// a 10 kHz loop 50 µs late.
+pub fn set_timer_slack_ns(ns: u64) {
+    // SAFETY: prctl(PR_SET_TIMERSLACK) takes an unsigned long.
+    unsafe {
+        libc::prctl(libc::PR_SET_TIMERSLACK, ns as libc::c_ulong, 0, 0, 0);
+    }
+}

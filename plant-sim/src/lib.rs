@@ -14,3 +14,6 @@ pub mod rk4;
 
 pub use measurement::Outliers;
 pub use model::{ClassOnePlant, Uncertainty};
+
+#[cfg(feature = "process")]
+pub mod process;

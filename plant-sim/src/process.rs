@@ -1,0 +1,327 @@
+//! The `plant-sim` process: the reference implementation of the plant contract
+//! (docs/plant-contract.md). A thin shell around [`ClassOnePlant`]:
+//!
+//! * publishes sample k (x̄(t_k), the input held over [t_{k−1}, t_k], status bits) on
+//!   `<prefix>/plant/sample`, then waits for the command answering k on
+//!   `<prefix>/controller/command`;
+//! * **lockstep**: integrates [t_k, t_{k+1}] only after that command arrived (bounded
+//!   wait: `--peer-timeout`), so the run is the same as `smiarc simulate`;
+//! * **realtime**: sample k is published at t_k on the wall clock (absolute
+//!   `clock_nanosleep` deadlines, then a short spin); the command must arrive within
+//!   `--deadline-fraction`·h. A miss is counted and the last command is held; after
+//!   `--max-misses` consecutive misses the plant applies the safe command u = 0 and reports
+//!   a safe stop (status bit SAFE_STOP), until the controller re-arms it with a command
+//!   carrying ARM_REQUEST. A drive bridge follows the same rule.
+//!
+//! Every command is validated (run id, finite, |u| ≤ u_max, increasing seq, answering the
+//! current sample); a rejected one is counted and never applied.
+
+use crate::{ClassOnePlant, Outliers};
+use clap::Parser;
+use serde::Serialize;
+use smiarc_contract::messages::{command_status, process_state, role, sample_status, Command, Header, PlantSample, MAX_ORDER};
+use smiarc_contract::validate::{check_command, Limits, RejectCounts, SeqCheck};
+use smiarc_ipc::clock::{nap, now_ns, sleep_until};
+use smiarc_ipc::latency::{Latency, Percentiles};
+use smiarc_ipc::lifecycle::{Lifecycle, StartOutcome};
+use smiarc_ipc::ports::{publisher, recv, send, subscriber, StackPorts};
+use smiarc_ipc::{rt, Domain, Mode, StackArgs};
+
+#[derive(Debug, Parser)]
+#[command(name = "plant-sim", about = "Simulated plant of the smiarc stack (reference implementation of the plant contract)")]
+pub struct PlantArgs {
+    #[command(flatten)]
+    pub stack: StackArgs,
+    /// Realtime: the command for sample k must arrive within this fraction of the period.
+    #[arg(long, default_value_t = 0.8)]
+    pub deadline_fraction: f64,
+    /// Realtime: consecutive deadline misses before the safe stop (u = 0).
+    #[arg(long, default_value_t = 3)]
+    pub max_misses: u32,
+    /// Cores the plant may run on (default: all but the last, which is the controller's).
+    #[arg(long, value_delimiter = ',')]
+    pub cores: Vec<usize>,
+    /// Notify `<prefix>/plant/sample-ready` after each sample (for a controller with --wait event).
+    #[arg(long)]
+    pub notify_samples: bool,
+    /// Spin this long (µs) before each deadline and while a command is due.
+    #[arg(long, default_value_t = 30)]
+    pub spin_us: u64,
+}
+
+/// What the plant reports at the end (`plant.json`).
+#[derive(Debug, Clone, Serialize, Default)]
+pub struct PlantReport {
+    pub role: &'static str,
+    pub mode: String,
+    pub rate_hz: f64,
+    pub steps_planned: u64,
+    pub samples_published: u64,
+    pub publish_failures: u64,
+    pub commands_received: u64,
+    pub commands_late: u64,
+    pub deadline_misses: u64,
+    pub max_consecutive_misses: u64,
+    pub safe_stops: u64,
+    /// Periods (from the first miss of a streak) until u = 0 was applied, per safe stop.
+    pub periods_to_safe_stop: Vec<u64>,
+    pub rearms: u64,
+    pub periods_in_safe_stop: u64,
+    pub invalid_messages: u64,
+    pub invalid_by_reason: std::collections::BTreeMap<String, u64>,
+    pub overruns: u64,
+    pub round_trip: Percentiles,
+    pub wake_late: Percentiles,
+    pub completed: bool,
+    pub stopped_early: bool,
+    pub failure: Option<String>,
+    pub final_state: Vec<f64>,
+}
+
+fn limits(sc: &smiarc_contract::Scenario) -> Limits {
+    Limits { state: 1e6, input: sc.controller.u_max * (1.0 + 1e-9), bound: 1e9 }
+}
+
+/// Runs the plant process; returns the process exit code.
+pub fn run(args: PlantArgs) -> i32 {
+    match run_inner(args) {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("plant-sim: error: {e}");
+            2
+        }
+    }
+}
+
+fn run_inner(args: PlantArgs) -> Result<i32, String> {
+    let sa = &args.stack;
+    let sc = sa.scenario()?;
+    if sc.model.order > MAX_ORDER {
+        return Err(format!("model.order {} exceeds the message limit {MAX_ORDER}", sc.model.order));
+    }
+    let run_id = sa.effective_run_id();
+    let out = sa.out_dir();
+    let cores = if args.cores.is_empty() {
+        rt::last_core().map(rt::other_cores).unwrap_or_default()
+    } else {
+        args.cores.clone()
+    };
+    if !cores.is_empty() {
+        rt::restrict_to_cores(&cores);
+    }
+    rt::set_timer_slack_ns(1);
+    let domain = Domain::open(&sa.prefix, "plant")?;
+    let ports = StackPorts::open(&domain, &sc)?;
+    let sample_pub = publisher(&ports.sample)?;
+    let cmd_sub = subscriber(&ports.command, ports.sizing.command)?;
+    let notifier = if args.notify_samples {
+        Some(ports.sample_ready.notifier_builder().create().map_err(|e| format!("cannot create notifier: {e:?}"))?)
+    } else {
+        None
+    };
+    let mut life = Lifecycle::new(&ports, role::PLANT, run_id)?;
+
+    let mut plant = ClassOnePlant::from_scenario(&sc);
+    let outliers: Outliers = ClassOnePlant::outliers_from_scenario(&sc);
+    let steps = sc.steps();
+    let h_ns = (sc.rates.control_period_s * 1e9).round() as u64;
+    let lim = limits(&sc);
+    let mut rep = PlantReport {
+        role: "plant",
+        mode: sa.mode.as_str().into(),
+        rate_hz: 1.0 / sc.rates.control_period_s,
+        steps_planned: steps,
+        ..Default::default()
+    };
+    let mut rejects = RejectCounts::default();
+    let mut rtt = Latency::new("plant_round_trip");
+    let mut wake = Latency::new("plant_wake_late");
+    let mut cmd_check = SeqCheck::new(run_id);
+
+    let start_ns = match life.ready_and_wait_for_start(sa.peer_timeout) {
+        StartOutcome::Start(t) => t,
+        StartOutcome::Stopped => {
+            rep.stopped_early = true;
+            finish(&out, &rep, &rtt, &wake, &mut life, process_state::FINISHED);
+            return Ok(0);
+        }
+        StartOutcome::TimedOut => {
+            rep.failure = Some("no START within --peer-timeout".into());
+            finish(&out, &rep, &rtt, &wake, &mut life, process_state::FAILED);
+            return Ok(3);
+        }
+    };
+    life.announce(process_state::RUNNING, 0);
+
+    let order = sc.model.order;
+    let mut xbar = [0.0; MAX_ORDER];
+    let mut u_held = 0.0;
+    let mut u_cmd = 0.0; // last valid command (held on a miss)
+    let mut armed = true;
+    let mut consecutive = 0u64;
+    let mut missed_last = false;
+    let mut seq = 0u64;
+    let realtime = sa.mode == Mode::Realtime;
+    let deadline_ns = ((args.deadline_fraction.clamp(0.05, 1.0)) * h_ns as f64) as u64;
+    let spin_ns = args.spin_us * 1000;
+    let timeout_ns = (sa.peer_timeout * 1e9) as u64;
+    let mut exit_code = 0;
+
+    for k in 0..steps {
+        if life.should_stop() {
+            rep.stopped_early = true;
+            break;
+        }
+        let t_k = start_ns + k * h_ns;
+        if realtime {
+            let late = sleep_until(t_k, spin_ns);
+            wake.record(late);
+            if late > h_ns / 2 {
+                rep.overruns += 1;
+            }
+        }
+        // ---- publish sample k
+        outliers.measure(k, plant.state(), &mut xbar[..order]);
+        let mut status = if armed { sample_status::ARMED } else { sample_status::SAFE_STOP };
+        if missed_last {
+            status |= sample_status::DEADLINE_MISSED;
+        }
+        if outliers.is_outlier(k) {
+            status |= sample_status::OUTLIER_INJECTED;
+        }
+        if k + 1 == steps {
+            status |= sample_status::FINAL;
+        }
+        seq += 1;
+        let t_pub = now_ns();
+        let sample = PlantSample {
+            header: Header { seq, stamp_ns: t_pub, run_id },
+            k,
+            t: k as f64 * sc.rates.control_period_s,
+            xbar,
+            u_applied: u_held,
+            order: order as u32,
+            status,
+        };
+        if send(&sample_pub, sample).is_some() {
+            rep.samples_published += 1;
+        } else {
+            rep.publish_failures += 1;
+        }
+        if let Some(n) = &notifier {
+            let _ = n.notify();
+        }
+        // ---- wait for the command answering k
+        let due = if realtime { t_k + deadline_ns } else { t_pub + timeout_ns };
+        let mut got: Option<Command> = None;
+        loop {
+            match recv(&cmd_sub) {
+                Ok(Some(c)) => {
+                    if let Err(r) = check_command(&c, &cmd_check, &lim) {
+                        rejects.add(r);
+                        continue;
+                    }
+                    if c.sample_k < k {
+                        // answered an earlier sample, too late to be applied
+                        cmd_check.accept(&c.header);
+                        rep.commands_late += 1;
+                        continue;
+                    }
+                    if c.sample_k > k {
+                        rejects.add(smiarc_contract::validate::Reject::BadShape);
+                        continue;
+                    }
+                    cmd_check.accept(&c.header);
+                    got = Some(c);
+                    break;
+                }
+                Ok(None) => {}
+                Err(()) => rejects.add(smiarc_contract::validate::Reject::BadShape),
+            }
+            let now = now_ns();
+            if now >= due || life.should_stop() {
+                break;
+            }
+            if now > t_pub + spin_ns {
+                // leave the core to the identifier between polls
+                nap(if realtime { 5_000 } else { 20_000 });
+                if !realtime {
+                    life.poll();
+                }
+            }
+        }
+        match got {
+            Some(c) => {
+                rtt.record(now_ns() - t_pub);
+                rep.commands_received += 1;
+                consecutive = 0;
+                missed_last = false;
+                u_cmd = c.u;
+                if !armed && c.status & command_status::ARM_REQUEST != 0 {
+                    armed = true;
+                    rep.rearms += 1;
+                }
+            }
+            None if !realtime => {
+                if life.should_stop() {
+                    rep.stopped_early = true;
+                    break;
+                }
+                rep.failure = Some(format!("lockstep: no command for sample {k} within {} s", sa.peer_timeout));
+                exit_code = 3;
+                break;
+            }
+            None => {
+                rep.deadline_misses += 1;
+                consecutive += 1;
+                missed_last = true;
+                rep.max_consecutive_misses = rep.max_consecutive_misses.max(consecutive);
+                if armed && consecutive >= args.max_misses as u64 {
+                    armed = false;
+                    rep.safe_stops += 1;
+                    rep.periods_to_safe_stop.push(consecutive);
+                }
+            }
+        }
+        let u = if armed { u_cmd } else { 0.0 };
+        if !armed {
+            rep.periods_in_safe_stop += 1;
+        }
+        plant.step(u);
+        u_held = u;
+        if k % 256 == 0 {
+            life.poll();
+        }
+    }
+    rep.completed = !rep.stopped_early && exit_code == 0 && plant.steps() == steps;
+    if rep.completed {
+        life.wait_for_stop(2.0);
+    }
+    rep.invalid_messages = rejects.total() + life.rejected;
+    for r in smiarc_contract::validate::Reject::ALL {
+        if rejects.get(r) > 0 {
+            rep.invalid_by_reason.insert(r.as_str().into(), rejects.get(r));
+        }
+    }
+    rep.final_state = plant.state().to_vec();
+    let state = if exit_code == 0 { process_state::FINISHED } else { process_state::FAILED };
+    finish(&out, &rep, &rtt, &wake, &mut life, state);
+    Ok(exit_code)
+}
+
+fn finish(out: &std::path::Path, rep: &PlantReport, rtt: &Latency, wake: &Latency, life: &mut Lifecycle, state: u32) {
+    let mut rep = rep.clone();
+    rep.round_trip = rtt.percentiles();
+    rep.wake_late = wake.percentiles();
+    let _ = rtt.save(out);
+    let _ = wake.save(out);
+    if let Err(e) = smiarc_ipc::report::write_report(out, "plant", &rep) {
+        eprintln!("plant-sim: cannot write plant.json: {e}");
+    }
+    eprintln!("plant-sim: {}", rtt.line());
+    eprintln!(
+        "plant-sim: published {} samples, {} commands, {} deadline misses, {} safe stops, {} invalid",
+        rep.samples_published, rep.commands_received, rep.deadline_misses, rep.safe_stops, rep.invalid_messages
+    );
+    life.announce(state, 0);
+}
