@@ -7,6 +7,7 @@
 //! * [`summary`]: `summary.json` and the short human table;
 //! * [`run_dir`]: the run folder `runs/<id>/`.
 
+pub mod inject;
 pub mod metrics;
 pub mod run_dir;
 pub mod simulate;

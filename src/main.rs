@@ -1,7 +1,9 @@
 //! The `smiarc` command line.
 
 use clap::{Parser, Subcommand};
+use smiarc::stack_run::{run_stack, StackOptions};
 use smiarc::{run_dir, simulate};
+use smiarc_ipc::{Mode, WaitMode};
 use smiarc_contract::{load_scenario, Scenario};
 use smiarc_controller::ControllerKind;
 use std::path::PathBuf;
@@ -41,8 +43,77 @@ struct RunArgs {
     trace_every: u64,
 }
 
+/// Options of the three-process stack.
+#[derive(clap::Args, Clone, Debug)]
+struct StackRunArgs {
+    /// lockstep (bit-identical to simulate) or realtime (wall clock, deadlines).
+    #[arg(long, value_enum, default_value_t = Mode::Realtime)]
+    mode: Mode,
+    /// smi-arc, fixed-arc, drc or pid.
+    #[arg(long, default_value = "smi-arc")]
+    controller: String,
+    /// Service-name prefix (isolates stacks from each other).
+    #[arg(long, default_value = "smiarc")]
+    prefix: String,
+    /// How the controller waits for samples: spin (own core) or event.
+    #[arg(long, value_enum, default_value_t = WaitMode::Spin)]
+    wait: WaitMode,
+    /// Controller core (default: the last core).
+    #[arg(long)]
+    core: Option<usize>,
+    /// Controller SCHED_FIFO priority (with mlockall); warns where not permitted.
+    #[arg(long)]
+    rt_priority: Option<i32>,
+    /// Run id (default: a fresh one); messages of other runs are rejected.
+    #[arg(long)]
+    run_id: Option<u64>,
+    /// Seconds to wait for each process to become ready.
+    #[arg(long, default_value_t = 10.0)]
+    peer_timeout: f64,
+}
+
 #[derive(Subcommand)]
 enum Command {
+    /// The three-process stack (plant-sim, controller, identifier over iceoryx2).
+    Run {
+        #[command(flatten)]
+        run: RunArgs,
+        #[command(flatten)]
+        stack: StackRunArgs,
+    },
+    /// Remove the iceoryx2 leftovers of a prefix (dead nodes; and, when no process of the
+    /// prefix lives, its management segment). Safe to run at any time.
+    Cleanup {
+        #[arg(long, default_value = "smiarc")]
+        prefix: String,
+    },
+    /// Test tool: publish deliberately bad messages into a running stack.
+    Inject {
+        #[arg(long)]
+        prefix: String,
+        #[arg(long)]
+        run_id: u64,
+        /// The running stack's scenario (for the services' sizes).
+        #[arg(long, default_value = "paper")]
+        scenario: String,
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        #[arg(long, value_enum)]
+        target: smiarc::inject::Target,
+        #[arg(long, value_enum)]
+        fault: smiarc::inject::Fault,
+        #[arg(long, default_value_t = 10)]
+        count: u64,
+        #[arg(long, default_value_t = 1000)]
+        interval_us: u64,
+    },
+    /// The plant process alone (normally started by `smiarc run`).
+    #[command(name = "plant-sim")]
+    PlantSim(smiarc_plant::process::PlantArgs),
+    /// The controller process alone (normally started by `smiarc run`).
+    Controller(smiarc_controller::process::ControllerArgs),
+    /// The identifier process alone (normally started by `smiarc run`).
+    Identifier(smiarc_identifier::process::IdentifierArgs),
     /// Plant, controller and identifier in one deterministic process.
     Simulate {
         #[command(flatten)]
@@ -79,14 +150,58 @@ fn cmd_simulate(run: &RunArgs, controller: &str) -> Result<(), String> {
     print_summary(&s, run.json)
 }
 
+fn cmd_run(run: &RunArgs, st: &StackRunArgs) -> Result<(), String> {
+    let kind: ControllerKind = st.controller.parse()?;
+    let sc = scenario_of(run)?;
+    let dir = run_dir::create(run.out.as_deref(), &sc.name, kind.as_str())
+        .map_err(|e| format!("cannot create the run folder: {e}"))?;
+    let mut opts = StackOptions::new(st.mode, &st.prefix, kind);
+    opts.wait = st.wait;
+    opts.core = st.core;
+    opts.rt_priority = st.rt_priority;
+    opts.trace_every = run.trace_every;
+    opts.peer_timeout = st.peer_timeout;
+    opts.run_id = st.run_id;
+    let s = run_stack(&sc, &opts, &dir)?;
+    print_summary(&s, run.json)
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Some(Command::Simulate { run, controller }) => cmd_simulate(&run, &controller),
-        None => cmd_simulate(
-            &RunArgs { scenario: "paper".into(), set: vec![], duration: None, out: None, json: false, trace_every: 1 },
-            "smi-arc",
-        ),
+        Some(Command::Run { run, stack }) => cmd_run(&run, &stack),
+        Some(Command::Inject { prefix, run_id, scenario, set, target, fault, count, interval_us }) => {
+            load_scenario(&scenario, &set)
+                .map_err(|e| e.to_string())
+                .and_then(|sc| smiarc::inject::inject(&prefix, &sc, run_id, target, fault, count, interval_us))
+                .map(|n| println!("{n}"))
+        }
+        Some(Command::Cleanup { prefix }) => smiarc_ipc::domain::config(&prefix)
+            .and_then(|c| smiarc_ipc::domain::cleanup_dead_nodes(&c))
+            .and_then(|c| {
+                let removed = smiarc_ipc::domain::remove_leftovers(&prefix)?;
+                println!("dead nodes cleaned: {}; live nodes: {}; leftovers removed: {removed}", c.dead_found, c.alive);
+                Ok(())
+            }),
+        Some(Command::PlantSim(a)) => return ExitCode::from(smiarc_plant::process::run(a) as u8),
+        Some(Command::Controller(a)) => return ExitCode::from(smiarc_controller::process::run(a) as u8),
+        Some(Command::Identifier(a)) => return ExitCode::from(smiarc_identifier::process::run(a) as u8),
+        None => {
+            // no arguments: the paper scenario on the three-process stack, in real time
+            let run = RunArgs { scenario: "paper".into(), set: vec![], duration: None, out: None, json: false, trace_every: 1 };
+            let stack = StackRunArgs {
+                mode: Mode::Realtime,
+                controller: "smi-arc".into(),
+                prefix: "smiarc".into(),
+                wait: WaitMode::Spin,
+                core: None,
+                rt_priority: None,
+                peer_timeout: 10.0,
+                run_id: None,
+            };
+            cmd_run(&run, &stack)
+        }
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -62,7 +62,9 @@ pub struct FinalState {
 impl Recorder {
     /// Opens `dir/trace.csv`. `trace_every`: 1 = every period, N = every N-th, 0 = none.
     pub fn create(sc: &Scenario, kind: ControllerKind, dir: &Path, trace_every: u64) -> std::io::Result<Self> {
-        let f = BufWriter::with_capacity(1 << 20, File::create(dir.join("trace.csv"))?);
+        // 32 KiB writes: a larger write(2) is a long non-preemptible stretch in the kernel,
+        // which delays a real-time plant sharing the launcher's core
+        let f = BufWriter::with_capacity(32 << 10, File::create(dir.join("trace.csv"))?);
         Ok(Recorder {
             scenario: sc.clone(),
             kind,

@@ -52,6 +52,8 @@ pub struct StackOptions {
     /// The executable whose `plant-sim`, `controller`, `identifier` subcommands are the
     /// children (default: this executable).
     pub exe: Option<PathBuf>,
+    /// Run id (default: a fresh one).
+    pub run_id: Option<u64>,
 }
 
 impl StackOptions {
@@ -70,6 +72,7 @@ impl StackOptions {
             identifier_args: vec![],
             no_identifier: false,
             exe: None,
+            run_id: None,
         }
     }
 }
@@ -88,6 +91,13 @@ impl Children {
         unsafe {
             cmd.pre_exec(|| {
                 libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
+                // children start with every core allowed; each then picks its own
+                let mut set: libc::cpu_set_t = std::mem::zeroed();
+                let n = libc::sysconf(libc::_SC_NPROCESSORS_ONLN).max(1) as usize;
+                for c in 0..n {
+                    libc::CPU_SET(c, &mut set);
+                }
+                libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set);
                 Ok(())
             });
         }
@@ -163,7 +173,7 @@ pub fn run_stack(sc: &Scenario, opts: &StackOptions, dir: &Path) -> Result<Summa
         Some(e) => e.clone(),
         None => std::env::current_exe().map_err(|e| format!("cannot find this executable: {e}"))?,
     };
-    let run_id = smiarc_ipc::args::fresh_run_id();
+    let run_id = opts.run_id.filter(|r| *r != 0).unwrap_or_else(smiarc_ipc::args::fresh_run_id);
     let scenario_file = dir.join("scenario.toml");
     let text = toml::to_string(sc).map_err(|e| format!("cannot write the scenario: {e}"))?;
     std::fs::write(&scenario_file, text).map_err(|e| format!("cannot write {}: {e}", scenario_file.display()))?;
@@ -173,7 +183,7 @@ pub fn run_stack(sc: &Scenario, opts: &StackOptions, dir: &Path) -> Result<Summa
         rt::restrict_to_cores(&rt::other_cores(c));
     }
     let domain = Domain::open(&opts.prefix, "launcher")?;
-    let cleaned = domain.cleanup_dead_nodes();
+    let cleaned = domain.cleaned_at_open;
     let ports = StackPorts::open(&domain, sc)?;
     let status_sub = subscriber(&ports.status, ports.sizing.status)?;
     let tel_sub = subscriber(&ports.telemetry, ports.sizing.stream)?;
@@ -425,8 +435,8 @@ pub fn run_stack(sc: &Scenario, opts: &StackOptions, dir: &Path) -> Result<Summa
         },
     };
     let samples_published = u(&plant, "samples_published");
-    let id_lost = u(&idr, "samples_lost") + u(&idr, "samples_received").min(samples_published).abs_diff(samples_published).min(if opts.no_identifier { 0 } else { u64::MAX });
-    let ctl_skipped = u(&ctl, "samples_skipped");
+    let id_lost = u(&idr, "samples_lost");
+    let ctl_lost = u(&ctl, "samples_lost");
     let invalid = u(&plant, "invalid_messages") + u(&ctl, "invalid_messages") + u(&idr, "invalid_messages");
     let stack = serde_json::json!({
         "mode": opts.mode.as_str(),
@@ -436,9 +446,13 @@ pub fn run_stack(sc: &Scenario, opts: &StackOptions, dir: &Path) -> Result<Summa
         "wait": match opts.wait { WaitMode::Spin => "spin", WaitMode::Event => "event" },
         "samples_published": samples_published,
         "commands_received": u(&plant, "commands_received"),
-        "samples_lost": id_lost + ctl_skipped,
+        // lost in transport: gaps in k seen by the identifier (which needs every sample) or
+        // by the controller; samples the controller received too late to answer are
+        // `samples_superseded` (each is also a deadline miss at the plant)
+        "samples_lost": id_lost + ctl_lost,
         "samples_lost_identifier": id_lost,
-        "samples_skipped_controller": ctl_skipped,
+        "samples_lost_controller": ctl_lost,
+        "samples_superseded": u(&ctl, "samples_superseded"),
         "telemetry_lost": telemetry_lost,
         "telemetry_rejected": telemetry_rejected,
         "deadline_misses": u(&plant, "deadline_misses"),

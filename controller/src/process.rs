@@ -43,22 +43,27 @@ pub struct ControllerArgs {
     #[arg(long)]
     pub core: Option<usize>,
     /// SCHED_FIFO priority and mlockall (warns once and goes on where not permitted).
+    /// A spinning SCHED_FIFO thread meets the kernel's RT throttling (by default 950 ms of
+    /// every second): without `sched_rt_runtime_us = -1` it is stopped for 50 ms each
+    /// second. Measured here: it makes things worse; leave it off unless the host is set up.
     #[arg(long)]
     pub rt_priority: Option<i32>,
     /// spin (busy-poll on the pinned core) or event (block on the plant's sample-ready event).
     #[arg(long, value_enum, default_value_t = WaitMode::Spin)]
     pub wait: WaitMode,
-    /// The plant is stale after this many periods without a sample.
-    #[arg(long, default_value_t = 50)]
-    pub stale_periods: u64,
+    /// The plant is stale after this long without a sample (ms). The default leaves room
+    /// for the multi-millisecond stalls of virtual machines; the plant side has its own,
+    /// faster safe-stop rule.
+    #[arg(long, default_value_t = 100.0)]
+    pub stale_ms: f64,
     /// Realtime: the identifier is reported lost after this long without bounds (s).
     #[arg(long, default_value_t = 0.2)]
     pub bounds_stale_s: f64,
     /// Lockstep: do not wait for the identifier at SMI instants (no identifier running).
     #[arg(long)]
     pub no_identifier: bool,
-    /// Fresh samples seen before asking a safe-stopped plant to re-arm.
-    #[arg(long, default_value_t = 10)]
+    /// Fresh samples answered before asking a safe-stopped plant to re-arm.
+    #[arg(long, default_value_t = 3)]
     pub rearm_after: u64,
 }
 
@@ -72,8 +77,11 @@ pub struct ControllerReport {
     pub pinned: bool,
     pub realtime_priority: bool,
     pub samples_received: u64,
-    /// Samples never answered: gaps in k, or older samples superseded by a newer one.
-    pub samples_skipped: u64,
+    /// Samples received but not answered: a newer one was already waiting (the controller
+    /// was late; the plant counts the deadline miss).
+    pub samples_superseded: u64,
+    /// Samples never received (gaps in k): lost in transport.
+    pub samples_lost: u64,
     pub commands_published: u64,
     pub publish_failures: u64,
     pub bounds_applied: u64,
@@ -153,7 +161,7 @@ fn run_inner(args: ControllerArgs) -> Result<i32, String> {
     let ratio = sc.smi_ratio();
     let lim = limits(&sc);
     let h_ns = (sc.rates.control_period_s * 1e9).round() as u64;
-    let stale_ns = args.stale_periods.max(1) * h_ns;
+    let stale_ns = ((args.stale_ms * 1e6) as u64).max(h_ns);
     let bounds_stale_ns = (args.bounds_stale_s * 1e9) as u64;
     let peer_ns = (sa.peer_timeout * 1e9) as u64;
     let lockstep = sa.mode == Mode::Lockstep;
@@ -193,13 +201,14 @@ fn run_inner(args: ControllerArgs) -> Result<i32, String> {
     'run: loop {
         // ---- newest valid sample
         let mut sample: Option<PlantSample> = None;
+        let mut superseded = 0u64;
         loop {
             match recv(&sample_sub) {
                 Ok(Some(s)) => match check_sample(&s, &sample_check, n, &lim) {
                     Ok(()) => {
                         sample_check.accept(&s.header);
                         if sample.is_some() {
-                            rep.samples_skipped += 1; // superseded before it was answered
+                            superseded += 1;
                         }
                         sample = Some(s);
                         if lockstep {
@@ -248,8 +257,10 @@ fn run_inner(args: ControllerArgs) -> Result<i32, String> {
         last_sample_ns = t_recv;
         got_any = true;
         rep.samples_received += 1;
-        if s.k > expected_k {
-            rep.samples_skipped += s.k - expected_k;
+        // received but not answered (a newer one was waiting), and never received (lost)
+        rep.samples_superseded += superseded;
+        if s.k > expected_k + superseded {
+            rep.samples_lost += s.k - expected_k - superseded;
         }
         expected_k = s.k + 1;
 
@@ -431,9 +442,10 @@ fn finish(
     eprintln!("controller: {}", compute.line());
     eprintln!("controller: {}", s2c.line());
     eprintln!(
-        "controller: {} samples, {} skipped, {} commands, {} bounds applied, {} invalid{}",
+        "controller: {} samples, {} superseded, {} lost, {} commands, {} bounds applied, {} invalid{}",
         rep.samples_received,
-        rep.samples_skipped,
+        rep.samples_superseded,
+        rep.samples_lost,
         rep.commands_published,
         rep.bounds_applied,
         rep.invalid_messages,

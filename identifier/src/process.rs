@@ -97,6 +97,11 @@ fn run_inner(args: IdentifierArgs) -> Result<i32, String> {
         rt::restrict_to_cores(&cores);
     }
     rt::set_timer_slack_ns(1_000);
+    // below the plant and the launcher on the shared core: it has 0.5 s of buffer
+    // SAFETY: setpriority on this process.
+    unsafe {
+        libc::setpriority(libc::PRIO_PROCESS, 0, 5);
+    }
     let domain = Domain::open(&sa.prefix, "identifier")?;
     let ports = StackPorts::open(&domain, &sc)?;
     let sample_sub = subscriber(&ports.sample, ports.sizing.stream)?;

@@ -32,6 +32,9 @@ pub struct Domain {
     pub names: ServiceNames,
     pub config: Config,
     pub node: Node<ipc::Service>,
+    /// What the cleanup before this node's creation found (a restart after a SIGKILL
+    /// finds the killed stack's nodes here).
+    pub cleaned_at_open: Cleanup,
 }
 
 /// What a dead-node cleanup found.
@@ -46,7 +49,7 @@ impl Domain {
     /// Creates the node `node_name` in the domain of `prefix`, after cleaning dead nodes.
     pub fn open(prefix: &str, node_name: &str) -> Result<Domain, String> {
         let config = config(prefix)?;
-        let _ = cleanup_dead_nodes(&config);
+        let cleaned_at_open = cleanup_dead_nodes(&config).unwrap_or_default();
         let name = NodeName::new(node_name).map_err(|e| format!("node name `{node_name}`: {e:?}"))?;
         let node = NodeBuilder::new()
             .name(&name)
@@ -55,7 +58,7 @@ impl Domain {
             .create::<ipc::Service>()
             .map_err(|e| format!("cannot create iceoryx2 node `{node_name}` for prefix `{prefix}`: {e:?}"))?;
         crate::signals::install();
-        Ok(Domain { prefix: prefix.to_string(), names: ServiceNames::new(prefix), config, node })
+        Ok(Domain { prefix: prefix.to_string(), names: ServiceNames::new(prefix), config, node, cleaned_at_open })
     }
 
     /// Removes the stale resources of this domain's dead nodes.

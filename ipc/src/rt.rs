@@ -1,27 +1,29 @@
 //! Real-time set-up of a process: core pinning, SCHED_FIFO priority, mlockall.
 //! Where the OS does not permit something, it says so once (on stderr) and goes on.
 
+/// The machine's online cores (0 … n−1), independent of this process's current affinity
+/// mask (a child inherits its parent's mask; the controller must still find its core).
+pub fn all_cores() -> Vec<usize> {
+    // SAFETY: sysconf has no preconditions.
+    let n = unsafe { libc::sysconf(libc::_SC_NPROCESSORS_ONLN) };
+    (0..n.max(1) as usize).collect()
+}
+
 /// The last core id (the controller's default).
 pub fn last_core() -> Option<usize> {
-    core_affinity::get_core_ids().and_then(|ids| ids.iter().map(|c| c.id).max())
+    all_cores().last().copied()
 }
 
-/// The other cores than `core` (where plant and identifier go).
+/// The other cores than `core` (where plant, identifier and launcher go).
 pub fn other_cores(core: usize) -> Vec<usize> {
-    core_affinity::get_core_ids()
-        .map(|ids| ids.iter().map(|c| c.id).filter(|c| *c != core).collect())
-        .unwrap_or_default()
+    all_cores().into_iter().filter(|c| *c != core).collect()
 }
 
-/// Pins the calling thread to `core`; returns whether it worked (warns if not).
+/// Pins the calling thread to `core` (core_affinity); returns whether it worked (warns if not).
 pub fn pin_to_core(core: usize) -> bool {
-    let ids = core_affinity::get_core_ids().unwrap_or_default();
-    let ok = ids.iter().find(|c| c.id == core).map(|c| core_affinity::set_for_current(*c)).unwrap_or(false);
+    let ok = all_cores().contains(&core) && core_affinity::set_for_current(core_affinity::CoreId { id: core });
     if !ok {
-        eprintln!(
-            "warning: could not pin to core {core} (available: {:?}); running unpinned",
-            ids.iter().map(|c| c.id).collect::<Vec<_>>()
-        );
+        eprintln!("warning: could not pin to core {core} (online: {:?}); running unpinned", all_cores());
     }
     ok
 }

@@ -33,7 +33,7 @@ pub struct PlantArgs {
     #[command(flatten)]
     pub stack: StackArgs,
     /// Realtime: the command for sample k must arrive within this fraction of the period.
-    #[arg(long, default_value_t = 0.8)]
+    #[arg(long, default_value_t = 0.9)]
     pub deadline_fraction: f64,
     /// Realtime: consecutive deadline misses before the safe stop (u = 0).
     #[arg(long, default_value_t = 3)]
@@ -44,9 +44,16 @@ pub struct PlantArgs {
     /// Notify `<prefix>/plant/sample-ready` after each sample (for a controller with --wait event).
     #[arg(long)]
     pub notify_samples: bool,
-    /// Spin this long (µs) before each deadline and while a command is due.
-    #[arg(long, default_value_t = 30)]
-    pub spin_us: u64,
+    /// Spin this long (µs) before each sample instant and while a command is due (waking a
+    /// halted virtual CPU from a timer costs tens of µs; the spin absorbs it).
+    /// Default: 60 % of the period, at most 60 µs.
+    #[arg(long)]
+    pub spin_us: Option<u64>,
+    /// SCHED_FIFO priority of the plant (it sleeps between samples, so it only preempts
+    /// the identifier and launcher on its core when a sample is due); 0 = default scheduler.
+    /// Where not permitted it warns once and goes on.
+    #[arg(long, default_value_t = 60)]
+    pub rt_priority: i32,
 }
 
 /// What the plant reports at the end (`plant.json`).
@@ -77,6 +84,9 @@ pub struct PlantReport {
     pub failure: Option<String>,
     pub final_state: Vec<f64>,
 }
+
+/// A nap is only taken when the deadline is further away than this.
+const NAP_MARGIN_NS: u64 = 150_000;
 
 fn limits(sc: &smiarc_contract::Scenario) -> Limits {
     Limits { state: 1e6, input: sc.controller.u_max * (1.0 + 1e-9), bound: 1e9 }
@@ -110,6 +120,9 @@ fn run_inner(args: PlantArgs) -> Result<i32, String> {
         rt::restrict_to_cores(&cores);
     }
     rt::set_timer_slack_ns(1);
+    if args.rt_priority > 0 && sa.mode == Mode::Realtime {
+        rt::realtime(args.rt_priority);
+    }
     let domain = Domain::open(&sa.prefix, "plant")?;
     let ports = StackPorts::open(&domain, &sc)?;
     let sample_pub = publisher(&ports.sample)?;
@@ -163,7 +176,7 @@ fn run_inner(args: PlantArgs) -> Result<i32, String> {
     let mut seq = 0u64;
     let realtime = sa.mode == Mode::Realtime;
     let deadline_ns = ((args.deadline_fraction.clamp(0.05, 1.0)) * h_ns as f64) as u64;
-    let spin_ns = args.spin_us * 1000;
+    let spin_ns = args.spin_us.map(|u| u * 1000).unwrap_or((h_ns * 6 / 10).min(60_000));
     let timeout_ns = (sa.peer_timeout * 1e9) as u64;
     let mut exit_code = 0;
 
@@ -212,7 +225,9 @@ fn run_inner(args: PlantArgs) -> Result<i32, String> {
             let _ = n.notify();
         }
         // ---- wait for the command answering k
-        let due = if realtime { t_k + deadline_ns } else { t_pub + timeout_ns };
+        // the deadline counts from the sample's publication: a plant that woke late (its own
+        // overrun, counted in wake_late) does not charge the controller with a miss
+        let due = if realtime { t_k.max(t_pub) + deadline_ns } else { t_pub + timeout_ns };
         let mut got: Option<Command> = None;
         loop {
             match recv(&cmd_sub) {
@@ -242,12 +257,16 @@ fn run_inner(args: PlantArgs) -> Result<i32, String> {
             if now >= due || life.should_stop() {
                 break;
             }
-            if now > t_pub + spin_ns {
-                // leave the core to the identifier between polls
-                nap(if realtime { 5_000 } else { 20_000 });
-                if !realtime {
+            // leave the core to the identifier between polls, but only where a nap (which
+            // can take tens of µs to wake from on a virtual machine) cannot make the plant
+            // miss its own schedule
+            if !realtime {
+                if now > t_pub + spin_ns {
+                    nap(20_000);
                     life.poll();
                 }
+            } else if now > t_pub + spin_ns && due.saturating_sub(now) > NAP_MARGIN_NS {
+                nap(10_000);
             }
         }
         match got {

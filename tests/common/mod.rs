@@ -1,0 +1,152 @@
+//! Helpers for tests that start the stack's processes: unique prefixes, bounded waits,
+//! and cleanup of everything started. Tests that spin take a global lock so that they
+//! never run concurrently with each other on a 2-core machine.
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::sync::{Mutex, MutexGuard};
+use std::time::{Duration, Instant};
+
+static SPIN_LOCK: Mutex<()> = Mutex::new(());
+
+/// Serialises the tests that run the stack (they spin on a core each).
+pub fn spin_lock() -> MutexGuard<'static, ()> {
+    SPIN_LOCK.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+pub fn smiarc() -> &'static str {
+    env!("CARGO_BIN_EXE_smiarc")
+}
+
+/// A prefix unique to this test process and test.
+pub fn prefix(test: &str) -> String {
+    format!("t{}_{}", std::process::id(), test)
+}
+
+/// A fresh folder under the system temp dir, removed on drop.
+pub struct TempDir(pub PathBuf);
+
+impl TempDir {
+    pub fn new(tag: &str) -> Self {
+        let d = std::env::temp_dir().join(format!("smiarc-{}-{tag}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        TempDir(d)
+    }
+    pub fn path(&self) -> &Path {
+        &self.0
+    }
+    pub fn join(&self, p: &str) -> PathBuf {
+        self.0.join(p)
+    }
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// Runs `smiarc ARGS`, killing it after `timeout` (then panicking).
+pub fn run(args: &[&str], timeout: Duration) -> Output {
+    let child = Command::new(smiarc()).args(args).stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().expect("start smiarc");
+    wait_output(child, timeout, args)
+}
+
+pub fn wait_output(mut child: Child, timeout: Duration, what: &[&str]) -> Output {
+    let until = Instant::now() + timeout;
+    loop {
+        if let Ok(Some(_)) = child.try_wait() {
+            return child.wait_with_output().unwrap();
+        }
+        if Instant::now() > until {
+            let _ = child.kill();
+            let out = child.wait_with_output().unwrap();
+            panic!(
+                "`smiarc {}` did not finish within {timeout:?}\nstderr: {}",
+                what.join(" "),
+                String::from_utf8_lossy(&out.stderr)
+            );
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// Spawns `smiarc ARGS` in the background.
+pub fn spawn(args: &[&str]) -> Child {
+    Command::new(smiarc()).args(args).stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().expect("start smiarc")
+}
+
+pub fn json(out: &Output) -> serde_json::Value {
+    let text = String::from_utf8_lossy(&out.stdout);
+    serde_json::from_str(text.trim()).unwrap_or_else(|e| {
+        panic!("stdout is not one JSON object ({e}):\n{text}\nstderr: {}", String::from_utf8_lossy(&out.stderr))
+    })
+}
+
+pub fn read_json(p: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))).unwrap()
+}
+
+/// Pids of processes whose command line holds `--prefix <prefix>`.
+pub fn pids_with_prefix(prefix: &str) -> Vec<i32> {
+    let needle = format!("--prefix\0{prefix}\0");
+    let mut pids = vec![];
+    for e in std::fs::read_dir("/proc").unwrap().flatten() {
+        let Ok(pid) = e.file_name().to_string_lossy().parse::<i32>() else { continue };
+        if pid == std::process::id() as i32 {
+            continue;
+        }
+        if let Ok(cmd) = std::fs::read(e.path().join("cmdline")) {
+            if String::from_utf8_lossy(&cmd).contains(&needle) {
+                pids.push(pid);
+            }
+        }
+    }
+    pids
+}
+
+/// Waits (bounded) until no process with the prefix is left; returns how long it took.
+pub fn wait_no_processes(prefix: &str, timeout: Duration) -> Option<Duration> {
+    let t0 = Instant::now();
+    while t0.elapsed() < timeout {
+        if pids_with_prefix(prefix).is_empty() {
+            return Some(t0.elapsed());
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    None
+}
+
+/// Kills (SIGKILL) every process of a prefix: the last resort of a failing test.
+pub fn kill_prefix(prefix: &str) {
+    for pid in pids_with_prefix(prefix) {
+        // SAFETY: plain kill(2).
+        unsafe {
+            libc::kill(pid, libc::SIGKILL);
+        }
+    }
+}
+
+/// Kills everything of the prefix when dropped (so a failing test leaves nothing behind).
+pub struct Reaper(pub String);
+
+impl Drop for Reaper {
+    fn drop(&mut self) {
+        kill_prefix(&self.0);
+        let _ = Command::new(smiarc()).args(["cleanup", "--prefix", &self.0]).output();
+    }
+}
+
+/// Waits (bounded) until a file exists.
+pub fn wait_for_file(p: &Path, timeout: Duration) -> bool {
+    let t0 = Instant::now();
+    while t0.elapsed() < timeout {
+        if p.exists() {
+            return true;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    false
+}

@@ -1,0 +1,190 @@
+//! The three-process stack, through the real processes: lock-step equals `simulate` bit
+//! for bit, real time at 1 kHz loses nothing, Ctrl-C stops everything, a SIGKILLed stack
+//! restarts, bad messages are rejected and counted. Each test uses its own prefix, waits
+//! boundedly, and kills what it started (also when it fails).
+
+mod common;
+use common::*;
+use std::time::{Duration, Instant};
+
+#[test]
+fn lockstep_trace_is_bit_identical_to_simulate() {
+    let _g = spin_lock();
+    let p = prefix("lockstep");
+    let _r = Reaper(p.clone());
+    let d = TempDir::new("lockstep");
+    let sim = run(&["simulate", "--duration", "2", "--out", d.join("sim").to_str().unwrap(), "--json"], Duration::from_secs(60));
+    assert!(sim.status.success(), "{}", String::from_utf8_lossy(&sim.stderr));
+    let ls = run(
+        &["run", "--mode", "lockstep", "--duration", "2", "--prefix", &p, "--out", d.join("ls").to_str().unwrap(), "--json"],
+        Duration::from_secs(120),
+    );
+    assert!(ls.status.success(), "{}", String::from_utf8_lossy(&ls.stderr));
+    let (a, b) = (json(&sim), json(&ls));
+    assert_eq!(b["mode"], "lockstep");
+    assert_eq!(a["trace_rows"], 20_000);
+    assert_eq!(a["trace_sha256"], b["trace_sha256"], "lock-step trace differs from simulate's");
+    let ta = std::fs::read(d.join("sim/trace.csv")).unwrap();
+    let tb = std::fs::read(d.join("ls/trace.csv")).unwrap();
+    assert!(ta == tb, "trace files differ");
+    assert_eq!(b["samples_lost"], 0);
+    assert_eq!(b["deadline_misses"], 0);
+    assert_eq!(b["invalid_messages"], 0);
+    for f in ["plant.json", "controller.json", "identifier.json", "controller_compute.hgrm", "plant_round_trip.hgrm"] {
+        assert!(d.join("ls").join(f).exists(), "{f} missing from the run folder");
+    }
+    assert!(wait_no_processes(&p, Duration::from_secs(2)).is_some(), "processes left behind");
+}
+
+#[test]
+fn realtime_1khz_loses_no_sample_and_tracks_like_lockstep() {
+    let _g = spin_lock();
+    let p = prefix("rt1k");
+    let _r = Reaper(p.clone());
+    let d = TempDir::new("rt1k");
+    let args = |mode: &'static str, out: &str| -> Vec<String> {
+        ["run", "--scenario", "paper-1khz", "--duration", "2", "--mode", mode, "--prefix", &p, "--out", out, "--json"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect()
+    };
+    let rt_out = d.join("rt").display().to_string();
+    let ls_out = d.join("ls").display().to_string();
+    let rt_args = args("realtime", &rt_out);
+    let ls_args = args("lockstep", &ls_out);
+    let rt = run(&rt_args.iter().map(|s| s.as_str()).collect::<Vec<_>>(), Duration::from_secs(60));
+    assert!(rt.status.success(), "{}", String::from_utf8_lossy(&rt.stderr));
+    let ls = run(&ls_args.iter().map(|s| s.as_str()).collect::<Vec<_>>(), Duration::from_secs(60));
+    assert!(ls.status.success(), "{}", String::from_utf8_lossy(&ls.stderr));
+    let (rt, ls) = (json(&rt), json(&ls));
+    assert_eq!(rt["mode"], "realtime");
+    assert_eq!(rt["rate_hz"], 1000.0);
+    assert_eq!(rt["samples_published"], 2000);
+    assert_eq!(rt["samples_lost"], 0, "samples lost: {rt}");
+    assert_eq!(rt["theta_inside_bounds_always"], true);
+    // Tolerance: a real-time run differs from lock-step only where a command missed its
+    // deadline (the last one is held) or the plant woke late; at 1 kHz that is rare. The
+    // run's largest error (the start-up transient, u saturated) must agree within 10 %,
+    // and the RMS error within 25 % + 0.1 mm.
+    let (mr, ml) = (rt["max_abs_error"].as_f64().unwrap(), ls["max_abs_error"].as_f64().unwrap());
+    assert!((mr - ml).abs() <= 0.1 * ml, "max |e|: realtime {mr} vs lockstep {ml}");
+    let (rr, rl) = (rt["rms_error_last2s"].as_f64().unwrap(), ls["rms_error_last2s"].as_f64().unwrap());
+    assert!((rr - rl).abs() <= 0.25 * rl + 1e-4, "rms e: realtime {rr} vs lockstep {rl}");
+    let lat = &rt["latency_ns"];
+    for k in ["controller_compute", "sample_to_command", "round_trip"] {
+        assert!(lat[k]["p50"].as_u64().unwrap() > 0, "{k} not recorded");
+        assert!(lat[k]["p99"].as_u64() >= lat[k]["p50"].as_u64());
+    }
+}
+
+#[test]
+fn sigint_stops_all_children_within_one_second() {
+    let _g = spin_lock();
+    let p = prefix("sigint");
+    let _r = Reaper(p.clone());
+    let d = TempDir::new("sigint");
+    let out = d.join("run");
+    let child = spawn(&["run", "--scenario", "paper-1khz", "--duration", "60", "--prefix", &p, "--out", out.to_str().unwrap(), "--json"]);
+    assert!(wait_for_file(&out.join("trace.csv"), Duration::from_secs(20)), "the run did not start");
+    std::thread::sleep(Duration::from_millis(500));
+    let before = pids_with_prefix(&p);
+    assert!(before.len() >= 3, "expected the three children, found {before:?}");
+    let t0 = Instant::now();
+    // SAFETY: plain kill(2) to our own child.
+    unsafe {
+        libc::kill(child.id() as i32, libc::SIGINT);
+    }
+    let gone = wait_no_processes(&p, Duration::from_secs(5));
+    let out_status = wait_output(child, Duration::from_secs(5), &["run"]);
+    let took = gone.expect("children still running 5 s after SIGINT");
+    assert!(took <= Duration::from_secs(1), "children stopped {took:?} after SIGINT");
+    assert!(!out_status.status.success(), "an interrupted run must exit non-zero");
+    let s = read_json(&out.join("summary.json"));
+    assert_eq!(s["interrupted"], true);
+    eprintln!("SIGINT → all children gone in {:?} (launcher done {:?})", took, t0.elapsed());
+}
+
+#[test]
+fn a_new_run_starts_after_sigkill_of_everything() {
+    let _g = spin_lock();
+    let p = prefix("sigkill");
+    let _r = Reaper(p.clone());
+    let d = TempDir::new("sigkill");
+    let out1 = d.join("first");
+    let first = spawn(&["run", "--scenario", "paper-1khz", "--duration", "60", "--prefix", &p, "--out", out1.to_str().unwrap()]);
+    assert!(wait_for_file(&out1.join("trace.csv"), Duration::from_secs(20)), "the first run did not start");
+    std::thread::sleep(Duration::from_millis(300));
+    let pids = pids_with_prefix(&p);
+    assert!(pids.len() >= 3, "{pids:?}");
+    // SIGKILL the launcher and all three children at once
+    // SAFETY: plain kill(2).
+    unsafe {
+        libc::kill(first.id() as i32, libc::SIGKILL);
+        for pid in &pids {
+            libc::kill(*pid, libc::SIGKILL);
+        }
+    }
+    let _ = wait_output(first, Duration::from_secs(5), &["run"]);
+    assert!(wait_no_processes(&p, Duration::from_secs(5)).is_some());
+    let out2 = d.join("second");
+    let second = run(
+        &["run", "--scenario", "paper-1khz", "--duration", "1", "--prefix", &p, "--out", out2.to_str().unwrap(), "--json"],
+        Duration::from_secs(60),
+    );
+    assert!(second.status.success(), "restart failed: {}", String::from_utf8_lossy(&second.stderr));
+    let s = json(&second);
+    assert_eq!(s["samples_published"], 1000);
+    assert!(
+        s["dead_nodes_cleaned_at_start"].as_u64().unwrap() >= 1,
+        "the restart should have cleaned the dead nodes of the killed stack: {s}"
+    );
+}
+
+#[test]
+fn bad_messages_are_rejected_and_counted() {
+    let _g = spin_lock();
+    let p = prefix("inject");
+    let _r = Reaper(p.clone());
+    let d = TempDir::new("inject");
+    let out = d.join("run");
+    let run_id = "4242424242";
+    let stack = spawn(&[
+        "run", "--scenario", "paper-1khz", "--duration", "4", "--prefix", &p, "--run-id", run_id, "--out", out.to_str().unwrap(), "--json",
+    ]);
+    assert!(wait_for_file(&out.join("trace.csv"), Duration::from_secs(20)), "the run did not start");
+    let n = 5u64;
+    let inject = |target: &str, fault: &str| {
+        let o = run(
+            &["inject", "--prefix", &p, "--run-id", run_id, "--scenario", "paper-1khz", "--target", target, "--fault", fault, "--count", "5", "--interval-us", "2000"],
+            Duration::from_secs(20),
+        );
+        assert!(o.status.success(), "inject failed: {}", String::from_utf8_lossy(&o.stderr));
+        let delivered: u64 = String::from_utf8_lossy(&o.stdout).trim().parse().unwrap();
+        assert_eq!(delivered, n, "{target}/{fault}: not every injected message reached a receiver");
+    };
+    inject("sample", "nan");
+    inject("sample", "foreign-run");
+    inject("sample", "old-seq");
+    inject("command", "nan");
+    inject("command", "absurd");
+    inject("bounds", "foreign-run");
+    let o = wait_output(stack, Duration::from_secs(60), &["run"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s = json(&o);
+    let by = &s["invalid_by_process"];
+    // every subscriber of a service rejects each bad message on it
+    assert_eq!(by["controller"]["non_finite"], n, "{by}");
+    assert_eq!(by["controller"]["foreign_run"], 2 * n, "{by}"); // samples and bounds
+    assert_eq!(by["controller"]["old_seq"], n, "{by}");
+    assert_eq!(by["identifier"]["non_finite"], n, "{by}");
+    assert_eq!(by["identifier"]["foreign_run"], n, "{by}");
+    assert_eq!(by["identifier"]["old_seq"], n, "{by}");
+    assert_eq!(by["plant"]["non_finite"], n, "{by}");
+    assert_eq!(by["plant"]["absurd_magnitude"], n, "{by}");
+    // controller 4n (samples: nan, foreign, old; bounds: foreign), identifier 3n, plant 2n
+    assert_eq!(s["invalid_messages"], 9 * n);
+    // and nothing bad was applied: the run tracked as usual, u stayed within its limit
+    assert!(s["max_abs_u"].as_f64().unwrap() <= 20.0);
+    assert_eq!(s["theta_inside_bounds_always"], true);
+    assert_eq!(s["samples_lost"], 0);
+}
