@@ -61,11 +61,15 @@ pub fn inject(
         Target::Sample => {
             let pb = publisher(&ports.sample)?;
             for i in 0..count {
-                let mut s = PlantSample::default();
-                s.header = Header { seq: seq_of(i), stamp_ns: now_ns(), run_id: rid };
-                s.order = n as u32;
-                s.k = u64::MAX / 2;
-                s.xbar[0] = bad;
+                let mut xbar = [0.0; smiarc_contract::messages::MAX_ORDER];
+                xbar[0] = bad;
+                let s = PlantSample {
+                    header: Header { seq: seq_of(i), stamp_ns: now_ns(), run_id: rid },
+                    order: n as u32,
+                    k: u64::MAX / 2,
+                    xbar,
+                    ..Default::default()
+                };
                 if send(&pb, s).is_some_and(|r| r > 0) {
                     delivered += 1;
                 }
@@ -75,7 +79,13 @@ pub fn inject(
         Target::Command => {
             let pb = publisher(&ports.command)?;
             for i in 0..count {
-                let c = Command { header: Header { seq: seq_of(i), stamp_ns: now_ns(), run_id: rid }, sample_k: 0, u: bad, status: 0, _reserved: 0 };
+                let c = Command {
+                    header: Header { seq: seq_of(i), stamp_ns: now_ns(), run_id: rid },
+                    sample_k: 0,
+                    u: bad,
+                    status: 0,
+                    _reserved: 0,
+                };
                 if send(&pb, c).is_some_and(|r| r > 0) {
                     delivered += 1;
                 }
@@ -85,11 +95,13 @@ pub fn inject(
         Target::Bounds => {
             let pb = publisher(&ports.bounds)?;
             for i in 0..count {
-                let mut b = Bounds::default();
-                b.header = Header { seq: seq_of(i), stamp_ns: now_ns(), run_id: rid };
-                b.p = p as u32;
-                b.beta_l = [bad.min(0.0); MAX_PARAMS];
-                b.beta_u = [bad; MAX_PARAMS];
+                let b = Bounds {
+                    header: Header { seq: seq_of(i), stamp_ns: now_ns(), run_id: rid },
+                    p: p as u32,
+                    beta_l: [bad.min(0.0); MAX_PARAMS],
+                    beta_u: [bad; MAX_PARAMS],
+                    ..Default::default()
+                };
                 if send(&pb, b).is_some_and(|r| r > 0) {
                     delivered += 1;
                 }

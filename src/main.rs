@@ -3,9 +3,9 @@
 use clap::{Parser, Subcommand};
 use smiarc::stack_run::{run_stack, StackOptions};
 use smiarc::{run_dir, simulate};
-use smiarc_ipc::{Mode, WaitMode};
 use smiarc_contract::{load_scenario, Scenario};
 use smiarc_controller::ControllerKind;
+use smiarc_ipc::{Mode, WaitMode};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -177,19 +177,26 @@ fn main() -> ExitCode {
                 .and_then(|sc| smiarc::inject::inject(&prefix, &sc, run_id, target, fault, count, interval_us))
                 .map(|n| println!("{n}"))
         }
-        Some(Command::Cleanup { prefix }) => smiarc_ipc::domain::config(&prefix)
-            .and_then(|c| smiarc_ipc::domain::cleanup_dead_nodes(&c))
-            .and_then(|c| {
+        Some(Command::Cleanup { prefix }) => {
+            smiarc_ipc::domain::config(&prefix).and_then(|c| smiarc_ipc::domain::cleanup_dead_nodes(&c)).and_then(|c| {
                 let removed = smiarc_ipc::domain::remove_leftovers(&prefix)?;
                 println!("dead nodes cleaned: {}; live nodes: {}; leftovers removed: {removed}", c.dead_found, c.alive);
                 Ok(())
-            }),
+            })
+        }
         Some(Command::PlantSim(a)) => return ExitCode::from(smiarc_plant::process::run(a) as u8),
         Some(Command::Controller(a)) => return ExitCode::from(smiarc_controller::process::run(a) as u8),
         Some(Command::Identifier(a)) => return ExitCode::from(smiarc_identifier::process::run(a) as u8),
         None => {
             // no arguments: the paper scenario on the three-process stack, in real time
-            let run = RunArgs { scenario: "paper".into(), set: vec![], duration: None, out: None, json: false, trace_every: 1 };
+            let run = RunArgs {
+                scenario: "paper".into(),
+                set: vec![],
+                duration: None,
+                out: None,
+                json: false,
+                trace_every: 1,
+            };
             let stack = StackRunArgs {
                 mode: Mode::Realtime,
                 controller: "smi-arc".into(),

@@ -239,9 +239,9 @@ pub fn run_stack(sc: &Scenario, opts: &StackOptions, dir: &Path) -> Result<Summa
     kids.spawn(&exe, role::PLANT, "plant-sim", &common(&plant_extra), &dir.join("plant.log"))?;
 
     // ---- READY handshake
-    let mut status_check = SeqCheck::new(run_id);
-    let _ = &mut status_check; // per-publisher sequences: checked by run id only below
-    let mut ready = vec![false; 5];
+    // status messages come from three publishers, each with its own sequence: they are
+    // checked by run id
+    let mut ready = [false; 5];
     let until = now_ns() + (opts.peer_timeout * 1e9) as u64;
     while roles.iter().any(|r| !ready[*r as usize]) {
         while let Ok(Some(st)) = recv::<ProcessStatus>(&status_sub) {
@@ -280,7 +280,8 @@ pub fn run_stack(sc: &Scenario, opts: &StackOptions, dir: &Path) -> Result<Summa
 
     // ---- the run
     let kind = opts.controller;
-    let mut rec = Recorder::create(sc, kind, dir, opts.trace_every).map_err(|e| format!("cannot create the trace: {e}"))?;
+    let mut rec =
+        Recorder::create(sc, kind, dir, opts.trace_every).map_err(|e| format!("cannot create the trace: {e}"))?;
     let p = sc.n_params();
     let n = sc.model.order;
     let steps = sc.steps();
@@ -295,7 +296,8 @@ pub fn run_stack(sc: &Scenario, opts: &StackOptions, dir: &Path) -> Result<Summa
     let mut failure: Option<String> = None;
     let mut done_at: Option<u64> = None;
     let mut last_progress = now_ns();
-    let wall_limit_ns = if opts.mode == Mode::Realtime { ((sc.duration_s * 2.0 + 30.0) * 1e9) as u64 } else { u64::MAX };
+    let wall_limit_ns =
+        if opts.mode == Mode::Realtime { ((sc.duration_s * 2.0 + 30.0) * 1e9) as u64 } else { u64::MAX };
     let started = now_ns();
     loop {
         let mut any = false;
@@ -394,7 +396,12 @@ pub fn run_stack(sc: &Scenario, opts: &StackOptions, dir: &Path) -> Result<Summa
 
     // ---- stop everything
     ctl_seq += 1;
-    let stop = RunControl { header: Header { seq: ctl_seq, stamp_ns: now_ns(), run_id }, command: control_command::STOP, _reserved: 0, arg: 0 };
+    let stop = RunControl {
+        header: Header { seq: ctl_seq, stamp_ns: now_ns(), run_id },
+        command: control_command::STOP,
+        _reserved: 0,
+        arg: 0,
+    };
     let _ = send(&control_pub, stop);
     let killed = kids.reap(Duration::from_millis(if interrupted { 900 } else { 3000 }));
     let codes = kids.exit_codes();
@@ -418,7 +425,13 @@ pub fn run_stack(sc: &Scenario, opts: &StackOptions, dir: &Path) -> Result<Summa
             beta_l: last_bounds.map(|b| b.beta_l[..p].to_vec()).unwrap_or_else(|| bl0.to_vec()),
             beta_u: last_bounds.map(|b| b.beta_u[..p].to_vec()).unwrap_or_else(|| bu0.to_vec()),
             smi: last_bounds
-                .map(|b| SmiCounters { updates: b.updates, skipped: b.skipped, divergences: b.divergences, resets: b.resets, no_data: 0 })
+                .map(|b| SmiCounters {
+                    updates: b.updates,
+                    skipped: b.skipped,
+                    divergences: b.divergences,
+                    resets: b.resets,
+                    no_data: 0,
+                })
                 .unwrap_or_default(),
             beta_entries_ignored: u(&ctl, "beta_entries_ignored"),
             bounds_frozen: u(&ctl, "bounds_frozen"),

@@ -71,7 +71,7 @@ impl<W: Write> TraceWriter<W> {
 
     /// Offers one row; written if it falls on the decimation grid.
     pub fn row(&mut self, r: &TraceRow<'_>) -> io::Result<()> {
-        let take = self.every > 0 && self.count % self.every == 0;
+        let take = self.every > 0 && self.count.is_multiple_of(self.every);
         self.count += 1;
         if !take {
             return Ok(());

@@ -13,10 +13,24 @@ fn lockstep_trace_is_bit_identical_to_simulate() {
     let p = prefix("lockstep");
     let _r = Reaper(p.clone());
     let d = TempDir::new("lockstep");
-    let sim = run(&["simulate", "--duration", "2", "--out", d.join("sim").to_str().unwrap(), "--json"], Duration::from_secs(60));
+    let sim = run(
+        &["simulate", "--duration", "2", "--out", d.join("sim").to_str().unwrap(), "--json"],
+        Duration::from_secs(60),
+    );
     assert!(sim.status.success(), "{}", String::from_utf8_lossy(&sim.stderr));
     let ls = run(
-        &["run", "--mode", "lockstep", "--duration", "2", "--prefix", &p, "--out", d.join("ls").to_str().unwrap(), "--json"],
+        &[
+            "run",
+            "--mode",
+            "lockstep",
+            "--duration",
+            "2",
+            "--prefix",
+            &p,
+            "--out",
+            d.join("ls").to_str().unwrap(),
+            "--json",
+        ],
         Duration::from_secs(120),
     );
     assert!(ls.status.success(), "{}", String::from_utf8_lossy(&ls.stderr));
@@ -84,7 +98,18 @@ fn sigint_stops_all_children_within_one_second() {
     let _r = Reaper(p.clone());
     let d = TempDir::new("sigint");
     let out = d.join("run");
-    let child = spawn(&["run", "--scenario", "paper-1khz", "--duration", "60", "--prefix", &p, "--out", out.to_str().unwrap(), "--json"]);
+    let child = spawn(&[
+        "run",
+        "--scenario",
+        "paper-1khz",
+        "--duration",
+        "60",
+        "--prefix",
+        &p,
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
     assert!(wait_for_file(&out.join("trace.csv"), Duration::from_secs(20)), "the run did not start");
     std::thread::sleep(Duration::from_millis(500));
     let before = pids_with_prefix(&p);
@@ -111,7 +136,17 @@ fn a_new_run_starts_after_sigkill_of_everything() {
     let _r = Reaper(p.clone());
     let d = TempDir::new("sigkill");
     let out1 = d.join("first");
-    let first = spawn(&["run", "--scenario", "paper-1khz", "--duration", "60", "--prefix", &p, "--out", out1.to_str().unwrap()]);
+    let first = spawn(&[
+        "run",
+        "--scenario",
+        "paper-1khz",
+        "--duration",
+        "60",
+        "--prefix",
+        &p,
+        "--out",
+        out1.to_str().unwrap(),
+    ]);
     assert!(wait_for_file(&out1.join("trace.csv"), Duration::from_secs(20)), "the first run did not start");
     std::thread::sleep(Duration::from_millis(300));
     let pids = pids_with_prefix(&p);
@@ -128,7 +163,18 @@ fn a_new_run_starts_after_sigkill_of_everything() {
     assert!(wait_no_processes(&p, Duration::from_secs(5)).is_some());
     let out2 = d.join("second");
     let second = run(
-        &["run", "--scenario", "paper-1khz", "--duration", "1", "--prefix", &p, "--out", out2.to_str().unwrap(), "--json"],
+        &[
+            "run",
+            "--scenario",
+            "paper-1khz",
+            "--duration",
+            "1",
+            "--prefix",
+            &p,
+            "--out",
+            out2.to_str().unwrap(),
+            "--json",
+        ],
         Duration::from_secs(60),
     );
     assert!(second.status.success(), "restart failed: {}", String::from_utf8_lossy(&second.stderr));
@@ -149,13 +195,40 @@ fn bad_messages_are_rejected_and_counted() {
     let out = d.join("run");
     let run_id = "4242424242";
     let stack = spawn(&[
-        "run", "--scenario", "paper-1khz", "--duration", "4", "--prefix", &p, "--run-id", run_id, "--out", out.to_str().unwrap(), "--json",
+        "run",
+        "--scenario",
+        "paper-1khz",
+        "--duration",
+        "4",
+        "--prefix",
+        &p,
+        "--run-id",
+        run_id,
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
     ]);
     assert!(wait_for_file(&out.join("trace.csv"), Duration::from_secs(20)), "the run did not start");
     let n = 5u64;
     let inject = |target: &str, fault: &str| {
         let o = run(
-            &["inject", "--prefix", &p, "--run-id", run_id, "--scenario", "paper-1khz", "--target", target, "--fault", fault, "--count", "5", "--interval-us", "2000"],
+            &[
+                "inject",
+                "--prefix",
+                &p,
+                "--run-id",
+                run_id,
+                "--scenario",
+                "paper-1khz",
+                "--target",
+                target,
+                "--fault",
+                fault,
+                "--count",
+                "5",
+                "--interval-us",
+                "2000",
+            ],
             Duration::from_secs(20),
         );
         assert!(o.status.success(), "inject failed: {}", String::from_utf8_lossy(&o.stderr));

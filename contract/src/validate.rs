@@ -167,9 +167,7 @@ mod tests {
     #[test]
     fn sample_checks() {
         let mut seq = SeqCheck::new(7);
-        let mut s = PlantSample::default();
-        s.header = Header { seq: 1, stamp_ns: 0, run_id: 7 };
-        s.order = 2;
+        let mut s = PlantSample { header: Header { seq: 1, stamp_ns: 0, run_id: 7 }, order: 2, ..Default::default() };
         assert_eq!(check_sample(&s, &seq, 2, &lim()), Ok(()));
         seq.accept(&s.header);
         assert_eq!(check_sample(&s, &seq, 2, &lim()), Err(Reject::OldSeq));
@@ -189,17 +187,14 @@ mod tests {
     #[test]
     fn command_and_bounds_checks() {
         let seq = SeqCheck::new(1);
-        let mut c = Command::default();
-        c.header = Header { seq: 1, stamp_ns: 0, run_id: 1 };
-        c.u = f64::INFINITY;
+        let mut c =
+            Command { header: Header { seq: 1, stamp_ns: 0, run_id: 1 }, u: f64::INFINITY, ..Default::default() };
         assert_eq!(check_command(&c, &seq, &lim()), Err(Reject::NonFinite));
         c.u = 25.0;
         assert_eq!(check_command(&c, &seq, &lim()), Err(Reject::Absurd));
         c.u = 20.0;
         assert_eq!(check_command(&c, &seq, &lim()), Ok(()));
-        let mut b = Bounds::default();
-        b.header = c.header;
-        b.p = 4;
+        let mut b = Bounds { header: c.header, p: 4, ..Default::default() };
         b.beta_l[0] = 1.0;
         assert_eq!(check_bounds(&b, &seq, 4, &lim()), Err(Reject::BadShape));
         b.beta_u[0] = 2.0;

@@ -202,7 +202,15 @@ impl ControllerCore {
         adaptation_function(&self.phi_c, s, sign, &mut self.tau);
         if !self.tau.iter().all(|v| v.is_finite()) {
             // a non-finite state gives no information: keep θ̂ (u is already safe: NaN → 0)
-            return ControlOutput { u, u_unsat: terms.u_unsat, e, s, x_d: self.xd[0], h, saturated: u != terms.u_unsat };
+            return ControlOutput {
+                u,
+                u_unsat: terms.u_unsat,
+                e,
+                s,
+                x_d: self.xd[0],
+                h,
+                saturated: u != terms.u_unsat,
+            };
         }
         self.shrink.evaluate(t + self.period, &mut self.lo1, &mut self.up1, &mut self.dlo1, &mut self.dup1);
         dpvb_step(

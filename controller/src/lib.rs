@@ -10,6 +10,9 @@
 //!
 //! Nothing here knows about clocks, threads or IPC. Nothing allocates after construction.
 
+// Numerical kernels index several arrays in step; index loops read like the equations.
+#![allow(clippy::needless_range_loop)]
+
 pub mod arc_law;
 pub mod bound_shrink;
 pub mod core;

@@ -218,7 +218,7 @@ fn run_inner(args: ControllerArgs) -> Result<i32, String> {
                     Err(r) => rejects.add(r),
                 },
                 Ok(None) => break,
-                Err(()) => {
+                Err(_) => {
                     rejects.add(Reject::BadShape);
                     break;
                 }
@@ -231,13 +231,15 @@ fn run_inner(args: ControllerArgs) -> Result<i32, String> {
             } else {
                 std::hint::spin_loop();
             }
-            if spins % 1024 == 0 || listener.is_some() {
+            if spins.is_multiple_of(1024) || listener.is_some() {
                 if life.should_stop() {
                     break 'run;
                 }
                 let now = now_ns();
                 let limit = if got_any { stale_ns } else { peer_ns };
-                if now.saturating_sub(last_sample_ns) > limit && !(lockstep && got_any && now - last_sample_ns < peer_ns) {
+                if now.saturating_sub(last_sample_ns) > limit
+                    && !(lockstep && got_any && now - last_sample_ns < peer_ns)
+                {
                     rep.plant_stale = true;
                     rep.failure = Some(format!(
                         "plant stale: no sample for {:.1} ms (limit {:.1} ms); commands stopped",
@@ -247,7 +249,7 @@ fn run_inner(args: ControllerArgs) -> Result<i32, String> {
                     exit_code = 4;
                     break 'run;
                 }
-                if spins % (1 << 20) == 0 {
+                if spins.is_multiple_of(1 << 20) {
                     life.poll();
                 }
             }
@@ -266,7 +268,7 @@ fn run_inner(args: ControllerArgs) -> Result<i32, String> {
 
         // ---- SMI bounds
         let mut flags = 0u32;
-        let smi_instant = s.k > 0 && s.k % ratio == 0;
+        let smi_instant = s.k > 0 && s.k.is_multiple_of(ratio);
         if lockstep && !args.no_identifier && smi_instant {
             // wait (bounded) for the β computed at this very sample
             let until = now_ns() + peer_ns;

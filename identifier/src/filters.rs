@@ -138,9 +138,9 @@ impl FilterBank {
         } else {
             let d = self.disc;
             self.v = d.foh(self.v, self.last_top, top);
-            for j in 0..self.neg_phi_f.len() {
-                self.neg_phi_f[j] = d.foh(self.neg_phi_f[j], self.last_neg_phi[j], neg_phi[j]);
-                self.last_neg_phi[j] = neg_phi[j];
+            for ((f, last), x) in self.neg_phi_f.iter_mut().zip(self.last_neg_phi.iter_mut()).zip(neg_phi) {
+                *f = d.foh(*f, *last, *x);
+                *last = *x;
             }
             self.u_f = d.zoh(self.u_f, u_held);
             self.delta_f = d.foh(self.delta_f, self.last_delta, delta);

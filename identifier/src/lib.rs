@@ -10,6 +10,9 @@
 //!
 //! Pure: no clocks, threads, files or IPC. Nothing allocates after construction.
 
+// Numerical kernels index several arrays in step; index loops read like the equations.
+#![allow(clippy::needless_range_loop)]
+
 pub mod ellipsoid_bounds;
 pub mod filters;
 pub mod normalise;

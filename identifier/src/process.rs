@@ -144,7 +144,7 @@ fn run_inner(args: IdentifierArgs) -> Result<i32, String> {
             let s = match recv(&sample_sub) {
                 Ok(Some(s)) => s,
                 Ok(None) => break,
-                Err(()) => {
+                Err(_) => {
                     rejects.add(Reject::BadShape);
                     break;
                 }
@@ -231,7 +231,7 @@ fn run_inner(args: IdentifierArgs) -> Result<i32, String> {
             got_any = true;
         }
         polls += 1;
-        if polls % 64 == 0 {
+        if polls.is_multiple_of(64) {
             life.poll();
         }
         if life.should_stop() {

@@ -120,7 +120,7 @@ impl SmiCore {
         self.samples += 1;
         self.next_index = index + 1;
         let reg = self.filters.push(xbar, &self.neg_phi, delta, u_held);
-        if index == 0 || index % self.ratio != 0 {
+        if index == 0 || !index.is_multiple_of(self.ratio) {
             return None;
         }
         let k = index / self.ratio;

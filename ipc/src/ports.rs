@@ -97,7 +97,9 @@ pub fn open_pubsub<T: Debug + ZeroCopySend + 'static>(
                 let _ = d.cleanup_dead_nodes();
                 if matches!(
                     e,
-                    PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(PublishSubscribeOpenError::HangsInCreation)
+                    PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(
+                        PublishSubscribeOpenError::HangsInCreation
+                    )
                 ) {
                     remove_stuck_service_configs(d, Duration::from_secs(2));
                 }
@@ -121,7 +123,12 @@ pub fn remove_stuck_service_configs(d: &Domain, min_age: Duration) -> usize {
         let Ok(md) = e.metadata() else { continue };
         let name = e.file_name().to_string_lossy().into_owned();
         let old = md.modified().ok().and_then(|m| m.elapsed().ok()).is_some_and(|a| a >= min_age);
-        if md.is_file() && name.ends_with(".service") && md.permissions().mode() & 0o777 == 0o600 && old && std::fs::remove_file(e.path()).is_ok() {
+        if md.is_file()
+            && name.ends_with(".service")
+            && md.permissions().mode() & 0o777 == 0o600
+            && old
+            && std::fs::remove_file(e.path()).is_ok()
+        {
             n += 1;
         }
     }
@@ -201,13 +208,17 @@ pub fn send<T: Debug + ZeroCopySend + Copy + 'static>(p: &Pub<T>, v: T) -> Optio
     }
 }
 
+/// A receive that failed at the port (the caller counts it and goes on).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ReceiveFailed;
+
 /// Takes the next message, copied out (the sample is released at once). `Err` on a port
 /// failure, which the caller counts.
 #[inline]
-pub fn recv<T: Debug + ZeroCopySend + Copy + 'static>(s: &Sub<T>) -> Result<Option<T>, ()> {
+pub fn recv<T: Debug + ZeroCopySend + Copy + 'static>(s: &Sub<T>) -> Result<Option<T>, ReceiveFailed> {
     match s.receive() {
         Ok(Some(smp)) => Ok(Some(*smp.payload())),
         Ok(None) => Ok(None),
-        Err(_) => Err(()),
+        Err(_) => Err(ReceiveFailed),
     }
 }

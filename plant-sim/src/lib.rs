@@ -8,6 +8,9 @@
 //!
 //! Pure: no clocks, threads, files or IPC.
 
+// Numerical kernels index several arrays in step; index loops read like the equations.
+#![allow(clippy::needless_range_loop)]
+
 pub mod measurement;
 pub mod model;
 pub mod rk4;

@@ -18,13 +18,13 @@ impl Outliers {
     #[inline]
     pub fn measure(&self, k: u64, x: &[f64], out: &mut [f64]) {
         out[..x.len()].copy_from_slice(x);
-        if self.every > 0 && k > 0 && k % self.every == 0 {
+        if self.every > 0 && k > 0 && k.is_multiple_of(self.every) {
             out[self.index] += self.magnitude;
         }
     }
 
     /// Whether sample `k` carries an outlier.
     pub fn is_outlier(&self, k: u64) -> bool {
-        self.every > 0 && k > 0 && k % self.every == 0
+        self.every > 0 && k > 0 && k.is_multiple_of(self.every)
     }
 }

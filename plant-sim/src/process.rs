@@ -19,7 +19,9 @@
 use crate::{ClassOnePlant, Outliers};
 use clap::Parser;
 use serde::Serialize;
-use smiarc_contract::messages::{command_status, process_state, role, sample_status, Command, Header, PlantSample, MAX_ORDER};
+use smiarc_contract::messages::{
+    command_status, process_state, role, sample_status, Command, Header, PlantSample, MAX_ORDER,
+};
 use smiarc_contract::validate::{check_command, Limits, RejectCounts, SeqCheck};
 use smiarc_ipc::clock::{nap, now_ns, sleep_until};
 use smiarc_ipc::latency::{Latency, Percentiles};
@@ -28,7 +30,10 @@ use smiarc_ipc::ports::{publisher, recv, send, subscriber, StackPorts};
 use smiarc_ipc::{rt, Domain, Mode, StackArgs};
 
 #[derive(Debug, Parser)]
-#[command(name = "plant-sim", about = "Simulated plant of the smiarc stack (reference implementation of the plant contract)")]
+#[command(
+    name = "plant-sim",
+    about = "Simulated plant of the smiarc stack (reference implementation of the plant contract)"
+)]
 pub struct PlantArgs {
     #[command(flatten)]
     pub stack: StackArgs,
@@ -173,7 +178,6 @@ fn run_inner(args: PlantArgs) -> Result<i32, String> {
     let mut armed = true;
     let mut consecutive = 0u64;
     let mut missed_last = false;
-    let mut seq = 0u64;
     let realtime = sa.mode == Mode::Realtime;
     let deadline_ns = ((args.deadline_fraction.clamp(0.05, 1.0)) * h_ns as f64) as u64;
     let spin_ns = args.spin_us.map(|u| u * 1000).unwrap_or((h_ns * 6 / 10).min(60_000));
@@ -205,7 +209,7 @@ fn run_inner(args: PlantArgs) -> Result<i32, String> {
         if k + 1 == steps {
             status |= sample_status::FINAL;
         }
-        seq += 1;
+        let seq = k + 1;
         let t_pub = now_ns();
         let sample = PlantSample {
             header: Header { seq, stamp_ns: t_pub, run_id },
@@ -251,7 +255,7 @@ fn run_inner(args: PlantArgs) -> Result<i32, String> {
                     break;
                 }
                 Ok(None) => {}
-                Err(()) => rejects.add(smiarc_contract::validate::Reject::BadShape),
+                Err(_) => rejects.add(smiarc_contract::validate::Reject::BadShape),
             }
             let now = now_ns();
             if now >= due || life.should_stop() {
@@ -308,7 +312,7 @@ fn run_inner(args: PlantArgs) -> Result<i32, String> {
         }
         plant.step(u);
         u_held = u;
-        if k % 256 == 0 {
+        if k.is_multiple_of(256) {
             life.poll();
         }
     }

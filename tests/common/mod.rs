@@ -50,7 +50,13 @@ impl Drop for TempDir {
 
 /// Runs `smiarc ARGS`, killing it after `timeout` (then panicking).
 pub fn run(args: &[&str], timeout: Duration) -> Output {
-    let child = Command::new(smiarc()).args(args).stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().expect("start smiarc");
+    let child = Command::new(smiarc())
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start smiarc");
     wait_output(child, timeout, args)
 }
 
@@ -75,7 +81,13 @@ pub fn wait_output(mut child: Child, timeout: Duration, what: &[&str]) -> Output
 
 /// Spawns `smiarc ARGS` in the background.
 pub fn spawn(args: &[&str]) -> Child {
-    Command::new(smiarc()).args(args).stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().expect("start smiarc")
+    Command::new(smiarc())
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start smiarc")
 }
 
 pub fn json(out: &Output) -> serde_json::Value {
