@@ -67,6 +67,10 @@ struct StackRunArgs {
     /// Run id (default: a fresh one); messages of other runs are rejected.
     #[arg(long)]
     run_id: Option<u64>,
+    /// Keep running when the controller or the identifier exits early (the plant
+    /// safe-stops; a restarted process may rejoin). Default: such an exit ends the run.
+    #[arg(long)]
+    keep_going: bool,
     /// Seconds to wait for each process to become ready.
     #[arg(long, default_value_t = 10.0)]
     peer_timeout: f64,
@@ -162,6 +166,7 @@ fn cmd_run(run: &RunArgs, st: &StackRunArgs) -> Result<(), String> {
     opts.trace_every = run.trace_every;
     opts.peer_timeout = st.peer_timeout;
     opts.run_id = st.run_id;
+    opts.keep_going = st.keep_going;
     let s = run_stack(&sc, &opts, &dir)?;
     print_summary(&s, run.json)
 }
@@ -206,6 +211,7 @@ fn main() -> ExitCode {
                 rt_priority: None,
                 peer_timeout: 10.0,
                 run_id: None,
+                keep_going: false,
             };
             cmd_run(&run, &stack)
         }

@@ -16,7 +16,7 @@
 use crate::simulate::{FinalState, Recorder, StepRecord};
 use crate::summary::Summary;
 use smiarc_contract::messages::{
-    control_command, process_state, role, telemetry_flags, Bounds, Header, ProcessStatus, RunControl, Telemetry,
+    control_command, fail_reason, process_state, role, telemetry_flags, Bounds, Header, ProcessStatus, RunControl, Telemetry,
 };
 use smiarc_contract::validate::SeqCheck;
 use smiarc_contract::Scenario;
@@ -54,6 +54,9 @@ pub struct StackOptions {
     pub exe: Option<PathBuf>,
     /// Run id (default: a fresh one).
     pub run_id: Option<u64>,
+    /// A controller or identifier that exits early is reported, and the run goes on (the
+    /// plant safe-stops; a restarted process may rejoin). Without it, the run ends.
+    pub keep_going: bool,
 }
 
 impl StackOptions {
@@ -73,12 +76,14 @@ impl StackOptions {
             no_identifier: false,
             exe: None,
             run_id: None,
+            keep_going: false,
         }
     }
 }
 
 struct Children {
     list: Vec<(u32, Child)>,
+    reported: u32,
 }
 
 impl Children {
@@ -114,6 +119,20 @@ impl Children {
             }
         }
         None
+    }
+
+    /// Children that exited since the last call, each reported once.
+    fn newly_exited(&mut self) -> Vec<(u32, std::process::ExitStatus)> {
+        let mut out = vec![];
+        for (i, (r, c)) in self.list.iter_mut().enumerate() {
+            if self.reported & (1 << i) == 0 {
+                if let Ok(Some(st)) = c.try_wait() {
+                    self.reported |= 1 << i;
+                    out.push((*r, st));
+                }
+            }
+        }
+        out
     }
 
     fn all_exited(&mut self) -> bool {
@@ -229,7 +248,7 @@ pub fn run_stack(sc: &Scenario, opts: &StackOptions, dir: &Path) -> Result<Summa
     }
     ctl_extra.extend(opts.controller_args.iter().cloned());
 
-    let mut kids = Children { list: vec![] };
+    let mut kids = Children { list: vec![], reported: 0 };
     let mut roles = vec![role::PLANT, role::CONTROLLER];
     kids.spawn(&exe, role::CONTROLLER, "controller", &common(&ctl_extra), &dir.join("controller.log"))?;
     if !opts.no_identifier {
@@ -269,7 +288,7 @@ pub fn run_stack(sc: &Scenario, opts: &StackOptions, dir: &Path) -> Result<Summa
         nap(1_000_000);
     }
 
-    let mut ctl_seq = 1u64;
+    let mut ctl_seq = smiarc_ipc::clock::seq_base();
     let start = RunControl {
         header: Header { seq: ctl_seq, stamp_ns: now_ns(), run_id },
         command: control_command::START,
@@ -295,6 +314,8 @@ pub fn run_stack(sc: &Scenario, opts: &StackOptions, dir: &Path) -> Result<Summa
     let mut interrupted = false;
     let mut failure: Option<String> = None;
     let mut done_at: Option<u64> = None;
+    let mut plant_done_at: Option<u64> = None;
+    let mut events: Vec<String> = vec![];
     let mut last_progress = now_ns();
     let wall_limit_ns =
         if opts.mode == Mode::Realtime { ((sc.duration_s * 2.0 + 30.0) * 1e9) as u64 } else { u64::MAX };
@@ -344,8 +365,18 @@ pub fn run_stack(sc: &Scenario, opts: &StackOptions, dir: &Path) -> Result<Summa
             any = true;
         }
         while let Ok(Some(st)) = recv::<ProcessStatus>(&status_sub) {
-            if st.header.run_id == run_id && st.state == process_state::FAILED && failure.is_none() {
-                failure = Some(format!("{} reported a failure (see {}.log)", role::name(st.role), role::name(st.role)));
+            if st.header.run_id != run_id {
+                continue;
+            }
+            if st.role == role::PLANT && st.state == process_state::FINISHED {
+                plant_done_at.get_or_insert(now_ns());
+            }
+            if st.state == process_state::FAILED && failure.is_none() {
+                failure = Some(if st.detail == fail_reason::PEER_STALE {
+                    format!("{} found its input stale (see {}.log)", role::name(st.role), role::name(st.role))
+                } else {
+                    format!("{} reported a failure (see {}.log)", role::name(st.role), role::name(st.role))
+                });
             }
         }
         let now = now_ns();
@@ -367,16 +398,21 @@ pub fn run_stack(sc: &Scenario, opts: &StackOptions, dir: &Path) -> Result<Summa
             interrupted = true;
             break;
         }
-        if let Some((r, st)) = kids.exited() {
-            if done_at.is_none() {
-                // drain what it left, then stop
-                if failure.is_none() {
-                    failure = Some(format!("{} exited early ({st}); see {}.log", role::name(r), role::name(r)));
+        for (r, st) in kids.newly_exited() {
+            let t_run = (now.saturating_sub(started)) as f64 / 1e9;
+            events.push(format!("{} exited ({st}) {t_run:.3} s into the run", role::name(r)));
+            if r == role::PLANT {
+                plant_done_at.get_or_insert(now);
+                if !st.success() && failure.is_none() {
+                    failure = Some(format!("the plant exited ({st}); see plant.log"));
                 }
-                if now - last_progress > 100_000_000 {
-                    break;
-                }
+            } else if done_at.is_none() && !opts.keep_going && failure.is_none() {
+                failure = Some(format!("{} exited early ({st}); see {}.log", role::name(r), role::name(r)));
             }
+        }
+        // the plant is the run's clock: once it is done, drain what is left and end
+        if plant_done_at.is_some_and(|t| now - t > 300_000_000) {
+            break;
         }
         if failure.is_some() && now - last_progress > 200_000_000 {
             break;
@@ -484,6 +520,9 @@ pub fn run_stack(sc: &Scenario, opts: &StackOptions, dir: &Path) -> Result<Summa
         "identifier_lost_events": u(&ctl, "identifier_lost_events"),
         "plant_stale": ctl["plant_stale"].as_bool().unwrap_or(false),
         "inconsistent_with_initial_bounds_steps": u(&idr, "inconsistent_with_initial_bounds_steps"),
+        "center_outside_initial_bounds": idr["center_outside_initial_bounds"],
+        "outliers_rejected": u(&idr, "outliers_rejected"),
+        "filter_restarts": u(&idr, "filter_restarts"),
         "latency_ns": {
             "controller_compute": pct(&ctl["compute"]),
             "sample_to_command": pct(&ctl["sample_to_command"]),
@@ -493,6 +532,9 @@ pub fn run_stack(sc: &Scenario, opts: &StackOptions, dir: &Path) -> Result<Summa
         "controller_core": ctl["core"],
         "controller_pinned": ctl["pinned"],
         "interrupted": interrupted,
+        "events": events,
+        "controller_rejoined": ctl["samples_received"].as_u64().is_some_and(|n| n > 0) && events.iter().any(|e| e.starts_with("controller exited")),
+        "beta_entries_looser": u(&ctl, "beta_entries_looser"),
         "failure": failure,
         "children_killed": killed.iter().map(|r| role::name(*r)).collect::<Vec<_>>(),
         "exit_codes": codes.iter().map(|(r, c)| (role::name(*r).to_string(), serde_json::json!(c))).collect::<serde_json::Map<_, _>>(),

@@ -174,6 +174,12 @@ pub struct IdentifierParams {
     pub divergence_policy: DivergencePolicy,
     /// G = φ'ᵀPφ' below this carries no information: ω = 0.
     pub min_gain: f64,
+    /// Measurement gate: a sample whose state moved faster than this since the last
+    /// accepted one (|Δx̄_i|/Δt > max_rate[i], per state; e.g. [m/s, m/s²]) is an outlier:
+    /// it is not filtered, and the filters restart at the next good sample (so (4) stays
+    /// exact). Empty: no gate.
+    #[serde(default)]
+    pub max_rate: Vec<f64>,
 }
 
 /// Finds an embedded scenario by name.
@@ -504,6 +510,14 @@ impl Scenario {
         finite_vec("identifier.theta_c0", &id.theta_c0, p)?;
         non_negative("identifier.delta_inflation", id.delta_inflation)?;
         non_negative("identifier.min_gain", id.min_gain)?;
+        if !id.max_rate.is_empty() {
+            if id.max_rate.len() != m.order {
+                return Err(ConfigError::new("identifier.max_rate", format!("must have {} entries (one per state) or none", m.order)));
+            }
+            if let Some(i) = id.max_rate.iter().position(|r| !(*r > 0.0)) {
+                return Err(ConfigError::new(format!("identifier.max_rate[{i}]"), "must be > 0 (use a large value for no limit)"));
+            }
+        }
         Ok(())
     }
 }

@@ -23,6 +23,9 @@ pub struct ShrinkCounters {
     pub ignored_entries: u64,
     /// Parameters whose bounds froze (targets would cross).
     pub frozen: u64,
+    /// β entries looser than the current bounds on both sides (they change nothing: ρ̂
+    /// never widens). A diverged or restarted identifier, or a bad publisher, shows here.
+    pub looser_entries: u64,
 }
 
 #[derive(Debug, Clone)]
@@ -92,6 +95,9 @@ impl BoundShrink {
             if !(bl.is_finite() && bu.is_finite()) || bl > bu {
                 self.counters.ignored_entries += 1;
                 continue;
+            }
+            if bl < self.target_l[i] && bu > self.target_u[i] {
+                self.counters.looser_entries += 1;
             }
             let tl = self.target_l[i].max(bl);
             let tu = self.target_u[i].min(bu);

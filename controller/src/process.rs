@@ -90,6 +90,7 @@ pub struct ControllerReport {
     pub invalid_messages: u64,
     pub invalid_by_reason: std::collections::BTreeMap<String, u64>,
     pub beta_entries_ignored: u64,
+    pub beta_entries_looser: u64,
     pub bounds_frozen: u64,
     pub arm_requests: u64,
     pub compute: Percentiles,
@@ -185,8 +186,8 @@ fn run_inner(args: ControllerArgs) -> Result<i32, String> {
     }
     life.announce(process_state::RUNNING, 0);
 
-    let mut seq = 0u64;
-    let mut tel_seq = 0u64;
+    let mut seq = smiarc_ipc::clock::seq_base();
+    let mut tel_seq = seq;
     let mut expected_k = 0u64;
     let mut last_sample_ns = now_ns();
     let mut got_any = false;
@@ -257,14 +258,18 @@ fn run_inner(args: ControllerArgs) -> Result<i32, String> {
         };
         let t_recv = now_ns();
         last_sample_ns = t_recv;
-        got_any = true;
         rep.samples_received += 1;
         // received but not answered (a newer one was waiting), and never received (lost)
         rep.samples_superseded += superseded;
+        if !got_any {
+            // a controller that joins a running plant starts counting at its first sample
+            expected_k = s.k - superseded;
+        }
         if s.k > expected_k + superseded {
             rep.samples_lost += s.k - expected_k - superseded;
         }
         expected_k = s.k + 1;
+        got_any = true;
 
         // ---- SMI bounds
         let mut flags = 0u32;
@@ -436,6 +441,7 @@ fn finish(
     rep.rho_upper_final = u.to_vec();
     rep.beta_entries_ignored = core.shrink_counters().ignored_entries;
     rep.bounds_frozen = core.shrink_counters().frozen;
+    rep.beta_entries_looser = core.shrink_counters().looser_entries;
     let _ = compute.save(out);
     let _ = s2c.save(out);
     if let Err(e) = smiarc_ipc::report::write_report(out, "controller", &rep) {

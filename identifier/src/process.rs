@@ -52,6 +52,8 @@ pub struct IdentifierReport {
     pub obe_divergences: u64,
     pub obe_resets: u64,
     pub outliers_flagged_by_plant: u64,
+    /// Samples the measurement gate (`identifier.max_rate`) rejected as outliers.
+    pub outliers_rejected: u64,
     pub max_normalized_residual_true_theta: f64,
     /// SMI steps at which some parameter's β or θc lay wholly outside ρ̂(0).
     pub inconsistent_with_initial_bounds_steps: u64,
@@ -132,7 +134,7 @@ fn run_inner(args: IdentifierArgs) -> Result<i32, String> {
         }
     }
     life.announce(process_state::RUNNING, 0);
-    let mut seq = 0u64;
+    let mut seq = smiarc_ipc::clock::seq_base();
     let mut expected_k: Option<u64> = None;
     let mut last_sample_ns = now_ns();
     let mut got_any = false;
@@ -250,6 +252,7 @@ fn run_inner(args: IdentifierArgs) -> Result<i32, String> {
     }
     rep.center_outside_initial_bounds = outside_now;
     rep.filter_restarts = smi.filter_restarts();
+    rep.outliers_rejected = smi.outliers();
     rep.invalid_messages = rejects.total() + life.rejected;
     for r in Reject::ALL {
         if rejects.get(r) > 0 {

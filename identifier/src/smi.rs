@@ -56,6 +56,11 @@ pub struct SmiCore {
     delta_scale: f64,
     samples: u64,
     next_index: u64,
+    max_rate: Vec<f64>,
+    last_good: Vec<f64>,
+    last_good_t: f64,
+    have_good: bool,
+    outliers: u64,
     restarts: u64,
     neg_phi: Vec<f64>,
     phi_n: DVector<f64>,
@@ -79,6 +84,11 @@ impl SmiCore {
             delta_scale: 1.0 + id.delta_inflation,
             samples: 0,
             next_index: 0,
+            max_rate: id.max_rate.clone(),
+            last_good: vec![0.0; sc.model.order],
+            last_good_t: 0.0,
+            have_good: false,
+            outliers: 0,
             restarts: 0,
             neg_phi: vec![0.0; p - 1],
             phi_n: DVector::zeros(p),
@@ -109,6 +119,17 @@ impl SmiCore {
     /// Returns `Some` at every SMI instant index = k·ratio, k ≥ 1, for which the filters
     /// have data (otherwise the step reports `NoData`).
     pub fn push_sample_at(&mut self, index: u64, xbar: &[f64], u_held: f64, t: f64) -> Option<SmiStep> {
+        if self.is_outlier(xbar, t) {
+            // not filtered; the next good sample is a gap for the filters (they restart).
+            // An SMI instant still reports (β unchanged), so a lock-step controller that
+            // waits for this instant's bounds gets them.
+            self.outliers += 1;
+            if index > 0 && index.is_multiple_of(self.ratio) {
+                self.counters.no_data += 1;
+                return Some(SmiStep { k: index / self.ratio, status: SmiStatus::NoData });
+            }
+            return None;
+        }
         for (o, b) in self.neg_phi.iter_mut().zip(self.model.basis.iter()) {
             *o = -b.eval(xbar);
         }
@@ -167,6 +188,33 @@ impl SmiCore {
     pub fn last_datum(&self) -> (&DVector<f64>, f64) {
         (&self.phi_n, self.y_n)
     }
+    /// The measurement gate (`identifier.max_rate`); remembers the sample if it passes.
+    fn is_outlier(&mut self, xbar: &[f64], t: f64) -> bool {
+        if self.max_rate.is_empty() {
+            return false;
+        }
+        if self.have_good {
+            let dt = t - self.last_good_t;
+            if dt > 0.0 {
+                for i in 0..self.max_rate.len() {
+                    if (xbar[i] - self.last_good[i]).abs() > self.max_rate[i] * dt {
+                        return true;
+                    }
+                }
+            }
+        }
+        let n = self.last_good.len();
+        self.last_good.copy_from_slice(&xbar[..n]);
+        self.last_good_t = t;
+        self.have_good = true;
+        false
+    }
+
+    /// Samples the measurement gate rejected.
+    pub fn outliers(&self) -> u64 {
+        self.outliers
+    }
+
     /// |u'_f − φ'_fᵀθ| of the last SMI datum for a given θ (e.g. the true one: ≤ 1 when the
     /// noise model holds).
     pub fn residual(&self, theta: &[f64]) -> f64 {

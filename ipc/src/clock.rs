@@ -13,6 +13,14 @@ pub fn now_ns() -> u64 {
     ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
 }
 
+/// The first sequence number of a publisher: CLOCK_MONOTONIC now (ns). Sequence numbers
+/// are then counted up from it, so a restarted publisher (an identifier that rejoins, a
+/// new controller) continues strictly above its predecessor on the same machine, and a
+/// replayed old message is still rejected.
+pub fn seq_base() -> u64 {
+    now_ns()
+}
+
 /// Sleeps until CLOCK_MONOTONIC reaches `deadline_ns`: an absolute `clock_nanosleep` to
 /// `spin_ns` before it, then spinning. Returns how late it woke (ns, ≥ 0).
 #[inline]

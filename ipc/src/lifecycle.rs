@@ -38,7 +38,7 @@ impl Lifecycle {
         Ok(Lifecycle {
             role,
             run_id,
-            seq: 0,
+            seq: crate::clock::seq_base(),
             status: publisher(&ports.status)?,
             control: subscriber(&ports.control, ports.sizing.control)?,
             control_check: SeqCheck::new(run_id),

@@ -178,6 +178,7 @@ fn run_inner(args: PlantArgs) -> Result<i32, String> {
     let mut armed = true;
     let mut consecutive = 0u64;
     let mut missed_last = false;
+    let seq_base = smiarc_ipc::clock::seq_base();
     let realtime = sa.mode == Mode::Realtime;
     let deadline_ns = ((args.deadline_fraction.clamp(0.05, 1.0)) * h_ns as f64) as u64;
     let spin_ns = args.spin_us.map(|u| u * 1000).unwrap_or((h_ns * 6 / 10).min(60_000));
@@ -209,7 +210,7 @@ fn run_inner(args: PlantArgs) -> Result<i32, String> {
         if k + 1 == steps {
             status |= sample_status::FINAL;
         }
-        let seq = k + 1;
+        let seq = seq_base + k + 1;
         let t_pub = now_ns();
         let sample = PlantSample {
             header: Header { seq, stamp_ns: t_pub, run_id },
