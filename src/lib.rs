@@ -5,8 +5,10 @@
 //! * [`trace`]: the trace CSV (one row per control period, or decimated) and its SHA-256;
 //! * [`metrics`]: the run's summary figures, accumulated step by step;
 //! * [`summary`]: `summary.json` and the short human table;
-//! * [`run_dir`]: the run folder `runs/<id>/`.
+//! * [`run_dir`]: the run folder `runs/<id>/`;
+//! * [`identify`]: the identifier run offline on a recorded trace.
 
+pub mod identify;
 pub mod inject;
 pub mod metrics;
 pub mod run_dir;

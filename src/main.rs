@@ -76,6 +76,38 @@ struct StackRunArgs {
     peer_timeout: f64,
 }
 
+/// Options of `smiarc identify`.
+#[derive(clap::Args, Clone, Debug)]
+struct IdentifyArgs {
+    /// The recorded trace (CSV).
+    trace: PathBuf,
+    /// Scenario (model, identifier settings, rates). Default: `scenario.toml` next to the
+    /// trace if there is one (a `smiarc run` folder), else `paper`.
+    #[arg(long)]
+    scenario: Option<String>,
+    /// Override a scenario field, e.g. --set rates.control_period_s=0.001 (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+    /// Plain CSV column map, e.g. t=time,x=pos,xdot=vel,u=force (x or xdot may be left
+    /// out: velocity by central difference of x, position by trapezoidal integration).
+    /// Without it the file must be a smiarc trace.
+    #[arg(long)]
+    columns: Option<String>,
+    /// Plain CSV: `forward` (u of a row is applied from that sample on, a logged command)
+    /// or `held` (u of a row was held over the interval ending at that sample).
+    #[arg(long, default_value = "forward")]
+    u_timing: String,
+    /// Plain CSV with velocity only: the initial position (m).
+    #[arg(long, default_value_t = 0.0)]
+    x0: f64,
+    /// Print every N-th SMI step (1 = all; the last is always printed).
+    #[arg(long, default_value_t = 50)]
+    every: u64,
+    /// Print the report as one JSON object on stdout (with the kept history).
+    #[arg(long)]
+    json: bool,
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// The three-process stack (plant-sim, controller, identifier over iceoryx2).
@@ -118,6 +150,9 @@ enum Command {
     Controller(smiarc_controller::process::ControllerArgs),
     /// The identifier process alone (normally started by `smiarc run`).
     Identifier(smiarc_identifier::process::IdentifierArgs),
+    /// Run the identifier (filters, OBE, bounds β) on a recorded trace: the stack's own
+    /// trace.csv, or a plain CSV with --columns. Prints β over time and at the end.
+    Identify(IdentifyArgs),
     /// Plant, controller and identifier in one deterministic process.
     Simulate {
         #[command(flatten)]
@@ -171,11 +206,39 @@ fn cmd_run(run: &RunArgs, st: &StackRunArgs) -> Result<(), String> {
     print_summary(&s, run.json)
 }
 
+fn cmd_identify(a: &IdentifyArgs) -> Result<(), String> {
+    let name = match &a.scenario {
+        Some(s) => s.clone(),
+        None => {
+            let next = a.trace.parent().map(|d| d.join("scenario.toml"));
+            match next {
+                Some(p) if p.is_file() => p.display().to_string(),
+                _ => "paper".into(),
+            }
+        }
+    };
+    let sc = load_scenario(&name, &a.set).map_err(|e| e.to_string())?;
+    let opts = smiarc::identify::IdentifyOptions {
+        columns: a.columns.as_deref().map(smiarc::identify::ColumnMap::parse).transpose()?,
+        u_timing: a.u_timing.parse()?,
+        x0: a.x0,
+        every: a.every,
+    };
+    let rep = smiarc::identify::identify(&a.trace, &sc, &opts)?;
+    if a.json {
+        println!("{}", serde_json::to_string(&rep).map_err(|e| e.to_string())?);
+    } else {
+        print!("{}", rep.human());
+    }
+    Ok(())
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Some(Command::Simulate { run, controller }) => cmd_simulate(&run, &controller),
         Some(Command::Run { run, stack }) => cmd_run(&run, &stack),
+        Some(Command::Identify(a)) => cmd_identify(&a),
         Some(Command::Inject { prefix, run_id, scenario, set, target, fault, count, interval_us }) => {
             load_scenario(&scenario, &set)
                 .map_err(|e| e.to_string())

@@ -1,0 +1,486 @@
+//! `smiarc identify TRACE`: the identifier's filters (4) and OBE (8)–(17) run offline on a
+//! recorded trace, printing the SMI bounds β over time and at the end. What an engineer
+//! does first with a real drive: log a run, then ask which parameters are consistent with
+//! it.
+//!
+//! Two input formats:
+//!
+//! * **the stack's own trace** (`trace.csv` of `smiarc simulate` / `smiarc run`: columns
+//!   `t, x, xdot[, x2 …], x_d, e, u, …`, detected from the header). Its column `u` of row k
+//!   is the command applied over [t_k, t_{k+1}]; [`SmiCore`] wants the input held over
+//!   the interval *ending* at the sample, so the held input of row k is `u` of row k − 1
+//!   (0 for row 0). Floats are written in shortest round-trip form, so a full-rate trace
+//!   of a `simulate` run gives back that run's final β exactly.
+//! * **a plain CSV** with a column map `--columns t=time,x=pos,xdot=vel,u=force` (a header
+//!   line names the columns). Position, velocity or both may be given (second-order
+//!   models):
+//!   - position only: the velocity is derived by the **central difference**
+//!     ẋ_k = (x_{k+1} − x_{k−1}) / (t_{k+1} − t_{k−1}) (second-order accurate, no phase lag;
+//!     one-sided first differences at the two ends, and next to a gap in the time column);
+//!   - velocity only: the position is its **trapezoidal integral** from x(t_0) = `--x0`
+//!     (default 0; it only matters for position-dependent basis functions such as the
+//!     cogging term).
+//!
+//!   By default `u` of a row is the force applied *from* that sample on (as in the stack's
+//!   trace: a logged command); `--u-timing held` says it is the force held over the
+//!   interval ending at the sample (a logged measured force).
+//!
+//! Samples are placed on the scenario's grid h (index = round((t − t_0)/h)); a time that
+//! is off the grid by more than h/100 is an error (give the scenario's rate with `--set
+//! rates.control_period_s=…`). Missing samples (gaps) restart the filters, as in the
+//! identifier process; they are counted.
+
+use serde::Serialize;
+use smiarc_contract::Scenario;
+use smiarc_identifier::smi::{SmiCounters, SmiStatus};
+use smiarc_identifier::SmiCore;
+use std::path::Path;
+
+/// How the `u` column is timed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum UTiming {
+    /// u of row k is applied over [t_k, t_{k+1}] (a logged command; the stack's trace).
+    Forward,
+    /// u of row k was held over [t_{k−1}, t_k] (what `PlantSample::u_applied` carries).
+    Held,
+}
+
+impl std::str::FromStr for UTiming {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "forward" => Ok(UTiming::Forward),
+            "held" => Ok(UTiming::Held),
+            _ => Err(format!("--u-timing must be `forward` or `held`, got `{s}`")),
+        }
+    }
+}
+
+/// Which CSV columns hold t, x, ẋ and u.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct ColumnMap {
+    pub t: String,
+    pub x: Option<String>,
+    pub xdot: Option<String>,
+    pub u: String,
+}
+
+impl ColumnMap {
+    /// Parses `t=time,x=pos,xdot=vel,u=force` (x or xdot may be left out, not both).
+    pub fn parse(s: &str) -> Result<Self, String> {
+        let (mut t, mut x, mut xdot, mut u) = (None, None, None, None);
+        for part in s.split(',').map(str::trim).filter(|p| !p.is_empty()) {
+            let (k, v) = part.split_once('=').ok_or_else(|| format!("--columns: `{part}` is not KEY=COLUMN"))?;
+            let v = v.trim().to_string();
+            match k.trim() {
+                "t" => t = Some(v),
+                "x" => x = Some(v),
+                "xdot" => xdot = Some(v),
+                "u" => u = Some(v),
+                other => return Err(format!("--columns: unknown key `{other}` (t, x, xdot, u)")),
+            }
+        }
+        let t = t.ok_or("--columns: `t=COLUMN` is required")?;
+        let u = u.ok_or("--columns: `u=COLUMN` is required")?;
+        if x.is_none() && xdot.is_none() {
+            return Err("--columns: give `x=COLUMN`, `xdot=COLUMN` or both".into());
+        }
+        Ok(ColumnMap { t, x, xdot, u })
+    }
+}
+
+/// Options of an identification.
+#[derive(Debug, Clone)]
+pub struct IdentifyOptions {
+    /// Plain CSV column map; `None` = the stack's own trace format.
+    pub columns: Option<ColumnMap>,
+    pub u_timing: UTiming,
+    /// Initial position when only velocity is given.
+    pub x0: f64,
+    /// Keep every N-th SMI step in the history (1 = all; the last one is always kept).
+    pub every: u64,
+}
+
+impl Default for IdentifyOptions {
+    fn default() -> Self {
+        IdentifyOptions { columns: None, u_timing: UTiming::Forward, x0: 0.0, every: 1 }
+    }
+}
+
+/// β at one SMI step.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct BetaAt {
+    pub smi_k: u64,
+    pub sample_k: u64,
+    pub t: f64,
+    pub status: String,
+    pub beta_l: Vec<f64>,
+    pub beta_u: Vec<f64>,
+}
+
+/// What an identification reports.
+#[derive(Debug, Clone, Serialize)]
+pub struct IdentifyReport {
+    pub trace: String,
+    /// `stack-trace` or `csv`.
+    pub format: String,
+    pub scenario: String,
+    pub parameter_names: Vec<String>,
+    pub control_period_s: f64,
+    pub smi_period_s: f64,
+    pub rows: u64,
+    /// Samples missing from the grid (each gap restarts the filters).
+    pub samples_missing: u64,
+    pub filter_restarts: u64,
+    /// How the velocity or position was obtained (`measured`, `central difference of x`,
+    /// `trapezoidal integral of xdot`).
+    pub velocity_source: String,
+    pub position_source: String,
+    pub u_timing: String,
+    pub smi_steps: u64,
+    pub obe_updates: u64,
+    pub obe_skipped: u64,
+    pub obe_divergences: u64,
+    pub obe_resets: u64,
+    pub obe_no_data: u64,
+    pub outliers_rejected: u64,
+    pub beta_initial: crate::summary::Bounds,
+    pub beta_final: crate::summary::Bounds,
+    pub history: Vec<BetaAt>,
+}
+
+fn status_name(s: SmiStatus) -> String {
+    match s {
+        SmiStatus::Updated => "updated".into(),
+        SmiStatus::Skipped => "skipped".into(),
+        SmiStatus::Diverged(r) => format!("diverged ({r:?})"),
+        SmiStatus::Reset(r) => format!("reset ({r:?})"),
+        SmiStatus::NoData => "no data".into(),
+    }
+}
+
+/// A CSV read into columns of floats.
+struct Csv {
+    header: Vec<String>,
+    rows: Vec<Vec<f64>>,
+}
+
+fn read_csv(text: &str) -> Result<Csv, String> {
+    let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty() && !l.starts_with('#'));
+    let (_, head) = lines.next().ok_or("the file is empty")?;
+    let header: Vec<String> = head.split(',').map(|s| s.trim().trim_matches('"').to_string()).collect();
+    let mut rows = Vec::new();
+    for (i, l) in lines {
+        let mut row = Vec::with_capacity(header.len());
+        for (j, f) in l.split(',').enumerate() {
+            let v: f64 = f.trim().parse().map_err(|_| {
+                format!("line {}: column `{}`: `{}` is not a number", i + 1, header.get(j).map_or("?", |s| s), f.trim())
+            })?;
+            row.push(v);
+        }
+        if row.len() != header.len() {
+            return Err(format!("line {}: {} fields, the header has {}", i + 1, row.len(), header.len()));
+        }
+        rows.push(row);
+    }
+    Ok(Csv { header, rows })
+}
+
+impl Csv {
+    fn col(&self, name: &str) -> Result<usize, String> {
+        self.header
+            .iter()
+            .position(|h| h == name)
+            .ok_or_else(|| format!("no column `{name}` (the header has: {})", self.header.join(", ")))
+    }
+}
+
+/// Whether a header is the stack's own trace format.
+fn is_stack_trace(header: &[String], order: usize) -> bool {
+    let names = crate::trace::state_names(order);
+    header.len() > order + 3
+        && header[0] == "t"
+        && header[1..=order] == names[..]
+        && header[order + 1..order + 4] == ["x_d", "e", "u"]
+}
+
+/// Central difference of `x` over `t`; one-sided at the ends and at gaps (`gap[i]`: a
+/// sample is missing between i − 1 and i).
+fn central_difference(t: &[f64], x: &[f64], gap: &[bool]) -> Vec<f64> {
+    let n = x.len();
+    let mut v = vec![0.0; n];
+    for i in 0..n {
+        let back = i > 0 && !gap[i];
+        let fwd = i + 1 < n && !gap[i + 1];
+        v[i] = match (back, fwd) {
+            (true, true) => (x[i + 1] - x[i - 1]) / (t[i + 1] - t[i - 1]),
+            (false, true) => (x[i + 1] - x[i]) / (t[i + 1] - t[i]),
+            (true, false) => (x[i] - x[i - 1]) / (t[i] - t[i - 1]),
+            (false, false) => 0.0,
+        };
+    }
+    v
+}
+
+/// Trapezoidal integral of `v` over `t` from `x0`.
+fn trapezoid(t: &[f64], v: &[f64], x0: f64) -> Vec<f64> {
+    let mut x = Vec::with_capacity(v.len());
+    let mut acc = x0;
+    for i in 0..v.len() {
+        if i > 0 {
+            acc += 0.5 * (v[i] + v[i - 1]) * (t[i] - t[i - 1]);
+        }
+        x.push(acc);
+    }
+    x
+}
+
+/// Runs the identifier on a recorded trace.
+pub fn identify(path: &Path, sc: &Scenario, opts: &IdentifyOptions) -> Result<IdentifyReport, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    identify_text(&text, &path.display().to_string(), sc, opts)
+}
+
+/// [`identify`] on the text of a trace.
+pub fn identify_text(text: &str, name: &str, sc: &Scenario, opts: &IdentifyOptions) -> Result<IdentifyReport, String> {
+    let csv = read_csv(text).map_err(|e| format!("{name}: {e}"))?;
+    let order = sc.model.order;
+    let h = sc.rates.control_period_s;
+    let n = csv.rows.len();
+    if n == 0 {
+        return Err(format!("{name}: no data rows"));
+    }
+    // columns → t, xbar per row, u as given
+    let (format, t, states, u_col, u_timing, vel_src, pos_src) = match &opts.columns {
+        None => {
+            if !is_stack_trace(&csv.header, order) {
+                return Err(format!(
+                    "{name}: not a smiarc trace for a model of order {order} (header `{}`); for a plain CSV give --columns t=…,x=…,xdot=…,u=…",
+                    csv.header.join(",")
+                ));
+            }
+            let t: Vec<f64> = csv.rows.iter().map(|r| r[0]).collect();
+            let states: Vec<Vec<f64>> = csv.rows.iter().map(|r| r[1..=order].to_vec()).collect();
+            let u: Vec<f64> = csv.rows.iter().map(|r| r[order + 3]).collect();
+            ("stack-trace", t, states, u, UTiming::Forward, "measured", "measured")
+        }
+        Some(map) => {
+            if order != 2 {
+                return Err(format!(
+                    "a plain CSV is supported for second-order models (x, xdot); the model has order {order}"
+                ));
+            }
+            let ti = csv.col(&map.t)?;
+            let ui = csv.col(&map.u)?;
+            let xi = map.x.as_deref().map(|c| csv.col(c)).transpose()?;
+            let vi = map.xdot.as_deref().map(|c| csv.col(c)).transpose()?;
+            let t: Vec<f64> = csv.rows.iter().map(|r| r[ti]).collect();
+            let u: Vec<f64> = csv.rows.iter().map(|r| r[ui]).collect();
+            let t0 = t[0];
+            let gaps = gap_flags(&t, t0, h)?;
+            let (x, v, vs, ps) = match (xi, vi) {
+                (Some(xi), Some(vi)) => (
+                    csv.rows.iter().map(|r| r[xi]).collect::<Vec<_>>(),
+                    csv.rows.iter().map(|r| r[vi]).collect::<Vec<_>>(),
+                    "measured",
+                    "measured",
+                ),
+                (Some(xi), None) => {
+                    let x: Vec<f64> = csv.rows.iter().map(|r| r[xi]).collect();
+                    let v = central_difference(&t, &x, &gaps);
+                    (x, v, "central difference of x", "measured")
+                }
+                (None, Some(vi)) => {
+                    let v: Vec<f64> = csv.rows.iter().map(|r| r[vi]).collect();
+                    let x = trapezoid(&t, &v, opts.x0);
+                    (x, v, "measured", "trapezoidal integral of xdot")
+                }
+                (None, None) => unreachable!("ColumnMap::parse requires x or xdot"),
+            };
+            let states = x.iter().zip(&v).map(|(a, b)| vec![*a, *b]).collect();
+            ("csv", t, states, u, opts.u_timing, vs, ps)
+        }
+    };
+    let t0 = t[0];
+    let mut smi = SmiCore::from_scenario(sc);
+    let (bl0, bu0) = smi.bounds();
+    let beta_initial = crate::summary::Bounds::new(bl0, bu0);
+    let every = opts.every.max(1);
+    let mut history = Vec::new();
+    let mut last: Option<BetaAt> = None;
+    let mut missing = 0u64;
+    let mut prev_index: Option<u64> = None;
+    let mut smi_steps = 0u64;
+    for i in 0..n {
+        let rel = t[i] - t0;
+        let idx_f = (rel / h).round();
+        if !rel.is_finite() || idx_f < 0.0 || (rel - idx_f * h).abs() > h / 100.0 {
+            return Err(format!(
+                "{name}: row {} (t = {}) is not on the scenario's grid h = {h} s; give the recording's period with --set rates.control_period_s=…",
+                i + 1,
+                t[i]
+            ));
+        }
+        let index = idx_f as u64;
+        if let Some(p) = prev_index {
+            if index <= p {
+                return Err(format!("{name}: row {}: time does not increase (t = {})", i + 1, t[i]));
+            }
+            missing += index - p - 1;
+        }
+        let u_held = match u_timing {
+            UTiming::Held => u_col[i],
+            // the command of the previous row, if that row is the previous sample
+            UTiming::Forward => match prev_index {
+                Some(p) if p + 1 == index => u_col[i - 1],
+                _ => 0.0,
+            },
+        };
+        prev_index = Some(index);
+        // the stack's trace carries t = k·h exactly; a plain recording is re-based on t_0
+        let ts = if format == "stack-trace" { t[i] } else { index as f64 * h };
+        if let Some(step) = smi.push_sample_at(index, &states[i], u_held, ts) {
+            smi_steps += 1;
+            let (bl, bu) = smi.bounds();
+            let b = BetaAt {
+                smi_k: step.k,
+                sample_k: index,
+                t: t[i],
+                status: status_name(step.status),
+                beta_l: bl.to_vec(),
+                beta_u: bu.to_vec(),
+            };
+            if (step.k - 1).is_multiple_of(every) {
+                history.push(b.clone());
+            }
+            last = Some(b);
+        }
+    }
+    if let Some(l) = last {
+        if history.last() != Some(&l) {
+            history.push(l);
+        }
+    }
+    let (bl, bu) = smi.bounds();
+    let c: SmiCounters = smi.counters();
+    Ok(IdentifyReport {
+        trace: name.to_string(),
+        format: format.into(),
+        scenario: sc.name.clone(),
+        parameter_names: sc.model.parameter_names.clone(),
+        control_period_s: h,
+        smi_period_s: sc.rates.smi_period_s,
+        rows: n as u64,
+        samples_missing: missing,
+        filter_restarts: smi.filter_restarts(),
+        velocity_source: vel_src.into(),
+        position_source: pos_src.into(),
+        u_timing: match u_timing {
+            UTiming::Forward => "forward".into(),
+            UTiming::Held => "held".into(),
+        },
+        smi_steps,
+        obe_updates: c.updates,
+        obe_skipped: c.skipped,
+        obe_divergences: c.divergences,
+        obe_resets: c.resets,
+        obe_no_data: c.no_data,
+        outliers_rejected: smi.outliers(),
+        beta_initial,
+        beta_final: crate::summary::Bounds::new(bl, bu),
+        history,
+    })
+}
+
+/// `gap[i]`: samples are missing between row i − 1 and row i.
+fn gap_flags(t: &[f64], t0: f64, h: f64) -> Result<Vec<bool>, String> {
+    let mut g = vec![false; t.len()];
+    for i in 1..t.len() {
+        let a = ((t[i - 1] - t0) / h).round();
+        let b = ((t[i] - t0) / h).round();
+        g[i] = b - a > 1.5;
+    }
+    Ok(g)
+}
+
+impl IdentifyReport {
+    /// The human table: β at the kept SMI steps, then the final bounds.
+    pub fn human(&self) -> String {
+        use std::fmt::Write as _;
+        let mut s = String::new();
+        let _ = writeln!(
+            s,
+            "identify {} ({}, scenario {}, h = {} s, T = {} s): {} rows, {} SMI steps ({} updates, {} skipped, {} divergences, {} no data), {} samples missing, {} filter restarts",
+            self.trace,
+            self.format,
+            self.scenario,
+            self.control_period_s,
+            self.smi_period_s,
+            self.rows,
+            self.smi_steps,
+            self.obe_updates,
+            self.obe_skipped,
+            self.obe_divergences,
+            self.obe_no_data,
+            self.samples_missing,
+            self.filter_restarts
+        );
+        let _ = writeln!(
+            s,
+            "position: {}; velocity: {}; u timing: {}",
+            self.position_source, self.velocity_source, self.u_timing
+        );
+        let mut head = format!("{:>8} {:>10} {:<10}", "smi_k", "t [s]", "status");
+        for p in &self.parameter_names {
+            let _ = write!(head, " {:>12} {:>12}", format!("βl_{p}"), format!("βu_{p}"));
+        }
+        let _ = writeln!(s, "{head}");
+        for b in &self.history {
+            let _ = write!(s, "{:>8} {:>10.4} {:<10}", b.smi_k, b.t, b.status);
+            for (l, u) in b.beta_l.iter().zip(&b.beta_u) {
+                let _ = write!(s, " {l:>12.6} {u:>12.6}");
+            }
+            s.push('\n');
+        }
+        let _ = writeln!(s, "final β:");
+        for (i, p) in self.parameter_names.iter().enumerate() {
+            let (l, u) = (self.beta_final.lower[i], self.beta_final.upper[i]);
+            let w0 = self.beta_initial.upper[i] - self.beta_initial.lower[i];
+            let _ = writeln!(
+                s,
+                "  {p:<6} [{l:.9}, {u:.9}]  width {:.3e} ({:.3e} of initial)",
+                u - l,
+                if w0 > 0.0 { (u - l) / w0 } else { 1.0 }
+            );
+        }
+        s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn column_map_parses_and_checks() {
+        let m = ColumnMap::parse("t=time, x=pos,u=force").unwrap();
+        assert_eq!(m.t, "time");
+        assert_eq!(m.x.as_deref(), Some("pos"));
+        assert_eq!(m.xdot, None);
+        assert!(ColumnMap::parse("t=time,u=force").is_err());
+        assert!(ColumnMap::parse("t=time,x=a,u=b,q=c").is_err());
+        assert!(ColumnMap::parse("x=a,u=b").is_err());
+    }
+
+    #[test]
+    fn central_difference_is_exact_on_a_parabola_inside() {
+        let t: Vec<f64> = (0..10).map(|i| i as f64 * 0.1).collect();
+        let x: Vec<f64> = t.iter().map(|t| 3.0 * t * t).collect();
+        let v = central_difference(&t, &x, &[false; 10]);
+        for i in 1..9 {
+            assert!((v[i] - 6.0 * t[i]).abs() < 1e-12, "{i}: {}", v[i]);
+        }
+        let xi = trapezoid(&t, &v, 0.0);
+        assert!((xi[9] - x[9]).abs() < 0.05);
+    }
+}

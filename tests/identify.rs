@@ -1,0 +1,126 @@
+//! `smiarc identify` (issue 7, item 5): the identifier run offline on a recorded trace.
+//! Acceptance: on a full-rate trace of a `simulate` run it reproduces that run's final β
+//! (`summary.json` `beta_final`) — here exactly, since the trace's floats round-trip.
+
+use smiarc::identify::{identify, ColumnMap, IdentifyOptions, UTiming};
+use smiarc::simulate::simulate;
+use smiarc_contract::load_scenario;
+use smiarc_controller::ControllerKind;
+use std::path::PathBuf;
+
+struct Dir(PathBuf);
+impl Drop for Dir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+fn tempdir(tag: &str) -> Dir {
+    let d = std::env::temp_dir().join(format!("smiarc-identify-{}-{tag}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    Dir(d)
+}
+
+fn close(a: &[f64], b: &[f64], rel: f64) -> bool {
+    a.iter().zip(b).all(|(x, y)| (x - y).abs() <= rel * (x.abs().max(y.abs()).max(1e-12)))
+}
+
+#[test]
+fn identify_on_a_full_rate_simulate_trace_reproduces_beta_final() {
+    let sc = load_scenario("paper", &["duration_s=2".to_string()]).unwrap();
+    let d = tempdir("sim");
+    let s = simulate(&sc, ControllerKind::SmiArc, &d.0, 1).unwrap();
+    let rep = identify(&d.0.join("trace.csv"), &sc, &IdentifyOptions::default()).unwrap();
+    assert_eq!(rep.format, "stack-trace");
+    assert_eq!(rep.rows, s.steps);
+    assert_eq!(rep.samples_missing, 0);
+    assert_eq!(rep.obe_updates, s.obe_updates);
+    assert_eq!(rep.obe_skipped, s.obe_skipped);
+    // bit for bit (the summary's β and the one recomputed from the trace)
+    assert_eq!(rep.beta_final.lower, s.beta_final.lower, "β_l");
+    assert_eq!(rep.beta_final.upper, s.beta_final.upper, "β_u");
+    // and the bounds did shrink (the run identified something)
+    let w: Vec<f64> = rep.beta_final.widths();
+    let w0: Vec<f64> = rep.beta_initial.widths();
+    assert!(w[0] < 0.5 * w0[0], "width of M {} of initial {}", w[0], w0[0]);
+    // the CLI gives the same numbers in its JSON
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_smiarc"))
+        .args(["identify", d.0.join("trace.csv").to_str().unwrap(), "--set", "duration_s=2", "--json", "--every", "10"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let lower: Vec<f64> = v["beta_final"]["lower"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+    assert_eq!(lower, s.beta_final.lower);
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.0.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(v["beta_final"], summary["beta_final"]);
+    // SMI steps at samples 200, 400, …, 19 800 (2 s at T = 20 ms: 99 steps; the first
+    // update is at k = 1); kept: steps 1, 11, …, 91 and the last
+    assert_eq!(v["smi_steps"].as_u64(), Some(99));
+    assert_eq!(v["history"].as_array().unwrap().len(), 11);
+}
+
+#[test]
+fn a_plain_csv_with_a_column_map_gives_the_same_bounds_and_position_only_is_close() {
+    let sc = load_scenario("paper", &["duration_s=2".to_string()]).unwrap();
+    let d = tempdir("csv");
+    let s = simulate(&sc, ControllerKind::SmiArc, &d.0, 1).unwrap();
+    // rewrite the trace as a logger would: other column names and order, the force that
+    // was held over the interval ending at each sample
+    let text = std::fs::read_to_string(d.0.join("trace.csv")).unwrap();
+    let mut csv = String::from("force,pos,time,vel\n");
+    let mut prev_u = 0.0;
+    for l in text.lines().skip(1) {
+        let f: Vec<&str> = l.split(',').collect();
+        csv.push_str(&format!("{prev_u},{},{},{}\n", f[1], f[0], f[2]));
+        prev_u = f[5].parse().unwrap();
+    }
+    let path = d.0.join("log.csv");
+    std::fs::write(&path, csv).unwrap();
+    let full = IdentifyOptions {
+        columns: Some(ColumnMap::parse("t=time,x=pos,xdot=vel,u=force").unwrap()),
+        u_timing: UTiming::Held,
+        ..Default::default()
+    };
+    let rep = identify(&path, &sc, &full).unwrap();
+    assert_eq!(rep.format, "csv");
+    assert_eq!(rep.beta_final.lower, s.beta_final.lower);
+    assert_eq!(rep.beta_final.upper, s.beta_final.upper);
+    // position only: velocity by central difference; the bounds are not the same numbers,
+    // but they are consistent with the true θ and still shrink
+    let pos = IdentifyOptions { columns: Some(ColumnMap::parse("t=time,x=pos,u=force").unwrap()), ..full.clone() };
+    let rp = identify(&path, &sc, &pos).unwrap();
+    assert_eq!(rp.velocity_source, "central difference of x");
+    for (i, th) in sc.plant.theta.iter().enumerate() {
+        let (l, u) = (rp.beta_final.lower[i], rp.beta_final.upper[i]);
+        assert!(l <= *th && *th <= u, "θ_{i} = {th} outside [{l}, {u}] with derived velocity");
+    }
+    assert!(close(&rp.beta_final.lower[..1], &s.beta_final.lower[..1], 0.2), "{:?}", rp.beta_final);
+    // a gap in the time column is counted and restarts the filters
+    let gapped: String = std::fs::read_to_string(&path)
+        .unwrap()
+        .lines()
+        .enumerate()
+        .filter(|(i, _)| !(5000..5010).contains(i))
+        .map(|(_, l)| format!("{l}\n"))
+        .collect();
+    std::fs::write(&path, gapped).unwrap();
+    let rg = identify(&path, &sc, &full).unwrap();
+    assert_eq!(rg.samples_missing, 10);
+    assert_eq!(rg.filter_restarts, 1);
+}
+
+#[test]
+fn wrong_files_fail_with_one_clear_line() {
+    let sc = load_scenario("paper", &[]).unwrap();
+    let d = tempdir("bad");
+    let p = d.0.join("x.csv");
+    std::fs::write(&p, "a,b\n1,2\n").unwrap();
+    let e = identify(&p, &sc, &IdentifyOptions::default()).unwrap_err();
+    assert!(e.contains("not a smiarc trace"), "{e}");
+    std::fs::write(&p, "time,pos,force\n0,0,0\n0.00015,0,0\n").unwrap();
+    let o = IdentifyOptions { columns: Some(ColumnMap::parse("t=time,x=pos,u=force").unwrap()), ..Default::default() };
+    let e = identify(&p, &sc, &o).unwrap_err();
+    assert!(e.contains("not on the scenario's grid"), "{e}");
+}
