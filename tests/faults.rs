@@ -1,0 +1,268 @@
+//! Faults through the real processes: a process dies, lags or lies, and the loop stays
+//! safe and loses nothing it does not report. Each test has its own prefix, bounded waits,
+//! and kills what it started. See docs/faults.md.
+
+mod common;
+use common::*;
+use std::path::Path;
+use std::process::Child;
+use std::time::Duration;
+
+/// Pids of the prefix's processes running a given subcommand (`identifier`, `controller`, `plant-sim`).
+fn pids_of(prefix: &str, sub: &str) -> Vec<i32> {
+    pids_with_prefix(prefix)
+        .into_iter()
+        .filter(|pid| {
+            std::fs::read(format!("/proc/{pid}/cmdline"))
+                .map(|c| c.split(|b| *b == 0).nth(1).is_some_and(|a| a == sub.as_bytes()))
+                .unwrap_or(false)
+        })
+        .collect()
+}
+
+fn signal(pids: &[i32], sig: i32) {
+    assert!(!pids.is_empty(), "nothing to signal");
+    for pid in pids {
+        // SAFETY: plain kill(2).
+        unsafe {
+            libc::kill(*pid, sig);
+        }
+    }
+}
+
+/// Starts a process of the stack by hand, as an operator restarting it would.
+fn start_role(sub: &str, prefix: &str, run_id: &str, out: &Path, extra: &[&str]) -> Child {
+    let scenario = out.join("scenario.toml");
+    let mut args = vec![sub, "--prefix", prefix, "--run-id", run_id, "--scenario", scenario.to_str().unwrap(), "--mode", "realtime", "--out", out.to_str().unwrap()];
+    args.extend_from_slice(extra);
+    spawn(&args)
+}
+
+/// (column → values) of a trace.
+fn trace_columns(path: &Path, names: &[&str]) -> Vec<Vec<f64>> {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let idx: Vec<usize> = names.iter().map(|n| header.iter().position(|h| h == n).unwrap_or_else(|| panic!("no column {n}"))).collect();
+    let mut cols = vec![vec![]; names.len()];
+    for l in lines {
+        let f: Vec<&str> = l.split(',').collect();
+        for (c, i) in cols.iter_mut().zip(&idx) {
+            c.push(f[*i].parse().unwrap());
+        }
+    }
+    cols
+}
+
+/// ρ̂_l never decreases and ρ̂_u never increases, over the whole trace.
+fn assert_rho_never_widens(trace: &Path) {
+    for name in ["M", "B", "A_f", "d_bar"] {
+        let lo = format!("rho_l_{name}");
+        let hi = format!("rho_u_{name}");
+        let c = trace_columns(trace, &[&lo, &hi]);
+        assert!(c[0].len() > 100, "trace too short");
+        for w in c[0].windows(2) {
+            assert!(w[1] >= w[0], "ρ̂_l of {name} widened: {} → {}", w[0], w[1]);
+        }
+        for w in c[1].windows(2) {
+            assert!(w[1] <= w[0], "ρ̂_u of {name} widened: {} → {}", w[0], w[1]);
+        }
+    }
+}
+
+fn finish(child: Child, what: &str) -> serde_json::Value {
+    let out = wait_output(child, Duration::from_secs(90), &[what]);
+    assert!(out.status.success(), "{what} failed: {}", String::from_utf8_lossy(&out.stderr));
+    json(&out)
+}
+
+#[test]
+fn identifier_killed_then_restarted_only_tightens() {
+    let _g = spin_lock();
+    let p = prefix("fid");
+    let _r = Reaper(p.clone());
+    let d = TempDir::new("fid");
+    let out = d.join("run");
+    let rid = "7001";
+    let stack = spawn(&["run", "--scenario", "paper-1khz", "--duration", "6", "--prefix", &p, "--run-id", rid, "--keep-going", "--out", out.to_str().unwrap(), "--json"]);
+    assert!(wait_for_file(&out.join("trace.csv"), Duration::from_secs(20)));
+    std::thread::sleep(Duration::from_millis(1500));
+    signal(&pids_of(&p, "identifier"), libc::SIGKILL);
+    std::thread::sleep(Duration::from_millis(1500));
+    let newcomer = start_role("identifier", &p, rid, &out, &[]);
+    let s = finish(stack, "run");
+    let _ = wait_output(newcomer, Duration::from_secs(10), &["identifier"]);
+    assert!(s["identifier_lost_events"].as_u64().unwrap() >= 1, "the controller did not notice: {s}");
+    assert!(s["events"].to_string().contains("identifier exited"), "{}", s["events"]);
+    assert_eq!(s["theta_inside_bounds_always"], true);
+    assert!(s["max_abs_u"].as_f64().unwrap() <= 20.0);
+    assert!(s["max_abs_error_last2s"].as_f64().unwrap() < 1e-3, "tracking lost: {}", s["max_abs_error_last2s"]);
+    let idr = read_json(&out.join("identifier.json"));
+    assert!(idr["smi_steps"].as_u64().unwrap() > 10, "the restarted identifier did not work: {idr}");
+    assert!(s["beta_entries_looser"].as_u64().unwrap() > 0, "the fresh OBE's wide β should have been ignored");
+    assert_rho_never_widens(&out.join("trace.csv"));
+}
+
+#[test]
+fn controller_killed_gives_safe_stop_and_rearms_on_handshake() {
+    let _g = spin_lock();
+    let p = prefix("fctl");
+    let _r = Reaper(p.clone());
+    let d = TempDir::new("fctl");
+    let out = d.join("run");
+    let rid = "7002";
+    let stack = spawn(&["run", "--scenario", "paper-1khz", "--duration", "6", "--prefix", &p, "--run-id", rid, "--keep-going", "--out", out.to_str().unwrap(), "--json"]);
+    assert!(wait_for_file(&out.join("trace.csv"), Duration::from_secs(20)));
+    std::thread::sleep(Duration::from_millis(1500));
+    signal(&pids_of(&p, "controller"), libc::SIGKILL);
+    std::thread::sleep(Duration::from_millis(1000));
+    let newcomer = start_role("controller", &p, rid, &out, &["--controller", "smi-arc"]);
+    let s = finish(stack, "run");
+    let _ = wait_output(newcomer, Duration::from_secs(10), &["controller"]);
+    assert!(s["safe_stops"].as_u64().unwrap() >= 1, "no safe stop: {s}");
+    let to_stop = s["periods_to_safe_stop"][0].as_u64().unwrap();
+    assert!(to_stop <= 3, "safe stop after {to_stop} missed periods (limit 3)");
+    assert!(s["rearms"].as_u64().unwrap() >= 1, "the new controller did not re-arm the plant: {s}");
+    let plant = read_json(&out.join("plant.json"));
+    // u = 0 was applied from the safe stop until the re-arm (≈ 1 s at 1 kHz)
+    assert!(plant["periods_in_safe_stop"].as_u64().unwrap() >= 500, "{plant}");
+    assert!(s["max_abs_u"].as_f64().unwrap() <= 20.0);
+}
+
+#[test]
+fn frozen_plant_is_detected_and_ends_the_run_non_zero() {
+    let _g = spin_lock();
+    let p = prefix("fplant");
+    let _r = Reaper(p.clone());
+    let d = TempDir::new("fplant");
+    let out = d.join("run");
+    let stack = spawn(&["run", "--scenario", "paper-1khz", "--duration", "30", "--prefix", &p, "--out", out.to_str().unwrap(), "--json"]);
+    assert!(wait_for_file(&out.join("trace.csv"), Duration::from_secs(20)));
+    std::thread::sleep(Duration::from_millis(1000));
+    signal(&pids_of(&p, "plant-sim"), libc::SIGSTOP);
+    let o = wait_output(stack, Duration::from_secs(20), &["run"]);
+    assert!(!o.status.success(), "a frozen plant must end the run with a non-zero exit");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("stale"), "unclear error: {err}");
+    let s = read_json(&out.join("summary.json"));
+    assert_eq!(s["plant_stale"], true);
+    let ctl = read_json(&out.join("controller.json"));
+    assert!(ctl["failure"].as_str().unwrap().contains("plant stale"), "{ctl}");
+}
+
+#[test]
+fn killed_plant_ends_the_run_non_zero() {
+    let _g = spin_lock();
+    let p = prefix("fkplant");
+    let _r = Reaper(p.clone());
+    let d = TempDir::new("fkplant");
+    let out = d.join("run");
+    let stack = spawn(&["run", "--scenario", "paper-1khz", "--duration", "30", "--prefix", &p, "--out", out.to_str().unwrap(), "--json"]);
+    assert!(wait_for_file(&out.join("trace.csv"), Duration::from_secs(20)));
+    std::thread::sleep(Duration::from_millis(1000));
+    signal(&pids_of(&p, "plant-sim"), libc::SIGKILL);
+    let o = wait_output(stack, Duration::from_secs(20), &["run"]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("plant"), "unclear error: {err}");
+    assert!(wait_no_processes(&p, Duration::from_secs(5)).is_some(), "processes left behind");
+}
+
+#[test]
+fn outliers_are_gated_or_handled_and_the_loop_stays_bounded() {
+    let _g = spin_lock();
+    for (tag, gate) in [("gated", true), ("ungated", false)] {
+        let p = prefix(&format!("fout{tag}"));
+        let _r = Reaper(p.clone());
+        let d = TempDir::new(&format!("fout{tag}"));
+        let out = d.join("run");
+        let mut args = vec![
+            "run", "--scenario", "paper-1khz", "--duration", "4", "--prefix", &p, "--out", out.to_str().unwrap(), "--json",
+            "--set", "plant.outlier_every=500", "--set", "plant.outlier_index=1", "--set", "plant.outlier_magnitude=5",
+        ];
+        if !gate {
+            args.extend_from_slice(&["--set", "identifier.max_rate=[]"]);
+        }
+        let s = finish(spawn(&args), "run");
+        assert!(s["max_abs_u"].as_f64().unwrap() <= 20.0);
+        assert!(s["max_abs_error_last2s"].as_f64().unwrap() < 0.01, "{tag}: e unbounded");
+        assert_eq!(s["samples_lost"], 0);
+        if gate {
+            // 7 spikes (every 0.5 s, after t = 0) → 7 samples rejected, OBE never misled
+            assert_eq!(s["outliers_rejected"], 7, "{tag}: {s}");
+            assert_eq!(s["theta_inside_bounds_always"], true, "{tag}");
+            assert_eq!(s["obe_divergences"], 0, "{tag}");
+        } else {
+            // the OBE meets inconsistent data: detected and counted, never propagated
+            assert!(s["obe_divergences"].as_u64().unwrap() > 0, "{tag}: no divergence detected: {s}");
+        }
+        assert_rho_never_widens(&out.join("trace.csv"));
+    }
+}
+
+#[test]
+fn theta_outside_initial_bounds_is_reported() {
+    let _g = spin_lock();
+    let p = prefix("fout0");
+    let _r = Reaper(p.clone());
+    let d = TempDir::new("fout0");
+    let out = d.join("run");
+    // payload M = 0.22 > ρ̂_u(0) = 0.2 (still trackable within u_max = 20)
+    let s = finish(
+        spawn(&["run", "--scenario", "paper-1khz", "--duration", "4", "--prefix", &p, "--out", out.to_str().unwrap(), "--json", "--set", "plant.theta=[0.22, 0.1, 0.1, 0.0]"]),
+        "run",
+    );
+    assert_eq!(s["theta_inside_bounds_always"], false);
+    assert!(s["inconsistent_with_initial_bounds_steps"].as_u64().unwrap() > 0, "no inconsistency reported: {s}");
+    assert_eq!(s["center_outside_initial_bounds"][0], true, "{s}");
+    // Theorem 1 (K_ε case): still bounded
+    assert!(s["max_abs_error_last2s"].as_f64().unwrap() < 0.01, "{}", s["max_abs_error_last2s"]);
+}
+
+#[test]
+fn cpu_hog_on_the_shared_core_loses_no_sample() {
+    let _g = spin_lock();
+    let p = prefix("fhog");
+    let _r = Reaper(p.clone());
+    let d = TempDir::new("fhog");
+    let out = d.join("run");
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let s2 = stop.clone();
+    let hog = std::thread::spawn(move || {
+        // SAFETY: a zeroed cpu_set_t is valid; pins this thread to core 0 (the shared core).
+        unsafe {
+            let mut set: libc::cpu_set_t = std::mem::zeroed();
+            libc::CPU_SET(0, &mut set);
+            libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set);
+        }
+        let mut x = 0u64;
+        while !s2.load(std::sync::atomic::Ordering::Relaxed) {
+            x = x.wrapping_mul(6364136223846793005).wrapping_add(1);
+            std::hint::black_box(x);
+        }
+    });
+    let s = finish(spawn(&["run", "--scenario", "paper-1khz", "--duration", "3", "--prefix", &p, "--out", out.to_str().unwrap(), "--json"]), "run");
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    hog.join().unwrap();
+    assert_eq!(s["samples_lost"], 0, "{s}");
+    assert_eq!(s["samples_published"], 3000);
+    assert!(s["deadline_misses"].is_u64(), "misses are reported");
+    eprintln!("with a CPU hog on core 0: deadline misses {}, overruns {}", s["deadline_misses"], s["overruns"]);
+}
+
+#[test]
+fn two_stacks_side_by_side_do_not_cross_talk() {
+    let _g = spin_lock();
+    let (pa, pb) = (prefix("isoa"), prefix("isob"));
+    let (_ra, _rb) = (Reaper(pa.clone()), Reaper(pb.clone()));
+    let d = TempDir::new("iso");
+    let sim = run(&["simulate", "--duration", "1", "--out", d.join("sim").to_str().unwrap(), "--json"], Duration::from_secs(60));
+    let a = spawn(&["run", "--mode", "lockstep", "--duration", "1", "--prefix", &pa, "--out", d.join("a").to_str().unwrap(), "--json"]);
+    let b = spawn(&["run", "--mode", "lockstep", "--duration", "1", "--prefix", &pb, "--out", d.join("b").to_str().unwrap(), "--json"]);
+    let (a, b) = (finish(a, "run a"), finish(b, "run b"));
+    let sim = json(&sim);
+    for s in [&a, &b] {
+        assert_eq!(s["trace_sha256"], sim["trace_sha256"], "a stack's trace was disturbed");
+        assert_eq!(s["invalid_messages"], 0);
+    }
+}
