@@ -1,0 +1,445 @@
+//! The latency benchmark of issue 4 (docs/performance.md):
+//!
+//! ```sh
+//! cargo run --release -p smiarc-bench --bin latency -- [--quick] [--json] [--out DIR]
+//! ```
+//!
+//! Six cases, run in repeated rounds (each round runs every case once, in a rotated
+//! order, with a third of its round trips; histograms merged), so that the machine's drift
+//! hits all alike: `stack-spin`, `iceoryx2-raw`, `uds`, `crossbeam`, `stack-event`,
+//! `cacheline`. Then the throughput of `simulate` and of a lock-step stack run. Results
+//! go to `bench/results/` (or `--out`): `latency.md`, `latency.json`, `latency.png`,
+//! `hgrm/<case>.hgrm`, and each stack run's folder under `runs/`. `--json` prints the JSON
+//! object on stdout (and nothing else); otherwise the markdown.
+//!
+//! This executable is also its own helper processes: `latency pong iox|uds …` (the far
+//! side of a ping-pong) and `latency plant-sim|controller|identifier …` (the stack's
+//! children, started by the launcher with the same code as `smiarc`'s subcommands).
+
+use clap::{Parser, Subcommand};
+use hdrhistogram::Histogram;
+use smiarc_bench::hist::{curve, new_hist, percentile_table, Pcts};
+use smiarc_bench::pingpong::{self, IoxVariant, Plan};
+use smiarc_bench::report::{self, CaseResult, JsonCase, Machine, CASES};
+use smiarc_bench::stack::{self, StackRun, Throughput};
+use smiarc_ipc::WaitMode;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+#[derive(Parser, Debug)]
+#[command(name = "latency", about = "smiarc latency benchmark: the stack against its transport's floor (issue 4)")]
+struct Cli {
+    /// A few thousand round trips per case and a 1 s stack run, one round (for CI).
+    #[arg(long)]
+    quick: bool,
+    /// Print one JSON object on stdout (nothing else).
+    #[arg(long)]
+    json: bool,
+    /// Results folder.
+    #[arg(long, default_value = concat!(env!("CARGO_MANIFEST_DIR"), "/results"))]
+    out: PathBuf,
+    /// Rounds (default 3; 1 with --quick).
+    #[arg(long)]
+    rounds: Option<usize>,
+    /// Recorded round trips per transport case, over all rounds (default 120000; 3000 with --quick).
+    #[arg(long)]
+    round_trips: Option<usize>,
+    /// Seconds of real-time stack run per stack case, over all rounds (default 10.5; 1 with --quick).
+    #[arg(long)]
+    stack_seconds: Option<f64>,
+    /// Cases to run, comma-separated (default: the six). Analysis variants: iceoryx2-paced,
+    /// iceoryx2-copy, iceoryx2-buf2, iceoryx2-2sub, iceoryx2-paced-2sub.
+    #[arg(long, value_delimiter = ',')]
+    cases: Vec<String>,
+    /// iceoryx2 prefix base (each run adds a suffix); default bench<pid>.
+    #[arg(long)]
+    prefix: Option<String>,
+    /// Skip the throughput runs.
+    #[arg(long)]
+    no_throughput: bool,
+}
+
+#[derive(Parser, Debug)]
+#[command(name = "latency pong")]
+struct PongCli {
+    #[command(subcommand)]
+    role: Pong,
+}
+
+#[derive(Subcommand, Debug)]
+enum Pong {
+    /// iceoryx2 pong.
+    Iox {
+        #[arg(long)]
+        prefix: String,
+        #[arg(long)]
+        core: usize,
+        #[arg(long)]
+        copy: bool,
+        #[arg(long)]
+        buffer: Option<usize>,
+    },
+    /// Unix-socket pong.
+    Uds {
+        #[arg(long)]
+        path: String,
+        #[arg(long)]
+        core: usize,
+    },
+}
+
+#[derive(Debug, Clone, Copy)]
+enum Kind {
+    Stack(WaitMode),
+    Iox(IoxVariant),
+    Uds,
+    Crossbeam,
+    Cacheline,
+}
+
+fn kind_of(name: &str) -> Option<Kind> {
+    let paced = Some(100_000);
+    Some(match name {
+        "stack-spin" => Kind::Stack(WaitMode::Spin),
+        "stack-event" => Kind::Stack(WaitMode::Event),
+        "iceoryx2-raw" => Kind::Iox(IoxVariant::default()),
+        "iceoryx2-paced" => Kind::Iox(IoxVariant { pace_ns: paced, ..Default::default() }),
+        "iceoryx2-copy" => Kind::Iox(IoxVariant { copy: true, ..Default::default() }),
+        "iceoryx2-buf2" => Kind::Iox(IoxVariant { buffer: Some(2), ..Default::default() }),
+        "iceoryx2-2sub" => Kind::Iox(IoxVariant { second_subscriber: true, ..Default::default() }),
+        "iceoryx2-paced-2sub" => {
+            Kind::Iox(IoxVariant { pace_ns: paced, second_subscriber: true, ..Default::default() })
+        }
+        "uds" => Kind::Uds,
+        "crossbeam" => Kind::Crossbeam,
+        "cacheline" => Kind::Cacheline,
+        _ => return None,
+    })
+}
+
+/// One case's accumulated rounds.
+struct Acc {
+    name: String,
+    kind: Kind,
+    hist: Histogram<u64>,
+    misses: u64,
+    errors: Vec<String>,
+}
+
+fn main() -> ExitCode {
+    let args: Vec<String> = std::env::args().collect();
+    // the stack's children (started by run_stack with this executable) and the pongs
+    match args.get(1).map(String::as_str) {
+        Some("plant-sim") => {
+            return code(smiarc_plant::process::run(smiarc_plant::process::PlantArgs::parse_from(&args[1..])))
+        }
+        Some("controller") => {
+            return code(smiarc_controller::process::run(smiarc_controller::process::ControllerArgs::parse_from(
+                &args[1..],
+            )))
+        }
+        Some("identifier") => {
+            return code(smiarc_identifier::process::run(smiarc_identifier::process::IdentifierArgs::parse_from(
+                &args[1..],
+            )))
+        }
+        Some("pong") => return pong(PongCli::parse_from(&args[1..])),
+        _ => {}
+    }
+    let cli = Cli::parse();
+    match run(&cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("latency: error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn code(c: i32) -> ExitCode {
+    ExitCode::from(c.clamp(0, 255) as u8)
+}
+
+fn pong(p: PongCli) -> ExitCode {
+    let r = match p.role {
+        Pong::Iox { prefix, core, copy, buffer } => {
+            pingpong::iox_pong(&prefix, core, IoxVariant { copy, buffer, ..Default::default() })
+        }
+        Pong::Uds { path, core } => pingpong::uds_pong(&path, core),
+    };
+    match r {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("latency pong: error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(cli: &Cli) -> Result<(), String> {
+    let rounds = cli.rounds.unwrap_or(if cli.quick { 1 } else { 3 }).max(1);
+    let total_rt = cli.round_trips.unwrap_or(if cli.quick { 3_000 } else { 120_000 }).max(rounds);
+    let stack_s = cli.stack_seconds.unwrap_or(if cli.quick { 1.0 } else { 10.5 });
+    let per_round = total_rt.div_ceil(rounds);
+    let warmup = if cli.quick { 300 } else { 5_000 };
+    let stack_round_s = ((stack_s / rounds as f64) * 1e4).round() / 1e4;
+    let base = cli.prefix.clone().unwrap_or_else(|| format!("bench{}", std::process::id()));
+    let names: Vec<String> =
+        if cli.cases.is_empty() { CASES.iter().map(|s| s.to_string()).collect() } else { cli.cases.clone() };
+    let mut accs = vec![];
+    for n in &names {
+        let kind = kind_of(n).ok_or_else(|| format!("unknown case `{n}`"))?;
+        accs.push(Acc { name: n.clone(), kind, hist: new_hist(), misses: 0, errors: vec![] });
+    }
+    let out = cli.out.clone();
+    let runs_dir = out.join("runs");
+    std::fs::create_dir_all(&runs_dir).map_err(|e| format!("cannot create {}: {e}", runs_dir.display()))?;
+    let mut machine = Machine::probe();
+    eprintln!(
+        "latency: {} rounds; {per_round} round trips per transport case and {stack_round_s} s per stack run per round; \
+         load average {}; results in {}",
+        rounds,
+        machine.loadavg_start,
+        out.display()
+    );
+
+    let mut stack_runs: Vec<StackRun> = vec![];
+    for r in 0..rounds {
+        let n = accs.len();
+        for j in 0..n {
+            let i = (j + r) % n; // rotate the order from round to round
+            let a = &mut accs[i];
+            let tag = format!("{}-r{}", a.name, r + 1);
+            let t0 = std::time::Instant::now();
+            let res: Result<Histogram<u64>, String> = match a.kind {
+                Kind::Stack(wait) => {
+                    let prefix = format!("{base}-s{i}r{r}");
+                    match stack::stack_round(&a.name, r + 1, &prefix, wait, stack_round_s, &runs_dir.join(&tag)) {
+                        Ok(mut sr) => {
+                            a.misses += sr.deadline_misses;
+                            if let Some(e) = &sr.error {
+                                a.errors.push(format!("round {}: {e}", r + 1));
+                            }
+                            let h = sr.hist.take().unwrap_or_else(new_hist);
+                            stack_runs.push(sr);
+                            Ok(h)
+                        }
+                        Err(e) => Err(e),
+                    }
+                }
+                Kind::Iox(v) => pingpong::iox_case(&format!("{base}-i{i}r{r}"), Plan { warmup, n: per_round }, v),
+                Kind::Uds => {
+                    let path = std::env::temp_dir().join(format!("smiarc-{base}-{i}-{r}.sock"));
+                    pingpong::uds_case(&path.display().to_string(), Plan { warmup, n: per_round })
+                }
+                Kind::Crossbeam => pingpong::crossbeam_case(Plan { warmup, n: per_round }),
+                Kind::Cacheline => pingpong::cacheline_case(Plan { warmup, n: per_round }),
+            };
+            pingpong::allow_all_cores();
+            match res {
+                Ok(h) => {
+                    let p = Pcts::of(&h);
+                    eprintln!(
+                        "latency: {tag}: n={} p50={} p99={} max={} ns ({:.1} s)",
+                        p.count,
+                        p.p50,
+                        p.p99,
+                        p.max,
+                        t0.elapsed().as_secs_f64()
+                    );
+                    a.hist.add(&h).map_err(|e| format!("merging {tag}: {e:?}"))?;
+                }
+                Err(e) => {
+                    eprintln!("latency: {tag}: error: {e}");
+                    a.errors.push(format!("round {}: {e}", r + 1));
+                }
+            }
+        }
+    }
+
+    let mut throughput: Vec<Throughput> = vec![];
+    let mut throughput_errors: Vec<String> = vec![];
+    if !cli.no_throughput {
+        let (dur, reps) = if cli.quick { (1.0, 1) } else { (20.0, 3) };
+        for te in [1, 0] {
+            match stack::simulate_throughput(dur, te, reps, &runs_dir) {
+                Ok(t) => {
+                    eprintln!("latency: {}: {:.0}× real time", t.what, t.realtime_factor);
+                    throughput.push(t);
+                }
+                Err(e) => throughput_errors.push(e),
+            }
+        }
+        match stack::lockstep_throughput(&format!("{base}-lock"), dur, &runs_dir) {
+            Ok(t) => {
+                eprintln!("latency: {}: {:.1}× real time", t.what, t.realtime_factor);
+                throughput.push(t);
+            }
+            Err(e) => throughput_errors.push(format!("lock-step: {e}")),
+        }
+    }
+    machine.loadavg_end = report::loadavg();
+
+    let cases: Vec<CaseResult> = accs
+        .iter()
+        .map(|a| CaseResult {
+            name: a.name.clone(),
+            pcts: Pcts::of(&a.hist),
+            deadline_misses: matches!(a.kind, Kind::Stack(_)).then_some(a.misses),
+            errors: a.errors.clone(),
+        })
+        .collect();
+    write_outputs(cli, &out, &machine, rounds, &accs, &cases, &stack_runs, &throughput, &throughput_errors)
+}
+
+fn throughput_table(t: &[Throughput]) -> String {
+    let mut s = String::from(
+        "| run | simulated s | wall s (each repetition) | simulated s per wall s | ≥ 300× | note |\n|---|---|---|---|---|---|\n",
+    );
+    for x in t {
+        let walls: Vec<String> = x.wall_s.iter().map(|w| format!("{w:.3}")).collect();
+        let target = if x.what.starts_with("simulate") {
+            if x.realtime_factor >= 300.0 {
+                "met"
+            } else {
+                "**missed**"
+            }
+        } else {
+            "—"
+        };
+        s.push_str(&format!(
+            "| {} | {} | {} | {:.0}× | {} | {} |\n",
+            x.what,
+            x.simulated_s,
+            walls.join(", "),
+            x.realtime_factor,
+            target,
+            x.note
+        ));
+    }
+    s
+}
+
+fn stack_runs_table(runs: &[StackRun]) -> String {
+    let mut s = String::from(
+        "| run | samples | round trips | deadline misses | safe stops | plant overruns | round trip p50 / p99 µs | controller compute p50 / p99 µs | plant wake-up late p50 / p99 µs | error |\n\
+         |---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    use report::us;
+    for r in runs {
+        s.push_str(&format!(
+            "| {} r{} | {} | {} | {} | {} | {} | {} / {} | {} / {} | {} / {} | {} |\n",
+            r.case,
+            r.round,
+            r.samples_published,
+            r.round_trips,
+            r.deadline_misses,
+            r.safe_stops,
+            r.overruns,
+            us(r.round_trip.p50),
+            us(r.round_trip.p99),
+            us(r.controller_compute.p50),
+            us(r.controller_compute.p99),
+            us(r.plant_wake_late.p50),
+            us(r.plant_wake_late.p99),
+            r.error.as_deref().unwrap_or("")
+        ));
+    }
+    s
+}
+
+#[allow(clippy::too_many_arguments)]
+fn write_outputs(
+    cli: &Cli,
+    out: &Path,
+    machine: &Machine,
+    rounds: usize,
+    accs: &[Acc],
+    cases: &[CaseResult],
+    stack_runs: &[StackRun],
+    throughput: &[Throughput],
+    throughput_errors: &[String],
+) -> Result<(), String> {
+    let w = |name: &str, text: &str| {
+        std::fs::write(out.join(name), text).map_err(|e| format!("cannot write {}: {e}", out.join(name).display()))
+    };
+    let hdir = out.join("hgrm");
+    std::fs::create_dir_all(&hdir).map_err(|e| e.to_string())?;
+    for a in accs {
+        std::fs::write(hdir.join(format!("{}.hgrm", a.name)), percentile_table(&a.hist)).map_err(|e| e.to_string())?;
+    }
+    let targets = report::latency_targets(cases);
+    let cmdline: Vec<String> = std::env::args().skip(1).collect();
+    let mut md = String::new();
+    md.push_str("# smiarc latency benchmark\n\n");
+    md.push_str(&format!(
+        "Machine: {} × {}, kernel {}, clocksource {}; load average {} at the start, {} at the end.\n\n",
+        machine.nproc,
+        machine.cpu_model,
+        machine.kernel,
+        machine.clocksource,
+        machine.loadavg_start,
+        machine.loadavg_end
+    ));
+    md.push_str(&format!(
+        "Command: `cargo run --release -p smiarc-bench --bin latency -- {}`; {} round(s), cases interleaved.\n\n",
+        cmdline.join(" "),
+        rounds
+    ));
+    md.push_str("## Round trips (sample published → command received)\n\n");
+    md.push_str(&report::markdown_table(cases));
+    md.push_str(
+        "\nStack cases: the plant's own histogram (commands that arrived within the 90 µs deadline; \
+         the misses are counted beside it), merged across rounds from each run's percentile table \
+         (an upper bound within one table step).\n\n",
+    );
+    for c in cases.iter().filter(|c| !c.errors.is_empty()) {
+        md.push_str(&format!("- {}: {}\n", c.name, c.errors.join("; ")));
+    }
+    md.push_str("\n## Targets\n\n");
+    md.push_str(&report::targets_table(&targets));
+    if !stack_runs.is_empty() {
+        md.push_str("\n## Stack runs\n\n");
+        md.push_str(&stack_runs_table(stack_runs));
+    }
+    if !throughput.is_empty() || !throughput_errors.is_empty() {
+        md.push_str("\n## Throughput (paper scenario, 10 kHz)\n\n");
+        md.push_str(&throughput_table(throughput));
+        for e in throughput_errors {
+            md.push_str(&format!("- error: {e}\n"));
+        }
+    }
+    md.push_str("\n![percentiles](latency.png)\n");
+    w("latency.md", &md)?;
+
+    let series: Vec<(String, Vec<(f64, u64)>)> =
+        accs.iter().filter(|a| !a.hist.is_empty()).map(|a| (a.name.clone(), curve(&a.hist))).collect();
+    let title = format!("smiarc round trips, {} cores, {} round(s)", machine.nproc, rounds);
+    let plot_err = smiarc_bench::plot::percentile_plot(&out.join("latency.png"), &title, &series).err();
+    if let Some(e) = &plot_err {
+        eprintln!("latency: {e}");
+    }
+
+    let json = serde_json::json!({
+        "cases": cases.iter().map(JsonCase::from).collect::<Vec<_>>(),
+        "quick": cli.quick,
+        "rounds": rounds,
+        "machine": machine,
+        "deadline_misses": cases.iter().filter_map(|c| c.deadline_misses.map(|m| (c.name.clone(), m))).collect::<std::collections::BTreeMap<_, _>>(),
+        "errors": cases.iter().filter(|c| !c.errors.is_empty()).map(|c| (c.name.clone(), c.errors.clone())).collect::<std::collections::BTreeMap<_, _>>(),
+        "targets": targets,
+        "stack_runs": stack_runs,
+        "throughput": throughput,
+        "throughput_errors": throughput_errors,
+        "plot_error": plot_err,
+    });
+    let text = serde_json::to_string(&json).map_err(|e| e.to_string())?;
+    w("latency.json", &(serde_json::to_string_pretty(&json).map_err(|e| e.to_string())? + "\n"))?;
+    if cli.json {
+        println!("{text}");
+    } else {
+        print!("{md}");
+    }
+    eprintln!("latency: wrote {}", out.join("latency.md").display());
+    Ok(())
+}

@@ -1,0 +1,173 @@
+//! The stack cases (`stack-spin`, `stack-event`) and the throughput runs: the real
+//! three-process stack through the library's launcher (`smiarc::stack_run::run_stack`),
+//! the children being this executable's `plant-sim`, `controller` and `identifier` roles
+//! (the same code as the `smiarc` binary's subcommands).
+//!
+//! A stack round trip is the plant's own measurement (`plant-sim`: sample published →
+//! command received, CLOCK_MONOTONIC), taken from the run's `plant.json` and
+//! `plant_round_trip.hgrm` (see [`crate::hist`]). It counts the commands that arrived
+//! within the deadline (0.9·h); those that did not are the run's deadline misses,
+//! reported beside it. The plant records from its first sample on: its histogram has no
+//! warm-up cut (the first milliseconds of each run are in it).
+
+use crate::hist::{from_cdf_points, stack_run_points, Pcts};
+use crate::pingpong::allow_all_cores;
+use hdrhistogram::Histogram;
+use serde::Serialize;
+use smiarc::simulate::simulate;
+use smiarc::stack_run::{run_stack, StackOptions};
+use smiarc_contract::{load_scenario, Scenario};
+use smiarc_controller::ControllerKind;
+use smiarc_ipc::{Mode, WaitMode};
+use std::path::Path;
+use std::time::Instant;
+
+/// The paper scenario for `duration_s`.
+pub fn paper(duration_s: f64) -> Scenario {
+    load_scenario("paper", &[format!("duration_s={duration_s}")]).expect("the embedded paper scenario is valid")
+}
+
+fn pcts_of(v: &serde_json::Value) -> Pcts {
+    let g = |k: &str| v[k].as_u64().unwrap_or(0);
+    Pcts {
+        p50: g("p50"),
+        p90: g("p90"),
+        p99: g("p99"),
+        p999: g("p999"),
+        p9999: g("p9999"),
+        max: g("max"),
+        count: g("count"),
+    }
+}
+
+/// What one stack run gave.
+#[derive(Debug, Clone, Serialize)]
+pub struct StackRun {
+    pub case: String,
+    pub round: usize,
+    pub dir: String,
+    pub duration_s: f64,
+    pub samples_published: u64,
+    /// Round trips in the plant's histogram (commands in time).
+    pub round_trips: u64,
+    pub deadline_misses: u64,
+    pub safe_stops: u64,
+    pub overruns: u64,
+    pub round_trip: Pcts,
+    pub plant_wake_late: Pcts,
+    pub controller_compute: Pcts,
+    pub sample_to_command: Pcts,
+    /// The launcher's error, if the run did not end cleanly (its results are still used).
+    pub error: Option<String>,
+    #[serde(skip)]
+    pub hist: Option<Histogram<u64>>,
+}
+
+/// Runs the paper scenario on the stack in real time for `duration_s` and reads the
+/// plant's round trips. `prefix` must be unused; `dir` is created.
+pub fn stack_round(
+    case: &str,
+    round: usize,
+    prefix: &str,
+    wait: WaitMode,
+    duration_s: f64,
+    dir: &Path,
+) -> Result<StackRun, String> {
+    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    let sc = paper(duration_s);
+    let mut opts = StackOptions::new(Mode::Realtime, prefix, ControllerKind::SmiArc);
+    opts.wait = wait;
+    opts.trace_every = 1;
+    let r = run_stack(&sc, &opts, dir);
+    allow_all_cores();
+    let error = r.err();
+    let plant = smiarc_ipc::report::read_report(dir, "plant")
+        .ok_or_else(|| format!("no plant report in {} ({})", dir.display(), error.clone().unwrap_or_default()))?;
+    let ctl = smiarc_ipc::report::read_report(dir, "controller").unwrap_or_default();
+    let exact = pcts_of(&plant["round_trip"]);
+    let hgrm = std::fs::read_to_string(dir.join("plant_round_trip.hgrm")).unwrap_or_default();
+    let hist = from_cdf_points(&stack_run_points(&hgrm, &exact));
+    let u = |k: &str| plant[k].as_u64().unwrap_or(0);
+    Ok(StackRun {
+        case: case.to_string(),
+        round,
+        dir: dir.display().to_string(),
+        duration_s,
+        samples_published: u("samples_published"),
+        round_trips: exact.count,
+        deadline_misses: u("deadline_misses"),
+        safe_stops: u("safe_stops"),
+        overruns: u("overruns"),
+        round_trip: exact,
+        plant_wake_late: pcts_of(&plant["wake_late"]),
+        controller_compute: pcts_of(&ctl["compute"]),
+        sample_to_command: pcts_of(&ctl["sample_to_command"]),
+        error,
+        hist: Some(hist),
+    })
+}
+
+/// Simulated seconds per wall-clock second of one way of running the paper scenario.
+#[derive(Debug, Clone, Serialize)]
+pub struct Throughput {
+    pub what: String,
+    pub simulated_s: f64,
+    /// Wall-clock seconds of each repetition.
+    pub wall_s: Vec<f64>,
+    /// simulated_s / median(wall_s).
+    pub realtime_factor: f64,
+    pub note: String,
+}
+
+fn median(v: &[f64]) -> f64 {
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    if s.is_empty() {
+        f64::NAN
+    } else {
+        s[s.len() / 2]
+    }
+}
+
+/// `smiarc simulate` (one process, deterministic), `reps` times.
+pub fn simulate_throughput(duration_s: f64, trace_every: u64, reps: usize, dir: &Path) -> Result<Throughput, String> {
+    let sc = paper(duration_s);
+    let mut wall = vec![];
+    for i in 0..reps.max(1) {
+        let d = dir.join(format!("simulate-trace{trace_every}-{}", i + 1));
+        std::fs::create_dir_all(&d).map_err(|e| format!("cannot create {}: {e}", d.display()))?;
+        let t = Instant::now();
+        simulate(&sc, ControllerKind::SmiArc, &d, trace_every).map_err(|e| format!("simulate: {e}"))?;
+        wall.push(t.elapsed().as_secs_f64());
+    }
+    let m = median(&wall);
+    Ok(Throughput {
+        what: format!("simulate, trace_every {trace_every}"),
+        simulated_s: duration_s,
+        realtime_factor: duration_s / m,
+        wall_s: wall,
+        note: if trace_every == 0 { "no trace rows (header only)".into() } else { "every period in trace.csv".into() },
+    })
+}
+
+/// A lock-step three-process run (bit-identical to simulate): the launcher's run time
+/// (START → last telemetry, `summary.wall_time_s`) and the whole call with start-up and
+/// shutdown.
+pub fn lockstep_throughput(prefix: &str, duration_s: f64, dir: &Path) -> Result<Throughput, String> {
+    let sc = paper(duration_s);
+    let d = dir.join("lockstep");
+    std::fs::create_dir_all(&d).map_err(|e| format!("cannot create {}: {e}", d.display()))?;
+    let opts = StackOptions::new(Mode::Lockstep, prefix, ControllerKind::SmiArc);
+    let t = Instant::now();
+    let r = run_stack(&sc, &opts, &d);
+    let total = t.elapsed().as_secs_f64();
+    allow_all_cores();
+    let s = r?;
+    Ok(Throughput {
+        what: "lock-step stack (3 processes), trace_every 1".into(),
+        simulated_s: duration_s,
+        realtime_factor: duration_s / s.wall_time_s,
+        wall_s: vec![s.wall_time_s],
+        note: format!("run time START → last telemetry; {total:.2} s with start-up and shutdown"),
+    })
+}
