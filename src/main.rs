@@ -74,6 +74,10 @@ struct StackRunArgs {
     /// Seconds to wait for each process to become ready.
     #[arg(long, default_value_t = 10.0)]
     peer_timeout: f64,
+    /// Plant-side process instead of `smiarc plant-sim`, e.g. "drive-bridge --drive
+    /// 127.0.0.1:7402" (words separated by spaces; the contract's arguments are appended).
+    #[arg(long)]
+    plant_cmd: Option<String>,
 }
 
 /// Options of `smiarc identify`.
@@ -202,6 +206,7 @@ fn cmd_run(run: &RunArgs, st: &StackRunArgs) -> Result<(), String> {
     opts.peer_timeout = st.peer_timeout;
     opts.run_id = st.run_id;
     opts.keep_going = st.keep_going;
+    opts.plant_cmd = st.plant_cmd.clone();
     let s = run_stack(&sc, &opts, &dir)?;
     print_summary(&s, run.json)
 }
@@ -275,6 +280,7 @@ fn main() -> ExitCode {
                 peer_timeout: 10.0,
                 run_id: None,
                 keep_going: false,
+                plant_cmd: None,
             };
             cmd_run(&run, &stack)
         }

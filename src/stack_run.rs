@@ -54,6 +54,11 @@ pub struct StackOptions {
     pub exe: Option<PathBuf>,
     /// Run id (default: a fresh one).
     pub run_id: Option<u64>,
+    /// The plant-side process instead of `<exe> plant-sim`: a command line (words separated
+    /// by spaces, no quoting), e.g. `drive-bridge --drive 10.0.0.2:7402`; the contract's
+    /// arguments (`--prefix`, `--run-id`, `--scenario`, `--mode`, `--out`, …) and
+    /// `plant_args` are appended.
+    pub plant_cmd: Option<String>,
     /// A controller or identifier that exits early is reported, and the run goes on (the
     /// plant safe-stops; a restarted process may rejoin). Without it, the run ends.
     pub keep_going: bool,
@@ -77,6 +82,7 @@ impl StackOptions {
             exe: None,
             run_id: None,
             keep_going: false,
+            plant_cmd: None,
         }
     }
 }
@@ -88,10 +94,22 @@ struct Children {
 
 impl Children {
     fn spawn(&mut self, exe: &Path, role_id: u32, sub: &str, args: &[String], log: &Path) -> Result<(), String> {
+        self.spawn_cmd(exe, &[sub.to_string()], role_id, args, log)
+    }
+
+    /// Starts `prog pre… args…` (`pre`: a subcommand, or the words of `--plant-cmd`).
+    fn spawn_cmd(
+        &mut self,
+        prog: &Path,
+        pre: &[String],
+        role_id: u32,
+        args: &[String],
+        log: &Path,
+    ) -> Result<(), String> {
         let f = std::fs::File::create(log).map_err(|e| format!("cannot create {}: {e}", log.display()))?;
         let f2 = f.try_clone().map_err(|e| e.to_string())?;
-        let mut cmd = Command::new(exe);
-        cmd.arg(sub).args(args).stdin(Stdio::null()).stdout(f).stderr(f2);
+        let mut cmd = Command::new(prog);
+        cmd.args(pre).args(args).stdin(Stdio::null()).stdout(f).stderr(f2);
         // SAFETY: prctl is async-signal-safe; it runs in the child between fork and exec.
         unsafe {
             cmd.pre_exec(|| {
@@ -106,7 +124,7 @@ impl Children {
                 Ok(())
             });
         }
-        let child = cmd.spawn().map_err(|e| format!("cannot start `{} {sub}`: {e}", exe.display()))?;
+        let child = cmd.spawn().map_err(|e| format!("cannot start `{} {}`: {e}", prog.display(), pre.join(" ")))?;
         self.list.push((role_id, child));
         Ok(())
     }
@@ -255,7 +273,17 @@ pub fn run_stack(sc: &Scenario, opts: &StackOptions, dir: &Path) -> Result<Summa
         kids.spawn(&exe, role::IDENTIFIER, "identifier", &common(&opts.identifier_args), &dir.join("identifier.log"))?;
         roles.push(role::IDENTIFIER);
     }
-    kids.spawn(&exe, role::PLANT, "plant-sim", &common(&plant_extra), &dir.join("plant.log"))?;
+    match opts.plant_cmd.as_deref().map(|c| c.split_whitespace().map(String::from).collect::<Vec<_>>()) {
+        Some(words) if !words.is_empty() => kids.spawn_cmd(
+            Path::new(&words[0]),
+            &words[1..],
+            role::PLANT,
+            &common(&plant_extra),
+            &dir.join("plant.log"),
+        )?,
+        Some(_) => return Err("--plant-cmd is empty".into()),
+        None => kids.spawn(&exe, role::PLANT, "plant-sim", &common(&plant_extra), &dir.join("plant.log"))?,
+    }
 
     // ---- READY handshake
     // status messages come from three publishers, each with its own sequence: they are

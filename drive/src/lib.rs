@@ -1,0 +1,17 @@
+//! A CiA 402-shaped drive on the plant side of the smiarc stack (issue 7):
+//!
+//! * [`cia402`]: the drive state machine (statusword 0x6041, controlword 0x6040) on both
+//!   sides: the drive's transitions, and the master's next controlword towards a target;
+//! * [`image`]: the cyclic process image (cyclic synchronous torque mode, 0x6060 = 10)
+//!   and its fixed little-endian UDP datagram layout with a cycle counter;
+//! * [`units`]: SI ↔ drive units (force constant, rated current, encoder resolution);
+//! * [`emu`]: the drive emulator's core (state machine, the paper's linear motor, encoder
+//!   and torque quantisation, watchdog, injectable faults), used by `drive-emu`;
+//! * [`bridge`]: the `drive-bridge` process: the plant contract towards the stack, the
+//!   process image towards the drive.
+
+pub mod bridge;
+pub mod cia402;
+pub mod emu;
+pub mod image;
+pub mod units;
