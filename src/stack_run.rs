@@ -16,7 +16,8 @@
 use crate::simulate::{FinalState, Recorder, StepRecord};
 use crate::summary::Summary;
 use smiarc_contract::messages::{
-    control_command, fail_reason, process_state, role, telemetry_flags, Bounds, Header, ProcessStatus, RunControl, Telemetry,
+    control_command, fail_reason, process_state, role, telemetry_flags, Bounds, Header, ProcessStatus, RunControl,
+    Telemetry,
 };
 use smiarc_contract::validate::SeqCheck;
 use smiarc_contract::Scenario;
@@ -254,6 +255,7 @@ pub fn run_stack(sc: &Scenario, opts: &StackOptions, dir: &Path) -> Result<Summa
     ctl_extra.push(match opts.wait {
         WaitMode::Spin => "spin".into(),
         WaitMode::Event => "event".into(),
+        WaitMode::Paced => "paced".into(),
     });
     if let Some(c) = ctl_core {
         ctl_extra.extend(["--core".to_string(), c.to_string()]);
@@ -520,7 +522,7 @@ pub fn run_stack(sc: &Scenario, opts: &StackOptions, dir: &Path) -> Result<Summa
         "prefix": opts.prefix,
         "run_id": run_id,
         "rate_hz": 1.0 / sc.rates.control_period_s,
-        "wait": match opts.wait { WaitMode::Spin => "spin", WaitMode::Event => "event" },
+        "wait": match opts.wait { WaitMode::Spin => "spin", WaitMode::Event => "event", WaitMode::Paced => "paced" },
         "samples_published": samples_published,
         "commands_received": u(&plant, "commands_received"),
         // lost in transport: gaps in k seen by the identifier (which needs every sample) or

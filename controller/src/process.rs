@@ -59,6 +59,13 @@ pub struct ControllerArgs {
     /// Realtime: the identifier is reported lost after this long without bounds (s).
     #[arg(long, default_value_t = 0.2)]
     pub bounds_stale_s: f64,
+    /// `--wait paced`: wake this long before the next sample is due (µs; waking a halted
+    /// virtual CPU takes tens of µs).
+    #[arg(long, default_value_t = 60)]
+    pub pace_margin_us: u64,
+    /// Nice value under the default scheduler (ignored with --rt-priority).
+    #[arg(long, default_value_t = -20, allow_hyphen_values = true)]
+    pub nice: i32,
     /// Lockstep: do not wait for the identifier at SMI instants (no identifier running).
     #[arg(long)]
     pub no_identifier: bool,
@@ -142,6 +149,14 @@ fn run_inner(args: ControllerArgs) -> Result<i32, String> {
     }
     if let Some(p) = args.rt_priority {
         rep.realtime_priority = rt::realtime(p);
+    } else if args.nice != 0 {
+        // Under the default scheduler a busy-polling controller shares its core with any
+        // other runnable task; nice −20 gives it ~99 % of the core against a nice-0 task
+        // without SCHED_FIFO's throttling (see --rt-priority).
+        // SAFETY: setpriority on this process.
+        if unsafe { libc::setpriority(libc::PRIO_PROCESS, 0, args.nice) } != 0 {
+            eprintln!("warning: nice {} not permitted ({}); running at the default priority", args.nice, std::io::Error::last_os_error());
+        }
     }
     let domain = Domain::open(&sa.prefix, "controller")?;
     let ports = StackPorts::open(&domain, &sc)?;
@@ -166,6 +181,8 @@ fn run_inner(args: ControllerArgs) -> Result<i32, String> {
     let bounds_stale_ns = (args.bounds_stale_s * 1e9) as u64;
     let peer_ns = (sa.peer_timeout * 1e9) as u64;
     let lockstep = sa.mode == Mode::Lockstep;
+    let paced = args.wait == WaitMode::Paced && !lockstep;
+    let pace_margin_ns = args.pace_margin_us * 1000;
     let mut rejects = RejectCounts::default();
     let mut sample_check = SeqCheck::new(run_id);
     let mut bounds_check = SeqCheck::new(run_id);
@@ -400,6 +417,13 @@ fn run_inner(args: ControllerArgs) -> Result<i32, String> {
             beta_u: pad(bu),
         };
         let _ = send(&tel_pub, tel);
+        if paced {
+            // sleep until shortly before the next sample is due (never in lock-step)
+            let wake = s.header.stamp_ns.saturating_add(h_ns).saturating_sub(pace_margin_ns);
+            if wake > now_ns() + 5_000 {
+                smiarc_ipc::clock::sleep_until(wake, 0);
+            }
+        }
         if s.status & sample_status::FINAL != 0 {
             rep.completed = true;
             // keep the ports (and the last telemetry) until the launcher has read them

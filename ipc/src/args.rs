@@ -29,6 +29,11 @@ pub enum WaitMode {
     Spin,
     /// Block on the plant's sample-ready event (frees the core; tens of µs across cores).
     Event,
+    /// After each command, sleep until shortly before the next sample is due (its
+    /// timestamp + h − margin), then busy-poll. Meant for SCHED_FIFO (`--rt-priority`):
+    /// the controller then preempts anything else on its core when a sample is due, yet
+    /// uses only part of the core, so the kernel's RT throttling never stops it.
+    Paced,
 }
 
 /// Options shared by plant-sim, controller and identifier.
