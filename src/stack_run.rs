@@ -27,6 +27,7 @@ use smiarc_identifier::SmiCore;
 use smiarc_ipc::clock::{nap, now_ns};
 use smiarc_ipc::ports::{publisher, recv, send, subscriber, StackPorts};
 use smiarc_ipc::{domain, rt, signals, Domain, Mode, WaitMode};
+use iceoryx2::port::update_connections::UpdateConnections;
 use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -346,6 +347,7 @@ pub fn run_stack(sc: &Scenario, opts: &StackOptions, dir: &Path) -> Result<Summa
     let mut done_at: Option<u64> = None;
     let mut plant_done_at: Option<u64> = None;
     let mut events: Vec<String> = vec![];
+    let mut last_connections_update = now_ns();
     let mut last_progress = now_ns();
     let wall_limit_ns =
         if opts.mode == Mode::Realtime { ((sc.duration_s * 2.0 + 30.0) * 1e9) as u64 } else { u64::MAX };
@@ -454,6 +456,12 @@ pub fn run_stack(sc: &Scenario, opts: &StackOptions, dir: &Path) -> Result<Summa
         if opts.mode == Mode::Lockstep && now - last_progress > (opts.peer_timeout * 1e9) as u64 * 2 {
             failure = Some("no progress in lock-step mode".into());
             break;
+        }
+        // a process that (re)joins late gets START from the control service's history, which
+        // iceoryx2 delivers when the publisher updates its connections
+        if now.saturating_sub(last_connections_update) > 50_000_000 {
+            let _ = control_pub.update_connections();
+            last_connections_update = now;
         }
         if !any {
             nap(200_000);
