@@ -90,14 +90,7 @@ fn run_inner(args: IdentifierArgs) -> Result<i32, String> {
     let sc = sa.scenario()?;
     let run_id = sa.effective_run_id();
     let out = sa.out_dir();
-    let cores = if args.cores.is_empty() {
-        rt::last_core().map(rt::other_cores).unwrap_or_default()
-    } else {
-        args.cores.clone()
-    };
-    if !cores.is_empty() {
-        rt::restrict_to_cores(&cores);
-    }
+    rt::restrict_to_shared_cores(&args.cores);
     rt::set_timer_slack_ns(1_000);
     // below the plant and the launcher on the shared core: it has 0.5 s of buffer
     // SAFETY: setpriority on this process.

@@ -28,6 +28,16 @@ pub fn pin_to_core(core: usize) -> bool {
     ok
 }
 
+/// Restricts the calling process to `cores`, or, if none are given, to the cores the
+/// controller does not use by default (all but the last): where plant, identifier and
+/// launcher run.
+pub fn restrict_to_shared_cores(cores: &[usize]) {
+    let cores = if cores.is_empty() { last_core().map(other_cores).unwrap_or_default() } else { cores.to_vec() };
+    if !cores.is_empty() {
+        restrict_to_cores(&cores);
+    }
+}
+
 /// Restricts the calling process (all its threads) to `cores` (sched_setaffinity).
 pub fn restrict_to_cores(cores: &[usize]) -> bool {
     if cores.is_empty() {

@@ -59,6 +59,10 @@ pub struct PlantArgs {
     /// Where not permitted it warns once and goes on.
     #[arg(long, default_value_t = 60)]
     pub rt_priority: i32,
+    /// Test only: a deliberately broken plant that never applies the safe stop (for the
+    /// conformance suite's own test). Never use it with a real plant.
+    #[arg(long, hide = true)]
+    pub never_safe_stop: bool,
 }
 
 /// What the plant reports at the end (`plant.json`).
@@ -116,14 +120,7 @@ fn run_inner(args: PlantArgs) -> Result<i32, String> {
     }
     let run_id = sa.effective_run_id();
     let out = sa.out_dir();
-    let cores = if args.cores.is_empty() {
-        rt::last_core().map(rt::other_cores).unwrap_or_default()
-    } else {
-        args.cores.clone()
-    };
-    if !cores.is_empty() {
-        rt::restrict_to_cores(&cores);
-    }
+    rt::restrict_to_shared_cores(&args.cores);
     rt::set_timer_slack_ns(1);
     if args.rt_priority > 0 && sa.mode == Mode::Realtime {
         rt::realtime(args.rt_priority);
@@ -300,7 +297,7 @@ fn run_inner(args: PlantArgs) -> Result<i32, String> {
                 consecutive += 1;
                 missed_last = true;
                 rep.max_consecutive_misses = rep.max_consecutive_misses.max(consecutive);
-                if armed && consecutive >= args.max_misses as u64 {
+                if armed && consecutive >= args.max_misses as u64 && !args.never_safe_stop {
                     armed = false;
                     rep.safe_stops += 1;
                     rep.periods_to_safe_stop.push(consecutive);
