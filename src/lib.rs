@@ -6,8 +6,10 @@
 //! * [`metrics`]: the run's summary figures, accumulated step by step;
 //! * [`summary`]: `summary.json` and the short human table;
 //! * [`run_dir`]: the run folder `runs/<id>/`;
-//! * [`identify`]: the identifier run offline on a recorded trace.
+//! * [`identify`]: the identifier run offline on a recorded trace;
+//! * [`conformance`]: the plant-contract conformance suite for any plant-side process.
 
+pub mod conformance;
 pub mod identify;
 pub mod inject;
 pub mod metrics;

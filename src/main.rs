@@ -112,6 +112,41 @@ struct IdentifyArgs {
     json: bool,
 }
 
+/// Options of `smiarc conformance`.
+#[derive(clap::Args, Clone, Debug)]
+struct ConformanceArgs {
+    /// The plant-side command line, e.g. "smiarc plant-sim" or "drive-bridge --drive
+    /// 127.0.0.1:7402" (words separated by spaces; the contract's arguments are appended).
+    #[arg(long)]
+    plant: String,
+    /// Scenario given to the plant (its duration is extended to cover the suite).
+    #[arg(long, default_value = "paper-1khz")]
+    scenario: String,
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+    /// Service-name prefix (default: one unique to this process).
+    #[arg(long)]
+    prefix: Option<String>,
+    /// Tolerance of the u_applied echo, N (a drive quantises: half its force step).
+    #[arg(long, default_value_t = 0.021)]
+    u_tolerance: f64,
+    /// The plant's --max-misses.
+    #[arg(long, default_value_t = 3)]
+    max_misses: u32,
+    /// Core of the test controller (default: the last core).
+    #[arg(long)]
+    core: Option<usize>,
+    /// Seconds to wait for READY.
+    #[arg(long, default_value_t = 10.0)]
+    peer_timeout: f64,
+    /// Folder for the plant's log and report (default: runs/<id>/).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Print the result as one JSON object on stdout.
+    #[arg(long)]
+    json: bool,
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// The three-process stack (plant-sim, controller, identifier over iceoryx2).
@@ -152,11 +187,22 @@ enum Command {
     PlantSim(smiarc_plant::process::PlantArgs),
     /// The controller process alone (normally started by `smiarc run`).
     Controller(smiarc_controller::process::ControllerArgs),
+    /// The drive bridge (plant side for a CiA 402 drive behind UDP), normally started by
+    /// `smiarc run --plant-cmd "smiarc drive-bridge --drive ADDR:PORT"`.
+    #[command(name = "drive-bridge")]
+    DriveBridge(smiarc_drive::bridge::BridgeArgs),
+    /// The CiA 402 drive emulator (the paper's linear motor behind UDP).
+    #[command(name = "drive-emu")]
+    DriveEmu(smiarc_drive::emu_process::EmuArgs),
     /// The identifier process alone (normally started by `smiarc run`).
     Identifier(smiarc_identifier::process::IdentifierArgs),
     /// Run the identifier (filters, OBE, bounds β) on a recorded trace: the stack's own
     /// trace.csv, or a plain CSV with --columns. Prints β over time and at the end.
     Identify(IdentifyArgs),
+    /// Check a plant-side process (plant-sim, a drive bridge, …) against the plant contract:
+    /// handshake, rate, echo of commands, deadline and safe stop, re-arm, rejection of bad
+    /// commands, shutdown. Prints a pass/fail table; exit code 1 on any failure.
+    Conformance(ConformanceArgs),
     /// Plant, controller and identifier in one deterministic process.
     Simulate {
         #[command(flatten)]
@@ -238,12 +284,39 @@ fn cmd_identify(a: &IdentifyArgs) -> Result<(), String> {
     Ok(())
 }
 
+fn cmd_conformance(a: &ConformanceArgs) -> Result<bool, String> {
+    let mut sc = load_scenario(&a.scenario, &a.set).map_err(|e| e.to_string())?;
+    smiarc::conformance::prepare_scenario(&mut sc);
+    let dir =
+        smiarc::conformance::out_dir(a.out.as_deref()).map_err(|e| format!("cannot create the run folder: {e}"))?;
+    let opts = smiarc::conformance::ConformanceOptions {
+        plant: a.plant.clone(),
+        prefix: a.prefix.clone().unwrap_or_else(|| format!("conf{}", std::process::id())),
+        u_tolerance: a.u_tolerance,
+        max_misses: a.max_misses,
+        core: a.core,
+        peer_timeout: a.peer_timeout,
+    };
+    let rep = smiarc::conformance::run(&sc, &opts, &dir)?;
+    if a.json {
+        println!("{}", serde_json::to_string(&rep).map_err(|e| e.to_string())?);
+    } else {
+        print!("{}", rep.table());
+    }
+    Ok(rep.passed)
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Some(Command::Simulate { run, controller }) => cmd_simulate(&run, &controller),
         Some(Command::Run { run, stack }) => cmd_run(&run, &stack),
         Some(Command::Identify(a)) => cmd_identify(&a),
+        Some(Command::Conformance(a)) => match cmd_conformance(&a) {
+            Ok(true) => Ok(()),
+            Ok(false) => return ExitCode::FAILURE,
+            Err(e) => Err(e),
+        },
         Some(Command::Inject { prefix, run_id, scenario, set, target, fault, count, interval_us }) => {
             load_scenario(&scenario, &set)
                 .map_err(|e| e.to_string())
@@ -260,6 +333,8 @@ fn main() -> ExitCode {
         Some(Command::PlantSim(a)) => return ExitCode::from(smiarc_plant::process::run(a) as u8),
         Some(Command::Controller(a)) => return ExitCode::from(smiarc_controller::process::run(a) as u8),
         Some(Command::Identifier(a)) => return ExitCode::from(smiarc_identifier::process::run(a) as u8),
+        Some(Command::DriveBridge(a)) => return ExitCode::from(smiarc_drive::bridge::run(a) as u8),
+        Some(Command::DriveEmu(a)) => return ExitCode::from(smiarc_drive::emu_process::run(a) as u8),
         None => {
             // no arguments: the paper scenario on the three-process stack, in real time
             let run = RunArgs {

@@ -78,7 +78,7 @@ pub struct BridgeArgs {
     pub enable_timeout: f64,
     /// An answer not there at t_k is waited for this fraction of the period more (then the
     /// datagram is counted lost and sample k is not published).
-    #[arg(long, default_value_t = 0.25)]
+    #[arg(long, default_value_t = 0.4)]
     pub feedback_grace: f64,
     /// Encoder plausibility: largest |Δx − mean velocity·h| between consecutive samples, m.
     #[arg(long, default_value_t = 1e-3)]

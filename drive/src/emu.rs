@@ -11,8 +11,8 @@
 //!
 //! Faults: a watchdog (no datagram for `watchdog_periods`·h while the power stage is on →
 //! fault 0x8130), and injected ones: an encoder glitch (position off by
-//! `glitch_counts` for one answer at drive cycle K), an over-current trip (fault 0x2310 at
-//! drive cycle K), and dropping every N-th datagram (no answer, the torque of that cycle
+//! `glitch_counts` for one answer at the first answered drive cycle ≥ K), an over-current
+//! trip (fault 0x2310 at the first answered drive cycle ≥ K), and dropping every N-th datagram (no answer, the torque of that cycle
 //! is not taken).
 
 use crate::cia402::{error_code, DriveStateMachine, State, MODE_CST};
@@ -146,7 +146,8 @@ impl DriveEmu {
             self.counters.faults_reset += 1;
         }
         let cyc = self.counters.drive_cycles + 1;
-        if self.faults.trip_at == Some(cyc) {
+        // at the first answered cycle from K on (cycle K itself may be one that was lost)
+        if self.faults.trip_at.is_some_and(|k| cyc >= k) && self.counters.trips == 0 {
             self.sm.fault(error_code::OVER_CURRENT);
             self.counters.trips += 1;
         }
@@ -163,7 +164,7 @@ impl DriveEmu {
         self.step_physics(torque);
         let x = self.plant.state();
         let mut pos = self.units.m_to_counts(x[0]);
-        if self.faults.encoder_glitch_at == Some(cyc) {
+        if self.faults.encoder_glitch_at.is_some_and(|k| cyc >= k) && self.counters.encoder_glitches == 0 {
             pos = pos.wrapping_add(self.faults.glitch_counts);
             self.counters.encoder_glitches += 1;
         }

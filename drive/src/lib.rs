@@ -6,12 +6,14 @@
 //!   and its fixed little-endian UDP datagram layout with a cycle counter;
 //! * [`units`]: SI ↔ drive units (force constant, rated current, encoder resolution);
 //! * [`emu`]: the drive emulator's core (state machine, the paper's linear motor, encoder
-//!   and torque quantisation, watchdog, injectable faults), used by `drive-emu`;
+//!   and torque quantisation, watchdog, injectable faults), and [`emu_process`], the
+//!   `drive-emu` process around it (UDP server);
 //! * [`bridge`]: the `drive-bridge` process: the plant contract towards the stack, the
 //!   process image towards the drive.
 
 pub mod bridge;
 pub mod cia402;
 pub mod emu;
+pub mod emu_process;
 pub mod image;
 pub mod units;

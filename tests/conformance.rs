@@ -1,0 +1,72 @@
+//! `smiarc conformance` (issue 7, item 4): plant-sim, the reference implementation, passes;
+//! a deliberately broken plant (plant-sim with the hidden `--never-safe-stop`) fails with a
+//! clear row. drive-bridge + drive-emu: tests/drive.rs.
+
+mod common;
+use common::*;
+use std::time::Duration;
+
+fn conformance(plant: &str, tag: &str) -> (std::process::Output, serde_json::Value) {
+    let dir = TempDir::new(&format!("conf-{tag}"));
+    let prefix = prefix(&format!("conf_{tag}"));
+    let out = run(
+        &["conformance", "--plant", plant, "--prefix", &prefix, "--out", dir.path().to_str().unwrap(), "--json"],
+        Duration::from_secs(60),
+    );
+    kill_prefix(&prefix);
+    let v = json(&out);
+    (out, v)
+}
+
+fn row<'a>(v: &'a serde_json::Value, name: &str) -> &'a serde_json::Value {
+    v["checks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["name"].as_str().unwrap().starts_with(name))
+        .unwrap_or_else(|| panic!("no row `{name}` in {v}"))
+}
+
+#[test]
+fn plant_sim_conforms() {
+    let _g = spin_lock();
+    let plant = format!("{} plant-sim", smiarc());
+    let (out, v) = conformance(&plant, "sim");
+    assert!(out.status.success(), "plant-sim does not conform:\n{v:#}");
+    assert_eq!(v["passed"], true);
+    assert_eq!(v["checks"].as_array().unwrap().len(), 13);
+}
+
+#[test]
+fn a_plant_that_never_safe_stops_fails_with_a_clear_row() {
+    let _g = spin_lock();
+    let plant = format!("{} plant-sim --never-safe-stop", smiarc());
+    let (out, v) = conformance(&plant, "broken");
+    assert!(!out.status.success(), "the broken plant passed:\n{v:#}");
+    assert_eq!(v["passed"], false);
+    let r = row(&v, "SAFE_STOP within");
+    assert_eq!(r["pass"], false, "{r}");
+    assert!(r["detail"].as_str().unwrap().contains("no SAFE_STOP"), "{r}");
+    // what does not depend on the safe stop still passes
+    for ok in ["READY handshake", "consecutive k", "bad commands", "clean shutdown"] {
+        assert_eq!(row(&v, ok)["pass"], true, "{ok}: {}", row(&v, ok));
+    }
+}
+
+#[test]
+fn the_human_table_names_each_check_and_the_verdict() {
+    let _g = spin_lock();
+    let dir = TempDir::new("conf-table");
+    let prefix = prefix("conf_table");
+    let plant = format!("{} plant-sim --never-safe-stop", smiarc());
+    let out = run(
+        &["conformance", "--plant", &plant, "--prefix", &prefix, "--out", dir.path().to_str().unwrap()],
+        Duration::from_secs(60),
+    );
+    kill_prefix(&prefix);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("FAIL  SAFE_STOP within max_misses+1"), "{text}");
+    assert!(text.contains("PASS  READY handshake"), "{text}");
+    assert!(text.contains("DOES NOT CONFORM"), "{text}");
+    assert_eq!(out.status.code(), Some(1));
+}

@@ -1,0 +1,390 @@
+//! drive-bridge + drive-emu (issue 7, items 1–3): the conformance suite passes for the
+//! bridge; the paper scenario (1 kHz, shortened) runs through the bridge to an emulator in
+//! its own network namespace, joined by a veth pair (loopback where namespaces cannot be
+//! made: reported); injected emulator faults are reported by the bridge and end in a safe
+//! state.
+//!
+//! Tolerance of the closed loop through the drive, against `simulate` on the same
+//! scenario: the drive applies force in steps of 1 ‰ of rated (0.04 N with the default
+//! units: 10 N/A × 4 A), its encoder has 0.1 µm increments, and the transport delays each
+//! cycle by its round trip (tens of µs here, inside the period: the emulator integrates
+//! exactly one period per cycle, so the delay costs deadline margin, not model error). The
+//! force quantisation is a bounded input disturbance of ±0.02 N that the robust term
+//! absorbs: tracking stays within the paper's 0.1 % claim (5e-4 m), which is asserted
+//! with 20× the simulated error as a second bound, whenever the run was a healthy real-time
+//! run (< 2 % deadline misses). On an overloaded machine the stack's own real-time loop
+//! degrades with plant-sim just as much; the test then reports the numbers and asserts the
+//! loop closed, the bounds stayed consistent and nothing was silently absorbed.
+
+mod common;
+use common::*;
+use std::io::{BufRead, BufReader};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// A drive emulator child (optionally inside a network namespace); killed on drop.
+struct Emu {
+    child: Child,
+    addr: String,
+}
+
+impl Emu {
+    fn start(netns: Option<&str>, listen: &str, extra: &[&str], report: &std::path::Path) -> Emu {
+        let mut cmd = match netns {
+            Some(ns) => {
+                let mut c = Command::new("ip");
+                c.args(["netns", "exec", ns, smiarc()]);
+                c
+            }
+            None => Command::new(smiarc()),
+        };
+        cmd.args(["drive-emu", "--listen", listen, "--max-runtime", "120", "--report", report.to_str().unwrap()])
+            .args(extra)
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null());
+        let mut child = cmd.spawn().expect("start drive-emu");
+        let out = child.stdout.take().unwrap();
+        let (tx, rx) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            let mut l = String::new();
+            let _ = BufReader::new(out).read_line(&mut l);
+            let _ = tx.send(l);
+        });
+        let line = rx.recv_timeout(Duration::from_secs(10)).unwrap_or_default();
+        let addr = line.trim().strip_prefix("drive-emu: listening on ").unwrap_or("").to_string();
+        if addr.is_empty() {
+            let _ = child.kill();
+            panic!("drive-emu did not start: `{line}`");
+        }
+        Emu { child, addr }
+    }
+
+    /// SIGTERM (the emulator writes its report), bounded wait, then SIGKILL.
+    fn stop(&mut self) {
+        // SAFETY: plain kill(2) of our own child.
+        unsafe {
+            libc::kill(self.child.id() as i32, libc::SIGTERM);
+        }
+        let t = Instant::now();
+        while t.elapsed() < Duration::from_secs(3) {
+            if let Ok(Some(_)) = self.child.try_wait() {
+                return;
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+impl Drop for Emu {
+    fn drop(&mut self) {
+        if matches!(self.child.try_wait(), Ok(None)) {
+            let _ = self.child.kill();
+            let _ = self.child.wait();
+        }
+    }
+}
+
+/// A network namespace and a veth pair on a private /30; removed on drop (also when the
+/// test fails).
+struct Netns {
+    ns: String,
+    veth: String,
+    host_ip: String,
+    ns_ip: String,
+}
+
+fn ip(args: &[&str]) -> Result<(), String> {
+    let o = Command::new("ip").args(args).stdin(Stdio::null()).output().map_err(|e| format!("ip: {e}"))?;
+    if o.status.success() {
+        Ok(())
+    } else {
+        Err(format!("`ip {}`: {}", args.join(" "), String::from_utf8_lossy(&o.stderr).trim()))
+    }
+}
+
+impl Netns {
+    fn create() -> Result<Netns, String> {
+        let pid = std::process::id();
+        let net = format!("10.213.{}", pid % 250);
+        let n = Netns {
+            ns: format!("smiarc{pid}"),
+            veth: format!("smv{pid}a"),
+            host_ip: format!("{net}.1"),
+            ns_ip: format!("{net}.2"),
+        };
+        let peer = format!("smv{pid}b");
+        let steps: Vec<Vec<String>> = vec![
+            vec!["netns".into(), "add".into(), n.ns.clone()],
+            vec![
+                "link".into(),
+                "add".into(),
+                n.veth.clone(),
+                "type".into(),
+                "veth".into(),
+                "peer".into(),
+                "name".into(),
+                peer.clone(),
+            ],
+            vec!["link".into(), "set".into(), peer.clone(), "netns".into(), n.ns.clone()],
+            vec!["addr".into(), "add".into(), format!("{}/30", n.host_ip), "dev".into(), n.veth.clone()],
+            vec!["link".into(), "set".into(), n.veth.clone(), "up".into()],
+            vec![
+                "netns".into(),
+                "exec".into(),
+                n.ns.clone(),
+                "ip".into(),
+                "addr".into(),
+                "add".into(),
+                format!("{}/30", n.ns_ip),
+                "dev".into(),
+                peer.clone(),
+            ],
+            vec![
+                "netns".into(),
+                "exec".into(),
+                n.ns.clone(),
+                "ip".into(),
+                "link".into(),
+                "set".into(),
+                peer.clone(),
+                "up".into(),
+            ],
+            vec![
+                "netns".into(),
+                "exec".into(),
+                n.ns.clone(),
+                "ip".into(),
+                "link".into(),
+                "set".into(),
+                "lo".into(),
+                "up".into(),
+            ],
+        ];
+        for s in steps {
+            let a: Vec<&str> = s.iter().map(String::as_str).collect();
+            if let Err(e) = ip(&a) {
+                drop(n); // removes what was made
+                return Err(e);
+            }
+        }
+        Ok(n)
+    }
+}
+
+impl Drop for Netns {
+    fn drop(&mut self) {
+        let _ = ip(&["link", "del", &self.veth]); // the peer goes with it
+        let _ = ip(&["netns", "del", &self.ns]);
+    }
+}
+
+fn row_pass(v: &serde_json::Value) -> Vec<String> {
+    v["checks"].as_array().unwrap().iter().filter(|c| c["pass"] != true).map(|c| c.to_string()).collect()
+}
+
+#[test]
+fn drive_bridge_with_the_emulator_conforms() {
+    let _g = spin_lock();
+    // a datagram answered too late on a loaded machine is a gap in k (counted by the
+    // bridge, never hidden): the suite then fails its "consecutive k" row; such a run is
+    // repeated (at most twice more), any other failure is final
+    for attempt in 1..=3 {
+        let dir = TempDir::new(&format!("drive-conf{attempt}"));
+        let mut emu = Emu::start(None, "127.0.0.1:0", &[], &dir.join("emu.json"));
+        let prefix = prefix(&format!("drive_conf{attempt}"));
+        let plant = format!("{} drive-bridge --drive {}", smiarc(), emu.addr);
+        let out = run(
+            &["conformance", "--plant", &plant, "--prefix", &prefix, "--out", dir.path().to_str().unwrap(), "--json"],
+            Duration::from_secs(60),
+        );
+        kill_prefix(&prefix);
+        emu.stop();
+        let v = json(&out);
+        let rep = read_json(&dir.join("plant.json"));
+        eprintln!(
+            "drive-bridge conformance (attempt {attempt}): cycle round trip {} (ns), datagrams lost {}",
+            rep["cycle_round_trip"], rep["datagrams_lost"]
+        );
+        if out.status.success() {
+            assert_eq!(v["passed"], true);
+            assert_eq!(rep["drive_faults"], 0, "{rep:#}");
+            assert!(rep["datagrams_sent"].as_u64().unwrap() > 1000);
+            return;
+        }
+        let failed = row_pass(&v);
+        let only_gaps = failed.len() == 1
+            && failed[0].contains("consecutive k")
+            && rep["samples_skipped_feedback_lost"].as_u64().unwrap_or(0) > 0;
+        assert!(only_gaps && attempt < 3, "drive-bridge does not conform: {failed:?}\n{v:#}\n{rep:#}");
+        eprintln!("drive-bridge conformance: a late datagram made a counted gap ({failed:?}); again");
+    }
+}
+
+/// Runs `smiarc run` with the bridge to `emu`; returns (summary, plant.json, emu report).
+fn run_through_bridge(
+    tag: &str,
+    emu_addr: &str,
+    bind: &str,
+    scenario: &str,
+    duration: &str,
+    dir: &TempDir,
+) -> (serde_json::Value, serde_json::Value) {
+    let prefix = prefix(tag);
+    let plant = format!("{} drive-bridge --drive {emu_addr} --bind {bind}", smiarc());
+    let out = run(
+        &[
+            "run",
+            "--scenario",
+            scenario,
+            "--duration",
+            duration,
+            "--prefix",
+            &prefix,
+            "--out",
+            dir.path().to_str().unwrap(),
+            "--trace-every",
+            "0",
+            "--plant-cmd",
+            &plant,
+        ],
+        Duration::from_secs(90),
+    );
+    kill_prefix(&prefix);
+    assert!(
+        dir.join("summary.json").exists(),
+        "no summary: {}\n{}",
+        String::from_utf8_lossy(&out.stderr),
+        std::fs::read_to_string(dir.join("plant.log")).unwrap_or_default()
+    );
+    (read_json(&dir.join("summary.json")), read_json(&dir.join("plant.json")))
+}
+
+#[test]
+fn paper_scenario_through_the_bridge_to_an_emulator_in_a_network_namespace() {
+    let _g = spin_lock();
+    let dir = TempDir::new("drive-netns");
+    let netns = match Netns::create() {
+        Ok(n) => Some(n),
+        Err(e) => {
+            eprintln!("drive netns test: cannot create a network namespace ({e}): running over LOOPBACK instead");
+            None
+        }
+    };
+    let (listen, bind) = match &netns {
+        Some(n) => (format!("{}:0", n.ns_ip), format!("{}:0", n.host_ip)),
+        None => ("127.0.0.1:0".to_string(), "127.0.0.1:0".to_string()),
+    };
+    let mut emu = Emu::start(netns.as_ref().map(|n| n.ns.as_str()), &listen, &[], &dir.join("emu.json"));
+    let (s, p) = run_through_bridge("drive_netns", &emu.addr, &bind, "paper-1khz", "6", &dir);
+    emu.stop();
+    let e = read_json(&dir.join("emu.json"));
+    let transport = if netns.is_some() { "veth pair between network namespaces" } else { "loopback" };
+    let steps = p["steps_planned"].as_u64().unwrap();
+    let misses = s["deadline_misses"].as_u64().unwrap();
+    eprintln!(
+        "through the drive over {transport}: max|e| last 2 s {:.3e} m (simulate: 5.1e-6), rms {:.3e}, {} deadline misses, {} safe stops, width/initial {}, drive cycle round trip {}, datagrams sent {} lost {}",
+        s["max_abs_error_last2s"].as_f64().unwrap(),
+        s["rms_error_last2s"].as_f64().unwrap(),
+        misses,
+        s["safe_stops"],
+        s["width_ratio_final"],
+        p["cycle_round_trip"],
+        p["datagrams_sent"],
+        p["datagrams_lost"]
+    );
+    // the loop closed: the drive was enabled, cycled every period, the stack answered
+    assert!(p["enable_cycles"].as_u64().unwrap() >= 3);
+    assert!(p["samples_published"].as_u64().unwrap() >= steps * 95 / 100, "{p:#}");
+    assert!(p["commands_received"].as_u64().unwrap() >= steps / 4, "{p:#}");
+    assert_eq!(p["drive_faults"], 0, "{p:#}");
+    assert_eq!(e["watchdog_faults"], 0, "{e:#}");
+    // nothing silently absorbed: every cycle the bridge sent was answered or counted lost
+    let sent = p["datagrams_sent"].as_u64().unwrap();
+    let answered = p["answers_received"].as_u64().unwrap();
+    let lost = p["datagrams_lost"].as_u64().unwrap();
+    assert!(answered + lost >= sent - 1 && answered + lost <= sent, "sent {sent} answered {answered} lost {lost}");
+    assert_eq!(e["datagrams_received"].as_u64().unwrap(), sent, "{e:#}");
+    assert_eq!(
+        p["samples_skipped_feedback_lost"].as_u64().unwrap() + p["samples_published"].as_u64().unwrap(),
+        steps,
+        "every sample is published or counted as skipped"
+    );
+    // bounds: consistent (θ inside ρ̂ throughout) and identified
+    assert_eq!(s["theta_inside_bounds_always"], true);
+    assert!(s["obe_updates"].as_u64().unwrap() > 20);
+    let wr = s["width_ratio_final"].as_array().unwrap();
+    assert!(wr[0].as_f64().unwrap() < 0.05, "M width {}", wr[0]);
+    // tracking as in simulation, where the run was a healthy real-time run
+    if misses * 50 < steps {
+        let e2 = s["max_abs_error_last2s"].as_f64().unwrap();
+        let sc = smiarc_contract::load_scenario("paper-1khz", &["duration_s=6".to_string()]).unwrap();
+        let sim_dir = TempDir::new("drive-netns-sim");
+        let sim =
+            smiarc::simulate::simulate(&sc, smiarc_controller::ControllerKind::SmiArc, sim_dir.path(), 0).unwrap();
+        let bound = (20.0 * sim.max_abs_error_last2s).min(5e-4);
+        assert!(e2 <= bound, "max|e| last 2 s = {e2}, simulate {}, bound {bound}", sim.max_abs_error_last2s);
+    } else {
+        eprintln!(
+            "drive netns test: {misses} deadline misses in {steps} periods: the machine is overloaded; tracking not compared"
+        );
+    }
+    // end: the drive disabled
+    assert_eq!(p["final_drive_state"], "switch on disabled", "{p:#}");
+    drop(netns);
+}
+
+fn fault_run(tag: &str, emu_flags: &[&str]) -> (serde_json::Value, serde_json::Value, serde_json::Value) {
+    let dir = TempDir::new(tag);
+    let mut emu = Emu::start(None, "127.0.0.1:0", emu_flags, &dir.join("emu.json"));
+    let (s, p) = run_through_bridge(tag, &emu.addr, "127.0.0.1:0", "paper-1khz", "3", &dir);
+    emu.stop();
+    let e = read_json(&dir.join("emu.json"));
+    (s, p, e)
+}
+
+#[test]
+fn lost_datagrams_are_counted_and_the_stack_sees_the_gaps() {
+    let _g = spin_lock();
+    let (s, p, e) = fault_run("drive_drop", &["--drop-every", "100", "--drop-from", "200"]);
+    let dropped = e["datagrams_dropped_injected"].as_u64().unwrap();
+    assert!(dropped >= 20, "{e:#}");
+    // every injected drop is a lost datagram at the bridge (late answers count there too)
+    assert!(p["datagrams_lost"].as_u64().unwrap() >= dropped, "bridge {p:#}\nemu {e:#}");
+    assert!(p["samples_skipped_feedback_lost"].as_u64().unwrap() >= dropped - 5, "{p:#}");
+    // the stack saw them as gaps in k (identifier restarts its filters), not as data
+    assert!(s["samples_lost"].as_u64().unwrap() > 0, "{s:#}");
+    assert_eq!(p["drive_faults"], 0);
+    assert_eq!(p["final_drive_state"], "switch on disabled");
+}
+
+#[test]
+fn an_encoder_glitch_is_a_drive_fault_the_bridge_safe_stops_and_stays_stopped() {
+    let _g = spin_lock();
+    let (_s, p, e) = fault_run("drive_glitch", &["--glitch-at", "1500"]);
+    assert_eq!(e["encoder_glitches"], 1, "{e:#}");
+    assert_eq!(p["encoder_faults"], 1, "{p:#}");
+    assert!(p["samples_skipped_encoder"].as_u64().unwrap() >= 1, "the glitched sample is not published");
+    assert!(p["safe_stops"].as_u64().unwrap() >= 1);
+    // no re-arm while the fault is latched (no --fault-reset): torque 0 to the end
+    let periods = p["periods_in_safe_stop"].as_u64().unwrap();
+    assert!(periods >= 1000, "safe-stopped for {periods} periods only: {p:#}");
+    assert_eq!(p["final_drive_state"], "switch on disabled");
+}
+
+#[test]
+fn an_over_current_trip_safe_stops_and_is_not_reset_unless_told() {
+    let _g = spin_lock();
+    let (_s, p, e) = fault_run("drive_trip", &["--trip-at", "1500"]);
+    assert_eq!(e["trips"], 1, "{e:#}");
+    assert_eq!(p["drive_faults"], 1, "{p:#}");
+    assert!(p["error_codes"].as_array().unwrap().iter().any(|c| c == "0x2310"), "{p:#}");
+    assert!(p["safe_stops"].as_u64().unwrap() >= 1);
+    assert_eq!(p["fault_resets_sent"], 0, "a fault is reset only when told");
+    assert!(p["periods_in_safe_stop"].as_u64().unwrap() >= 1000, "{p:#}");
+    // the drive is still in fault at the end: nothing moved it again
+    assert_eq!(e["final_state"], "fault", "{e:#}");
+    assert_eq!(e["final_error_code"], "0x2310");
+}
