@@ -55,15 +55,19 @@ struct StackRunArgs {
     /// Service-name prefix (isolates stacks from each other).
     #[arg(long, default_value = "smiarc")]
     prefix: String,
-    /// How the controller waits for samples: spin (own core) or event.
-    #[arg(long, value_enum, default_value_t = WaitMode::Spin)]
+    /// How the controller waits for samples: paced (sleep until just before the next
+    /// sample is due, then spin: the default, with SCHED_FIFO), spin (busy-poll all the
+    /// time) or event (block on the plant's sample-ready event).
+    #[arg(long, value_enum, default_value_t = WaitMode::Paced)]
     wait: WaitMode,
     /// Controller core (default: the last core).
     #[arg(long)]
     core: Option<usize>,
-    /// Controller SCHED_FIFO priority (with mlockall); warns where not permitted.
-    #[arg(long)]
-    rt_priority: Option<i32>,
+    /// Controller SCHED_FIFO priority (with mlockall); 0 = default scheduler. Where not
+    /// permitted it warns once and goes on. Do not combine with --wait spin unless the
+    /// host disables RT throttling (a spinning SCHED_FIFO task is stopped 50 ms a second).
+    #[arg(long, default_value_t = 70)]
+    rt_priority: i32,
     /// Run id (default: a fresh one); messages of other runs are rejected.
     #[arg(long)]
     run_id: Option<u64>,
@@ -247,7 +251,7 @@ fn cmd_run(run: &RunArgs, st: &StackRunArgs) -> Result<(), String> {
     let mut opts = StackOptions::new(st.mode, &st.prefix, kind);
     opts.wait = st.wait;
     opts.core = st.core;
-    opts.rt_priority = st.rt_priority;
+    opts.rt_priority = (st.rt_priority > 0 && st.mode == Mode::Realtime).then_some(st.rt_priority);
     opts.trace_every = run.trace_every;
     opts.peer_timeout = st.peer_timeout;
     opts.run_id = st.run_id;
@@ -349,9 +353,9 @@ fn main() -> ExitCode {
                 mode: Mode::Realtime,
                 controller: "smi-arc".into(),
                 prefix: "smiarc".into(),
-                wait: WaitMode::Spin,
+                wait: WaitMode::Paced,
                 core: None,
-                rt_priority: None,
+                rt_priority: 70,
                 peer_timeout: 10.0,
                 run_id: None,
                 keep_going: false,
