@@ -232,8 +232,20 @@ fn run_through_bridge(
     duration: &str,
     dir: &TempDir,
 ) -> (serde_json::Value, serde_json::Value) {
+    run_through_bridge_with(tag, emu_addr, bind, scenario, duration, dir, "")
+}
+
+fn run_through_bridge_with(
+    tag: &str,
+    emu_addr: &str,
+    bind: &str,
+    scenario: &str,
+    duration: &str,
+    dir: &TempDir,
+    bridge_flags: &str,
+) -> (serde_json::Value, serde_json::Value) {
     let prefix = prefix(tag);
-    let plant = format!("{} drive-bridge --drive {emu_addr} --bind {bind}", smiarc());
+    let plant = format!("{} drive-bridge --drive {emu_addr} --bind {bind} {bridge_flags}", smiarc());
     let out = run(
         &[
             "run",
@@ -337,9 +349,17 @@ fn paper_scenario_through_the_bridge_to_an_emulator_in_a_network_namespace() {
 }
 
 fn fault_run(tag: &str, emu_flags: &[&str]) -> (serde_json::Value, serde_json::Value, serde_json::Value) {
+    fault_run_with(tag, emu_flags, "")
+}
+
+fn fault_run_with(
+    tag: &str,
+    emu_flags: &[&str],
+    bridge_flags: &str,
+) -> (serde_json::Value, serde_json::Value, serde_json::Value) {
     let dir = TempDir::new(tag);
     let mut emu = Emu::start(None, "127.0.0.1:0", emu_flags, &dir.join("emu.json"));
-    let (s, p) = run_through_bridge(tag, &emu.addr, "127.0.0.1:0", "paper-1khz", "3", &dir);
+    let (s, p) = run_through_bridge_with(tag, &emu.addr, "127.0.0.1:0", "paper-1khz", "3", &dir, bridge_flags);
     emu.stop();
     let e = read_json(&dir.join("emu.json"));
     (s, p, e)
@@ -387,4 +407,20 @@ fn an_over_current_trip_safe_stops_and_is_not_reset_unless_told() {
     // the drive is still in fault at the end: nothing moved it again
     assert_eq!(e["final_state"], "fault", "{e:#}");
     assert_eq!(e["final_error_code"], "0x2310");
+}
+
+#[test]
+fn with_fault_reset_a_trip_is_reset_and_the_controller_re_arms_the_drive() {
+    let _g = spin_lock();
+    let (_s, p, e) = fault_run_with("drive_reset", &["--trip-at", "1500"], "--fault-reset");
+    assert_eq!(e["trips"], 1, "{e:#}");
+    assert_eq!(p["drive_faults"], 1, "{p:#}");
+    assert!(p["fault_resets_sent"].as_u64().unwrap() >= 1, "{p:#}");
+    assert!(e["faults_reset"].as_u64().unwrap() >= 1, "{e:#}");
+    // the bridge stayed safe-stopped until the controller re-armed it (ARM_REQUEST)
+    assert!(p["safe_stops"].as_u64().unwrap() >= 1);
+    assert!(p["rearms"].as_u64().unwrap() >= 1, "{p:#}");
+    // and ended with the drive disabled in order, not in fault
+    assert_eq!(e["final_state"], "switch on disabled", "{e:#}");
+    assert_eq!(p["final_drive_state"], "switch on disabled");
 }
