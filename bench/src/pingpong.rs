@@ -6,7 +6,8 @@
 //! * iceoryx2 (`iceoryx2-raw`): two processes, publish/subscribe with the stack's own
 //!   service settings and port code (`smiarc_ipc::ports`: loan + write + send, receive and
 //!   copy out), both sides spinning on `receive()`. Variants for the analysis: paced at
-//!   10 kHz like the plant, `send_copy`, small buffers, a second (idle) subscriber.
+//!   10 kHz like the plant, `send_copy`, small buffers, a second (idle) subscriber, a
+//!   smaller iceoryx2 `subscriber_expired_connection_buffer`.
 //! * `uds`: two processes, a Unix stream socket, blocking reads.
 //! * `crossbeam`: two threads of one process, bounded(1) channels, blocking `recv`.
 //! * `cacheline`: two threads bouncing a counter in one cache line (acquire/release, spin).
@@ -65,6 +66,9 @@ pub struct IoxVariant {
     /// A second subscriber on the request service (the identifier's place), drained
     /// between round trips.
     pub second_subscriber: bool,
+    /// iceoryx2's `defaults.publish_subscribe.subscriber_expired_connection_buffer` (128
+    /// by default; every `receive()` scans that many slots plus `max_publishers`).
+    pub expired_buffer: Option<usize>,
 }
 
 impl IoxVariant {
@@ -76,8 +80,36 @@ impl IoxVariant {
         if let Some(b) = self.buffer {
             v.extend(["--buffer".to_string(), b.to_string()]);
         }
+        if let Some(b) = self.expired_buffer {
+            v.extend(["--expired-buffer".to_string(), b.to_string()]);
+        }
         v
     }
+}
+
+/// The stack's domain for `prefix` (`smiarc_ipc::Domain::open`), optionally with a
+/// different `subscriber_expired_connection_buffer` in its iceoryx2 config.
+pub fn open_domain(prefix: &str, node: &str, expired_buffer: Option<usize>) -> Result<Domain, String> {
+    let Some(b) = expired_buffer else { return Domain::open(prefix, node) };
+    use iceoryx2::prelude::*;
+    let mut config = domain::config(prefix)?;
+    config.defaults.publish_subscribe.subscriber_expired_connection_buffer = b;
+    let cleaned_at_open = domain::cleanup_dead_nodes(&config).unwrap_or_default();
+    let name = NodeName::new(node).map_err(|e| format!("node name `{node}`: {e:?}"))?;
+    let node = NodeBuilder::new()
+        .name(&name)
+        .config(&config)
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+        .map_err(|e| format!("cannot create iceoryx2 node for prefix `{prefix}`: {e:?}"))?;
+    signals::install();
+    Ok(Domain {
+        prefix: prefix.to_string(),
+        names: smiarc_contract::services::ServiceNames::new(prefix),
+        config,
+        node,
+        cleaned_at_open,
+    })
 }
 
 /// The stack's buffer sizes at 10 kHz (the paper scenario).
@@ -230,7 +262,7 @@ pub fn iox_case(prefix: &str, plan: Plan, v: IoxVariant) -> Result<Histogram<u64
 }
 
 fn iox_case_inner(prefix: &str, plan: Plan, v: IoxVariant) -> Result<Histogram<u64>, String> {
-    let d = Domain::open(prefix, "ping")?;
+    let d = open_domain(prefix, "ping", v.expired_buffer)?;
     let (req_f, rep_f, rb, cb) = iox_services(&d, prefix, &v)?;
     let publ = publisher(&req_f)?;
     let sub = subscriber(&rep_f, cb)?;
@@ -313,7 +345,7 @@ fn iox_case_inner(prefix: &str, plan: Plan, v: IoxVariant) -> Result<Histogram<u
 /// request came for 10 s.
 pub fn iox_pong(prefix: &str, core: usize, v: IoxVariant) -> Result<(), String> {
     rt::pin_to_core(core);
-    let d = Domain::open(prefix, "pong")?;
+    let d = open_domain(prefix, "pong", v.expired_buffer)?;
     let (req_f, rep_f, rb, _) = iox_services(&d, prefix, &v)?;
     let sub = subscriber(&req_f, rb)?;
     let publ = publisher(&rep_f)?;

@@ -48,7 +48,7 @@ struct Cli {
     #[arg(long)]
     stack_seconds: Option<f64>,
     /// Cases to run, comma-separated (default: the six). Analysis variants: iceoryx2-paced,
-    /// iceoryx2-copy, iceoryx2-buf2, iceoryx2-2sub, iceoryx2-paced-2sub.
+    /// iceoryx2-copy, iceoryx2-buf2, iceoryx2-2sub, iceoryx2-paced-2sub, iceoryx2-exp4.
     #[arg(long, value_delimiter = ',')]
     cases: Vec<String>,
     /// iceoryx2 prefix base (each run adds a suffix); default bench<pid>.
@@ -78,6 +78,8 @@ enum Pong {
         copy: bool,
         #[arg(long)]
         buffer: Option<usize>,
+        #[arg(long)]
+        expired_buffer: Option<usize>,
     },
     /// Unix-socket pong.
     Uds {
@@ -162,8 +164,8 @@ fn code(c: i32) -> ExitCode {
 
 fn pong(p: PongCli) -> ExitCode {
     let r = match p.role {
-        Pong::Iox { prefix, core, copy, buffer } => {
-            pingpong::iox_pong(&prefix, core, IoxVariant { copy, buffer, ..Default::default() })
+        Pong::Iox { prefix, core, copy, buffer, expired_buffer } => {
+            pingpong::iox_pong(&prefix, core, IoxVariant { copy, buffer, expired_buffer, ..Default::default() })
         }
         Pong::Uds { path, core } => pingpong::uds_pong(&path, core),
     };
