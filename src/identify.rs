@@ -1,5 +1,6 @@
 //! `smiarc identify TRACE`: the identifier's filters (4) and OBE (8)–(17) run offline on a
-//! recorded trace, printing the SMI bounds β over time and at the end. What an engineer
+//! recorded trace, printing the SMI bounds β over time and at the end (and, with `--plot`,
+//! drawing them Fig. 2-style: one panel per parameter). What an engineer
 //! does first with a real drive: log a run, then ask which parameters are consistent with
 //! it.
 //!
@@ -147,6 +148,11 @@ pub struct IdentifyReport {
     pub beta_initial: crate::summary::Bounds,
     pub beta_final: crate::summary::Bounds,
     pub history: Vec<BetaAt>,
+    /// Every SMI step (for the plot).
+    #[serde(skip)]
+    pub full_history: Vec<BetaAt>,
+    /// θ of the scenario (the true one in a simulation; a reference line for a recording).
+    pub theta_scenario: Vec<f64>,
 }
 
 fn status_name(s: SmiStatus) -> String {
@@ -307,6 +313,7 @@ pub fn identify_text(text: &str, name: &str, sc: &Scenario, opts: &IdentifyOptio
     let beta_initial = crate::summary::Bounds::new(bl0, bu0);
     let every = opts.every.max(1);
     let mut history = Vec::new();
+    let mut full_history = Vec::new();
     let mut last: Option<BetaAt> = None;
     let mut missing = 0u64;
     let mut prev_index: Option<u64> = None;
@@ -353,6 +360,7 @@ pub fn identify_text(text: &str, name: &str, sc: &Scenario, opts: &IdentifyOptio
             if (step.k - 1).is_multiple_of(every) {
                 history.push(b.clone());
             }
+            full_history.push(b.clone());
             last = Some(b);
         }
     }
@@ -389,6 +397,8 @@ pub fn identify_text(text: &str, name: &str, sc: &Scenario, opts: &IdentifyOptio
         beta_initial,
         beta_final: crate::summary::Bounds::new(bl, bu),
         history,
+        full_history,
+        theta_scenario: sc.plant.theta.clone(),
     })
 }
 
@@ -403,7 +413,83 @@ fn gap_flags(t: &[f64], t0: f64, h: f64) -> Result<Vec<bool>, String> {
     Ok(g)
 }
 
+static FONT: &[u8] = include_bytes!("../assets/fonts/DejaVuSans.ttf");
+
 impl IdentifyReport {
+    /// A Fig. 2-style PNG: one panel per parameter, β_l and β_u over time (every SMI step)
+    /// and θ of the scenario. The y range leaves out the first 10 % of the record (β starts
+    /// at the wide initial ellipsoid).
+    pub fn plot(&self, path: &Path) -> Result<(), String> {
+        use plotters::prelude::*;
+        use plotters::style::{register_font, FontStyle};
+        static ONCE: std::sync::Once = std::sync::Once::new();
+        let mut reg = Ok(());
+        ONCE.call_once(|| {
+            reg = register_font("sans-serif", FontStyle::Normal, FONT)
+                .map_err(|_| "the bundled font is invalid".to_string());
+        });
+        reg?;
+        let e = |e: &dyn std::fmt::Display| format!("plot {}: {e}", path.display());
+        let h = &self.full_history;
+        if h.is_empty() {
+            return Err("no SMI step to plot".into());
+        }
+        let p = self.parameter_names.len();
+        let root = BitMapBackend::new(path, (1200, 300 * p.div_ceil(2) as u32 + 60)).into_drawing_area();
+        root.fill(&WHITE).map_err(|x| e(&x))?;
+        let root = root.titled(&format!("SMI bounds β from {}", self.trace), ("sans-serif", 22)).map_err(|x| e(&x))?;
+        let panels = root.split_evenly((p.div_ceil(2), 2));
+        let t_end = h.last().map(|b| b.t).unwrap_or(1.0).max(1e-9);
+        let t_min = h[0].t.min(t_end);
+        for (i, area) in panels.iter().enumerate().take(p) {
+            let late: Vec<&BetaAt> = h.iter().filter(|b| b.t >= t_min + 0.1 * (t_end - t_min)).collect();
+            let src = if late.is_empty() { h.iter().collect() } else { late };
+            let mut lo = src.iter().map(|b| b.beta_l[i]).fold(f64::INFINITY, f64::min);
+            let mut hi = src.iter().map(|b| b.beta_u[i]).fold(f64::NEG_INFINITY, f64::max);
+            if let Some(th) = self.theta_scenario.get(i) {
+                lo = lo.min(*th);
+                hi = hi.max(*th);
+            }
+            let pad = ((hi - lo) * 0.1).max(1e-9);
+            let (lo, hi) = (lo - pad, hi + pad);
+            let mut chart = ChartBuilder::on(area)
+                .caption(&self.parameter_names[i], ("sans-serif", 18))
+                .margin(10)
+                .x_label_area_size(35)
+                .y_label_area_size(70)
+                .build_cartesian_2d(t_min..t_end, lo..hi)
+                .map_err(|x| e(&x))?;
+            chart.configure_mesh().x_desc("t [s]").label_style(("sans-serif", 13)).draw().map_err(|x| e(&x))?;
+            let clip = |v: f64| v.clamp(lo, hi);
+            chart
+                .draw_series(LineSeries::new(h.iter().map(|b| (b.t, clip(b.beta_l[i]))), &BLUE))
+                .map_err(|x| e(&x))?
+                .label("β_l")
+                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLUE));
+            chart
+                .draw_series(LineSeries::new(h.iter().map(|b| (b.t, clip(b.beta_u[i]))), &RED))
+                .map_err(|x| e(&x))?
+                .label("β_u")
+                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED));
+            if let Some(th) = self.theta_scenario.get(i) {
+                chart
+                    .draw_series(LineSeries::new([(t_min, *th), (t_end, *th)], BLACK.stroke_width(1)))
+                    .map_err(|x| e(&x))?
+                    .label("θ (scenario)")
+                    .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK));
+            }
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK)
+                .label_font(("sans-serif", 13))
+                .draw()
+                .map_err(|x| e(&x))?;
+        }
+        root.present().map_err(|x| e(&x))?;
+        Ok(())
+    }
+
     /// The human table: β at the kept SMI steps, then the final bounds.
     pub fn human(&self) -> String {
         use std::fmt::Write as _;

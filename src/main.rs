@@ -114,6 +114,9 @@ struct IdentifyArgs {
     /// Print the report as one JSON object on stdout (with the kept history).
     #[arg(long)]
     json: bool,
+    /// Also draw β over time (every SMI step), one panel per parameter, into this PNG.
+    #[arg(long)]
+    plot: Option<PathBuf>,
 }
 
 /// Options of `smiarc conformance`.
@@ -280,6 +283,9 @@ fn cmd_identify(a: &IdentifyArgs) -> Result<(), String> {
         every: a.every,
     };
     let rep = smiarc::identify::identify(&a.trace, &sc, &opts)?;
+    if let Some(p) = &a.plot {
+        rep.plot(p)?;
+    }
     if a.json {
         println!("{}", serde_json::to_string(&rep).map_err(|e| e.to_string())?);
     } else {

@@ -45,10 +45,22 @@ fn identify_on_a_full_rate_simulate_trace_reproduces_beta_final() {
     assert!(w[0] < 0.5 * w0[0], "width of M {} of initial {}", w[0], w0[0]);
     // the CLI gives the same numbers in its JSON
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_smiarc"))
-        .args(["identify", d.0.join("trace.csv").to_str().unwrap(), "--set", "duration_s=2", "--json", "--every", "10"])
+        .args([
+            "identify",
+            d.0.join("trace.csv").to_str().unwrap(),
+            "--set",
+            "duration_s=2",
+            "--json",
+            "--every",
+            "10",
+            "--plot",
+            d.0.join("beta.png").to_str().unwrap(),
+        ])
         .output()
         .unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let png = std::fs::read(d.0.join("beta.png")).unwrap();
+    assert_eq!(&png[..4], b"\x89PNG", "a Fig. 2-style PNG");
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let lower: Vec<f64> = v["beta_final"]["lower"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
     assert_eq!(lower, s.beta_final.lower);
