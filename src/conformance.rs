@@ -75,6 +75,9 @@ pub struct ConformanceReport {
     pub lateness_p99_ns: u64,
     pub lateness_max_ns: u64,
     pub plant_exit_code: Option<i32>,
+    /// Samples with DRIVE_ENABLED / DRIVE_FAULT (information: a drive bridge sets them).
+    pub samples_drive_enabled: u64,
+    pub samples_drive_fault: u64,
 }
 
 impl ConformanceReport {
@@ -331,6 +334,12 @@ pub fn run(sc: &Scenario, opts: &ConformanceOptions, dir: &Path) -> Result<Confo
         let safe = s.status & sample_status::SAFE_STOP != 0;
         let missed = s.status & sample_status::DEADLINE_MISSED != 0;
         let armed = s.status & sample_status::ARMED != 0;
+        if s.status & sample_status::DRIVE_ENABLED != 0 {
+            st.drive_enabled += 1;
+        }
+        if s.status & sample_status::DRIVE_FAULT != 0 {
+            st.drive_fault += 1;
+        }
         // -- what was applied over [t_{k−1}, t_k]
         if k >= 1 && consecutive {
             let expect = if safe {
@@ -573,6 +582,8 @@ pub fn run(sc: &Scenario, opts: &ConformanceOptions, dir: &Path) -> Result<Confo
 #[derive(Default)]
 struct Stats {
     samples: u64,
+    drive_enabled: u64,
+    drive_fault: u64,
     lateness: Vec<u64>,
     mean_period: f64,
     p50: u64,
@@ -622,6 +633,8 @@ fn report(
         lateness_p99_ns: st.p99,
         lateness_max_ns: st.max,
         plant_exit_code: code,
+        samples_drive_enabled: st.drive_enabled,
+        samples_drive_fault: st.drive_fault,
     }
 }
 

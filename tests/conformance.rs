@@ -35,6 +35,7 @@ fn plant_sim_conforms() {
     assert!(out.status.success(), "plant-sim does not conform:\n{v:#}");
     assert_eq!(v["passed"], true);
     assert_eq!(v["checks"].as_array().unwrap().len(), 13);
+    assert_eq!(v["samples_drive_enabled"], 0, "plant-sim has no drive");
 }
 
 #[test]

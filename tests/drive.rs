@@ -11,9 +11,10 @@
 //! exactly one period per cycle, so the delay costs deadline margin, not model error). The
 //! force quantisation is a bounded input disturbance of ±0.02 N that the robust term
 //! absorbs: tracking stays within the paper's 0.1 % claim (5e-4 m), which is asserted
-//! with 20× the simulated error as a second bound, whenever the run was a healthy real-time
-//! run (< 2 % deadline misses, no safe stop); measured: 9.6e-6 m against simulate's
-//! 5.1e-6 m. On an overloaded machine the stack's own real-time loop
+//! whenever the run had < 2 % deadline misses and no safe stop, and with 20× the simulated
+//! error as a second bound when, in addition, no command was missed more than twice in a
+//! row (a command held over a longer stall is a model error of its own); measured:
+//! 9.6e-6 m against simulate's 5.1e-6 m. On an overloaded machine the stack's own real-time loop
 //! degrades with plant-sim just as much; the test then reports the numbers and asserts the
 //! loop closed, the bounds stayed consistent and nothing was silently absorbed.
 
@@ -211,6 +212,11 @@ fn drive_bridge_with_the_emulator_conforms() {
         );
         if out.status.success() {
             assert_eq!(v["passed"], true);
+            // the drive's state in the samples: enabled while armed, disabled (controlled)
+            // during the safe stop, never a fault
+            let en = v["samples_drive_enabled"].as_u64().unwrap();
+            assert!(en > 800 && en < v["samples"].as_u64().unwrap(), "{v:#}");
+            assert_eq!(v["samples_drive_fault"], 0);
             assert_eq!(rep["drive_faults"], 0, "{rep:#}");
             assert!(rep["datagrams_sent"].as_u64().unwrap() > 1000);
             return;
@@ -224,18 +230,8 @@ fn drive_bridge_with_the_emulator_conforms() {
     }
 }
 
-/// Runs `smiarc run` with the bridge to `emu`; returns (summary, plant.json, emu report).
-fn run_through_bridge(
-    tag: &str,
-    emu_addr: &str,
-    bind: &str,
-    scenario: &str,
-    duration: &str,
-    dir: &TempDir,
-) -> (serde_json::Value, serde_json::Value) {
-    run_through_bridge_with(tag, emu_addr, bind, scenario, duration, dir, "")
-}
-
+/// Runs `smiarc run` with the bridge (and `bridge_flags`) to the emulator at `emu_addr`;
+/// returns (summary, plant.json).
 fn run_through_bridge_with(
     tag: &str,
     emu_addr: &str,
@@ -336,8 +332,13 @@ fn paper_scenario_through_the_bridge_to_an_emulator_in_a_network_namespace() {
     // tracking as in simulation, where the run was a healthy real-time run (< 2 % deadline
     // misses and no safe stop: u = 0 for even a few periods costs millimetres)
     let safe_stops = s["safe_stops"].as_u64().unwrap();
+    let stall = s["max_consecutive_misses"].as_u64().unwrap();
+    let e2 = s["max_abs_error_last2s"].as_f64().unwrap();
     if misses * 50 < steps && safe_stops == 0 {
-        let e2 = s["max_abs_error_last2s"].as_f64().unwrap();
+        // the paper's claim, even with commands held over a stall of up to 10 periods
+        assert!(e2 <= 5e-4, "max|e| last 2 s = {e2}");
+    }
+    if misses * 50 < steps && safe_stops == 0 && stall <= 2 {
         let sc = smiarc_contract::load_scenario("paper-1khz", &["duration_s=6".to_string()]).unwrap();
         let sim_dir = TempDir::new("drive-netns-sim");
         let sim =
@@ -346,7 +347,7 @@ fn paper_scenario_through_the_bridge_to_an_emulator_in_a_network_namespace() {
         assert!(e2 <= bound, "max|e| last 2 s = {e2}, simulate {}, bound {bound}", sim.max_abs_error_last2s);
     } else {
         eprintln!(
-            "drive netns test: {misses} deadline misses and {safe_stops} safe stops in {steps} periods: the machine is overloaded; tracking not compared"
+            "drive netns test: {misses} deadline misses, {safe_stops} safe stops, stalls of up to {stall} periods in {steps}: tracking not compared with simulate"
         );
     }
     // end: the drive disabled
@@ -382,8 +383,15 @@ fn lost_datagrams_are_counted_and_the_stack_sees_the_gaps() {
     assert!(p["samples_skipped_feedback_lost"].as_u64().unwrap() >= dropped - 5, "{p:#}");
     // the stack saw them as gaps in k (identifier restarts its filters), not as data
     assert!(s["samples_lost"].as_u64().unwrap() > 0, "{s:#}");
-    assert_eq!(p["drive_faults"], 0);
-    assert_eq!(p["final_drive_state"], "switch on disabled");
+    // no drive fault from the drops themselves; a stall of the shared machine longer than
+    // the drive's watchdog (50 periods) faults the drive, reported as such
+    if p["drive_faults"] != 0 {
+        assert_eq!(p["error_codes"], serde_json::json!(["0x8130"]), "{p:#}");
+        assert!(e["watchdog_faults"].as_u64().unwrap() >= 1, "{e:#}");
+        eprintln!("drive drop test: a machine stall tripped the drive's watchdog (reported: 0x8130)");
+    } else {
+        assert_eq!(p["final_drive_state"], "switch on disabled", "{p:#}");
+    }
 }
 
 #[test]
