@@ -72,6 +72,9 @@ pub mod command_status {
     pub const BOUNDS_STALE: u32 = 1 << 1;
     /// Asks an unarmed (safe-stopped) plant to arm: the controller has fresh state.
     pub const ARM_REQUEST: u32 = 1 << 2;
+    /// Asks a drive bridge to reset a drive fault (CiA 402 fault reset); the plant stays
+    /// safe-stopped until re-armed.
+    pub const FAULT_RESET: u32 = 1 << 3;
 }
 
 /// controller → plant: the input for one sample.

@@ -512,10 +512,16 @@ impl Scenario {
         non_negative("identifier.min_gain", id.min_gain)?;
         if !id.max_rate.is_empty() {
             if id.max_rate.len() != m.order {
-                return Err(ConfigError::new("identifier.max_rate", format!("must have {} entries (one per state) or none", m.order)));
+                return Err(ConfigError::new(
+                    "identifier.max_rate",
+                    format!("must have {} entries (one per state) or none", m.order),
+                ));
             }
-            if let Some(i) = id.max_rate.iter().position(|r| !(*r > 0.0)) {
-                return Err(ConfigError::new(format!("identifier.max_rate[{i}]"), "must be > 0 (use a large value for no limit)"));
+            if let Some(i) = id.max_rate.iter().position(|r| r.is_nan() || *r <= 0.0) {
+                return Err(ConfigError::new(
+                    format!("identifier.max_rate[{i}]"),
+                    "must be > 0 (use a large value for no limit)",
+                ));
             }
         }
         Ok(())

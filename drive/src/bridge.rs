@@ -30,21 +30,20 @@ use crate::image::{RxImage, TxImage};
 use crate::units::Units;
 use clap::Parser;
 use serde::Serialize;
-use smiarc_contract::messages::{
-    command_status, process_state, role, sample_status, Command, Header, PlantSample, MAX_ORDER,
-};
-use smiarc_contract::validate::{check_command, Limits, Reject, RejectCounts, SeqCheck};
-use smiarc_ipc::clock::{nap, now_ns, sleep_until};
+use smiarc_contract::messages::{process_state, role, sample_status, Header, PlantSample, MAX_ORDER};
+use smiarc_contract::validate::{Limits, Reject};
+use smiarc_ipc::clock::{now_ns, sleep_until};
 use smiarc_ipc::latency::{Latency, Percentiles};
 use smiarc_ipc::lifecycle::Lifecycle;
-use smiarc_ipc::ports::{publisher, recv, send, subscriber, StackPorts};
+use smiarc_ipc::plant_side::{CommandIntake, SafeStopRule};
+use smiarc_ipc::ports::{publisher, send, subscriber, StackPorts};
 use smiarc_ipc::{rt, Domain, Mode};
 use smiarc_plant::process::{PlantArgs, PlantReport};
 use std::net::UdpSocket;
 
 /// Command status bit (operator → bridge): reset a drive fault. Not set by the stack's
 /// controller; an operator tool sets it.
-pub const FAULT_RESET: u32 = 1 << 3;
+pub use smiarc_contract::messages::command_status::FAULT_RESET;
 
 #[derive(Debug, Parser)]
 #[command(
@@ -122,8 +121,6 @@ struct Report {
     #[serde(flatten)]
     drive: DriveReport,
 }
-
-const NAP_MARGIN_NS: u64 = 150_000;
 
 /// The UDP link to the drive: one image out, one answer back per cycle.
 struct Link {
@@ -297,10 +294,10 @@ fn run_inner(args: BridgeArgs) -> Result<i32, String> {
         steps_planned: steps,
         ..Default::default()
     };
-    let mut rejects = RejectCounts::default();
+    let mut rule = SafeStopRule::new(pa.max_misses);
+    rule.never_safe_stop = pa.never_safe_stop;
     let mut rtt = Latency::new("plant_round_trip");
     let mut wake = Latency::new("plant_wake_late");
-    let mut cmd_check = SeqCheck::new(run_id);
     let mut reset_requested = args.fault_reset;
 
     // ---- enable the drive before READY
@@ -389,17 +386,14 @@ fn run_inner(args: BridgeArgs) -> Result<i32, String> {
     // the keep-alive cycle in flight answers before t_0: its answer is sample 0's feedback
     link.wait_answer(start_ns.saturating_sub(20_000));
 
-    let mut u_cmd = 0.0;
-    let mut armed = true;
     let mut want_arm = false;
-    let mut consecutive = 0u64;
-    let mut missed_last = false;
     let mut encoder_latched = false;
     let mut fault_latched = false;
     let mut prev_fb: Option<(u64, f64, f64)> = None; // (k, x, v) of the last fresh feedback
     let seq_base = smiarc_ipc::clock::seq_base();
     let deadline_ns = (pa.deadline_fraction.clamp(0.05, 1.0) * h_ns as f64) as u64;
     let spin_ns = pa.spin_us.map(|u| u * 1000).unwrap_or((h_ns * 6 / 10).min(60_000));
+    let mut intake = CommandIntake::new(run_id, lim, spin_ns, 10_000);
     let grace_ns = (args.feedback_grace.clamp(0.0, 0.5) * h_ns as f64) as u64;
     let mut published_any = false;
     let mut final_x = [0.0; 2];
@@ -456,19 +450,13 @@ fn run_inner(args: BridgeArgs) -> Result<i32, String> {
             eprintln!("drive-bridge: drive fault at k = {k}: error code 0x{:04X}", fb.error_code);
         }
         let drive_fault = fault_latched || encoder_latched;
-        if drive_fault && armed {
-            armed = false;
+        if drive_fault && rule.armed() {
+            rule.force_safe_stop();
             want_arm = false;
-            rep.safe_stops += 1;
-            rep.periods_to_safe_stop.push(0);
         }
         // ---- publish sample k
-        let mut got: Option<Command> = None;
         if publish {
-            let mut status = if armed { sample_status::ARMED } else { sample_status::SAFE_STOP };
-            if missed_last {
-                status |= sample_status::DEADLINE_MISSED;
-            }
+            let mut status = rule.status_bits();
             if drive_fault {
                 status |= sample_status::DRIVE_FAULT;
             }
@@ -503,70 +491,30 @@ fn run_inner(args: BridgeArgs) -> Result<i32, String> {
             }
             // ---- the command answering k
             let due = t_k.max(t_pub) + deadline_ns;
-            loop {
-                match recv(&cmd_sub) {
-                    Ok(Some(c)) => {
-                        if let Err(r) = check_command(&c, &cmd_check, &lim) {
-                            rejects.add(r);
-                            continue;
-                        }
-                        if c.sample_k < k {
-                            cmd_check.accept(&c.header);
-                            rep.commands_late += 1;
-                            continue;
-                        }
-                        if c.sample_k > k {
-                            rejects.add(Reject::BadShape);
-                            continue;
-                        }
-                        cmd_check.accept(&c.header);
-                        got = Some(c);
-                        break;
-                    }
-                    Ok(None) => {}
-                    Err(_) => rejects.add(Reject::BadShape),
-                }
-                let now = now_ns();
-                if now >= due || life.should_stop() {
-                    break;
-                }
-                if now > t_pub + spin_ns && due.saturating_sub(now) > NAP_MARGIN_NS {
-                    nap(10_000);
-                }
-            }
-            match got {
+            match intake.wait_for(&cmd_sub, k, t_pub, due, || life.should_stop()) {
                 Some(c) => {
                     rtt.record(now_ns() - t_pub);
                     rep.commands_received += 1;
-                    consecutive = 0;
-                    missed_last = false;
-                    u_cmd = c.u;
                     if c.status & FAULT_RESET != 0 {
                         reset_requested = true;
                     }
-                    if !armed && c.status & command_status::ARM_REQUEST != 0 && !drive_fault {
+                    if rule.on_command(&c) && !drive_fault {
                         want_arm = true;
                     }
                 }
                 None => {
-                    rep.deadline_misses += 1;
-                    consecutive += 1;
-                    missed_last = true;
-                    rep.max_consecutive_misses = rep.max_consecutive_misses.max(consecutive);
-                    if armed && consecutive >= pa.max_misses as u64 {
-                        armed = false;
+                    let was_armed = rule.armed();
+                    rule.on_miss();
+                    if was_armed && !rule.armed() {
                         want_arm = false;
-                        rep.safe_stops += 1;
-                        rep.periods_to_safe_stop.push(consecutive);
                     }
                 }
             }
         }
         // ---- re-arm once the drive is enabled again
-        if want_arm && !armed && dstate == State::OperationEnabled && !drive_fault {
-            armed = true;
+        if want_arm && !rule.armed() && dstate == State::OperationEnabled && !drive_fault {
+            rule.rearm();
             want_arm = false;
-            rep.rearms += 1;
         }
         // ---- faults: reset only when told
         if drive_fault && reset_requested && !dstate.is_fault() {
@@ -576,7 +524,7 @@ fn run_inner(args: BridgeArgs) -> Result<i32, String> {
         }
         let target = if fault_latched && reset_requested {
             Target::ResetAndEnable
-        } else if armed || want_arm {
+        } else if rule.armed() || want_arm {
             Target::Enabled
         } else {
             Target::Disabled
@@ -585,10 +533,7 @@ fn run_inner(args: BridgeArgs) -> Result<i32, String> {
         if c & cw::FAULT_RESET != 0 && link.last_cw & cw::FAULT_RESET == 0 {
             link.rep.fault_resets_sent += 1;
         }
-        let u = if armed { u_cmd } else { 0.0 };
-        if !armed {
-            rep.periods_in_safe_stop += 1;
-        }
+        let u = rule.input();
         if dstate == State::OperationEnabled {
             link.rep.cycles_enabled += 1;
         }
@@ -604,6 +549,9 @@ fn run_inner(args: BridgeArgs) -> Result<i32, String> {
     if rep.completed {
         life.wait_for_stop(2.0);
     }
+    rep.safe_stop = rule.counters.clone();
+    rep.commands_late = intake.late;
+    let rejects = &intake.rejects;
     rep.invalid_messages = rejects.total() + life.rejected;
     for r in Reject::ALL {
         if rejects.get(r) > 0 {
@@ -654,8 +602,8 @@ fn finish(
         "drive-bridge: published {} samples, {} commands, {} deadline misses, {} safe stops, {} invalid; {} datagrams sent, {} lost, {} drive faults, {} encoder faults, drive {}",
         r.plant.samples_published,
         r.plant.commands_received,
-        r.plant.deadline_misses,
-        r.plant.safe_stops,
+        r.plant.safe_stop.deadline_misses,
+        r.plant.safe_stop.safe_stops,
         r.plant.invalid_messages,
         r.drive.datagrams_sent,
         r.drive.datagrams_lost,

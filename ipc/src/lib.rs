@@ -14,6 +14,7 @@ pub mod clock;
 pub mod domain;
 pub mod latency;
 pub mod lifecycle;
+pub mod plant_side;
 pub mod ports;
 pub mod report;
 pub mod rt;

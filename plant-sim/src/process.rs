@@ -19,14 +19,13 @@
 use crate::{ClassOnePlant, Outliers};
 use clap::Parser;
 use serde::Serialize;
-use smiarc_contract::messages::{
-    command_status, process_state, role, sample_status, Command, Header, PlantSample, MAX_ORDER,
-};
-use smiarc_contract::validate::{check_command, Limits, RejectCounts, SeqCheck};
-use smiarc_ipc::clock::{nap, now_ns, sleep_until};
+use smiarc_contract::messages::{process_state, role, sample_status, Header, PlantSample, MAX_ORDER};
+use smiarc_contract::validate::Limits;
+use smiarc_ipc::clock::{now_ns, sleep_until};
 use smiarc_ipc::latency::{Latency, Percentiles};
 use smiarc_ipc::lifecycle::{Lifecycle, StartOutcome};
-use smiarc_ipc::ports::{publisher, recv, send, subscriber, StackPorts};
+use smiarc_ipc::plant_side::{CommandIntake, SafeStopCounters, SafeStopRule};
+use smiarc_ipc::ports::{publisher, send, subscriber, StackPorts};
 use smiarc_ipc::{rt, Domain, Mode, StackArgs};
 
 #[derive(Debug, Parser)]
@@ -76,13 +75,9 @@ pub struct PlantReport {
     pub publish_failures: u64,
     pub commands_received: u64,
     pub commands_late: u64,
-    pub deadline_misses: u64,
-    pub max_consecutive_misses: u64,
-    pub safe_stops: u64,
-    /// Periods (from the first miss of a streak) until u = 0 was applied, per safe stop.
-    pub periods_to_safe_stop: Vec<u64>,
-    pub rearms: u64,
-    pub periods_in_safe_stop: u64,
+    /// Deadline misses, safe stops, re-arms (the rule of `smiarc_ipc::plant_side`).
+    #[serde(flatten)]
+    pub safe_stop: SafeStopCounters,
     pub invalid_messages: u64,
     pub invalid_by_reason: std::collections::BTreeMap<String, u64>,
     pub overruns: u64,
@@ -93,9 +88,6 @@ pub struct PlantReport {
     pub failure: Option<String>,
     pub final_state: Vec<f64>,
 }
-
-/// A nap is only taken when the deadline is further away than this.
-const NAP_MARGIN_NS: u64 = 150_000;
 
 fn limits(sc: &smiarc_contract::Scenario) -> Limits {
     Limits { state: 1e6, input: sc.controller.u_max * (1.0 + 1e-9), bound: 1e9 }
@@ -148,10 +140,10 @@ fn run_inner(args: PlantArgs) -> Result<i32, String> {
         steps_planned: steps,
         ..Default::default()
     };
-    let mut rejects = RejectCounts::default();
+    let mut rule = SafeStopRule::new(args.max_misses);
+    rule.never_safe_stop = args.never_safe_stop;
     let mut rtt = Latency::new("plant_round_trip");
     let mut wake = Latency::new("plant_wake_late");
-    let mut cmd_check = SeqCheck::new(run_id);
 
     let start_ns = match life.ready_and_wait_for_start(sa.peer_timeout) {
         StartOutcome::Start(t) => t,
@@ -171,15 +163,13 @@ fn run_inner(args: PlantArgs) -> Result<i32, String> {
     let order = sc.model.order;
     let mut xbar = [0.0; MAX_ORDER];
     let mut u_held = 0.0;
-    let mut u_cmd = 0.0; // last valid command (held on a miss)
-    let mut armed = true;
-    let mut consecutive = 0u64;
-    let mut missed_last = false;
     let seq_base = smiarc_ipc::clock::seq_base();
     let realtime = sa.mode == Mode::Realtime;
     let deadline_ns = ((args.deadline_fraction.clamp(0.05, 1.0)) * h_ns as f64) as u64;
     let spin_ns = args.spin_us.map(|u| u * 1000).unwrap_or((h_ns * 6 / 10).min(60_000));
     let timeout_ns = (sa.peer_timeout * 1e9) as u64;
+    // leave the core to the identifier between polls (lock-step: it computes meanwhile)
+    let mut intake = CommandIntake::new(run_id, lim, spin_ns, if realtime { 10_000 } else { 20_000 });
     let mut exit_code = 0;
 
     for k in 0..steps {
@@ -197,10 +187,7 @@ fn run_inner(args: PlantArgs) -> Result<i32, String> {
         }
         // ---- publish sample k
         outliers.measure(k, plant.state(), &mut xbar[..order]);
-        let mut status = if armed { sample_status::ARMED } else { sample_status::SAFE_STOP };
-        if missed_last {
-            status |= sample_status::DEADLINE_MISSED;
-        }
+        let mut status = rule.status_bits();
         if outliers.is_outlier(k) {
             status |= sample_status::OUTLIER_INJECTED;
         }
@@ -230,57 +217,20 @@ fn run_inner(args: PlantArgs) -> Result<i32, String> {
         // the deadline counts from the sample's publication: a plant that woke late (its own
         // overrun, counted in wake_late) does not charge the controller with a miss
         let due = if realtime { t_k.max(t_pub) + deadline_ns } else { t_pub + timeout_ns };
-        let mut got: Option<Command> = None;
-        loop {
-            match recv(&cmd_sub) {
-                Ok(Some(c)) => {
-                    if let Err(r) = check_command(&c, &cmd_check, &lim) {
-                        rejects.add(r);
-                        continue;
-                    }
-                    if c.sample_k < k {
-                        // answered an earlier sample, too late to be applied
-                        cmd_check.accept(&c.header);
-                        rep.commands_late += 1;
-                        continue;
-                    }
-                    if c.sample_k > k {
-                        rejects.add(smiarc_contract::validate::Reject::BadShape);
-                        continue;
-                    }
-                    cmd_check.accept(&c.header);
-                    got = Some(c);
-                    break;
-                }
-                Ok(None) => {}
-                Err(_) => rejects.add(smiarc_contract::validate::Reject::BadShape),
-            }
-            let now = now_ns();
-            if now >= due || life.should_stop() {
-                break;
-            }
-            // leave the core to the identifier between polls, but only where a nap (which
-            // can take tens of µs to wake from on a virtual machine) cannot make the plant
-            // miss its own schedule
-            if !realtime {
-                if now > t_pub + spin_ns {
-                    nap(20_000);
-                    life.poll();
-                }
-            } else if now > t_pub + spin_ns && due.saturating_sub(now) > NAP_MARGIN_NS {
-                nap(10_000);
-            }
-        }
+        let got = if realtime {
+            intake.wait_for(&cmd_sub, k, t_pub, due, || life.should_stop())
+        } else {
+            intake.wait_for(&cmd_sub, k, t_pub, due, || {
+                life.poll();
+                life.should_stop()
+            })
+        };
         match got {
             Some(c) => {
                 rtt.record(now_ns() - t_pub);
                 rep.commands_received += 1;
-                consecutive = 0;
-                missed_last = false;
-                u_cmd = c.u;
-                if !armed && c.status & command_status::ARM_REQUEST != 0 {
-                    armed = true;
-                    rep.rearms += 1;
+                if rule.on_command(&c) {
+                    rule.rearm();
                 }
             }
             None if !realtime => {
@@ -292,22 +242,9 @@ fn run_inner(args: PlantArgs) -> Result<i32, String> {
                 exit_code = 3;
                 break;
             }
-            None => {
-                rep.deadline_misses += 1;
-                consecutive += 1;
-                missed_last = true;
-                rep.max_consecutive_misses = rep.max_consecutive_misses.max(consecutive);
-                if armed && consecutive >= args.max_misses as u64 && !args.never_safe_stop {
-                    armed = false;
-                    rep.safe_stops += 1;
-                    rep.periods_to_safe_stop.push(consecutive);
-                }
-            }
+            None => rule.on_miss(),
         }
-        let u = if armed { u_cmd } else { 0.0 };
-        if !armed {
-            rep.periods_in_safe_stop += 1;
-        }
+        let u = rule.input();
         plant.step(u);
         u_held = u;
         if k.is_multiple_of(256) {
@@ -318,10 +255,12 @@ fn run_inner(args: PlantArgs) -> Result<i32, String> {
     if rep.completed {
         life.wait_for_stop(2.0);
     }
-    rep.invalid_messages = rejects.total() + life.rejected;
+    rep.safe_stop = rule.counters.clone();
+    rep.commands_late = intake.late;
+    rep.invalid_messages = intake.rejects.total() + life.rejected;
     for r in smiarc_contract::validate::Reject::ALL {
-        if rejects.get(r) > 0 {
-            rep.invalid_by_reason.insert(r.as_str().into(), rejects.get(r));
+        if intake.rejects.get(r) > 0 {
+            rep.invalid_by_reason.insert(r.as_str().into(), intake.rejects.get(r));
         }
     }
     rep.final_state = plant.state().to_vec();
@@ -342,7 +281,11 @@ fn finish(out: &std::path::Path, rep: &PlantReport, rtt: &Latency, wake: &Latenc
     eprintln!("plant-sim: {}", rtt.line());
     eprintln!(
         "plant-sim: published {} samples, {} commands, {} deadline misses, {} safe stops, {} invalid",
-        rep.samples_published, rep.commands_received, rep.deadline_misses, rep.safe_stops, rep.invalid_messages
+        rep.samples_published,
+        rep.commands_received,
+        rep.safe_stop.deadline_misses,
+        rep.safe_stop.safe_stops,
+        rep.invalid_messages
     );
     life.announce(state, 0);
 }
