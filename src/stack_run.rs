@@ -15,6 +15,7 @@
 
 use crate::simulate::{FinalState, Recorder, StepRecord};
 use crate::summary::Summary;
+use iceoryx2::port::update_connections::UpdateConnections;
 use smiarc_contract::messages::{
     control_command, fail_reason, process_state, role, telemetry_flags, Bounds, Header, ProcessStatus, RunControl,
     Telemetry,
@@ -27,7 +28,6 @@ use smiarc_identifier::SmiCore;
 use smiarc_ipc::clock::{nap, now_ns};
 use smiarc_ipc::ports::{publisher, recv, send, subscriber, StackPorts};
 use smiarc_ipc::{domain, rt, signals, Domain, Mode, WaitMode};
-use iceoryx2::port::update_connections::UpdateConnections;
 use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};

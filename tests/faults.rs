@@ -33,7 +33,19 @@ fn signal(pids: &[i32], sig: i32) {
 /// Starts a process of the stack by hand, as an operator restarting it would.
 fn start_role(sub: &str, prefix: &str, run_id: &str, out: &Path, extra: &[&str]) -> Child {
     let scenario = out.join("scenario.toml");
-    let mut args = vec![sub, "--prefix", prefix, "--run-id", run_id, "--scenario", scenario.to_str().unwrap(), "--mode", "realtime", "--out", out.to_str().unwrap()];
+    let mut args = vec![
+        sub,
+        "--prefix",
+        prefix,
+        "--run-id",
+        run_id,
+        "--scenario",
+        scenario.to_str().unwrap(),
+        "--mode",
+        "realtime",
+        "--out",
+        out.to_str().unwrap(),
+    ];
     args.extend_from_slice(extra);
     spawn(&args)
 }
@@ -43,7 +55,8 @@ fn trace_columns(path: &Path, names: &[&str]) -> Vec<Vec<f64>> {
     let text = std::fs::read_to_string(path).unwrap();
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let idx: Vec<usize> = names.iter().map(|n| header.iter().position(|h| h == n).unwrap_or_else(|| panic!("no column {n}"))).collect();
+    let idx: Vec<usize> =
+        names.iter().map(|n| header.iter().position(|h| h == n).unwrap_or_else(|| panic!("no column {n}"))).collect();
     let mut cols = vec![vec![]; names.len()];
     for l in lines {
         let f: Vec<&str> = l.split(',').collect();
@@ -84,7 +97,21 @@ fn identifier_killed_then_restarted_only_tightens() {
     let d = TempDir::new("fid");
     let out = d.join("run");
     let rid = "7001";
-    let stack = spawn(&["run", "--scenario", "paper-1khz", "--duration", "6", "--prefix", &p, "--run-id", rid, "--keep-going", "--out", out.to_str().unwrap(), "--json"]);
+    let stack = spawn(&[
+        "run",
+        "--scenario",
+        "paper-1khz",
+        "--duration",
+        "6",
+        "--prefix",
+        &p,
+        "--run-id",
+        rid,
+        "--keep-going",
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
     assert!(wait_for_file(&out.join("trace.csv"), Duration::from_secs(20)));
     std::thread::sleep(Duration::from_millis(1500));
     signal(&pids_of(&p, "identifier"), libc::SIGKILL);
@@ -111,7 +138,21 @@ fn controller_killed_gives_safe_stop_and_rearms_on_handshake() {
     let d = TempDir::new("fctl");
     let out = d.join("run");
     let rid = "7002";
-    let stack = spawn(&["run", "--scenario", "paper-1khz", "--duration", "6", "--prefix", &p, "--run-id", rid, "--keep-going", "--out", out.to_str().unwrap(), "--json"]);
+    let stack = spawn(&[
+        "run",
+        "--scenario",
+        "paper-1khz",
+        "--duration",
+        "6",
+        "--prefix",
+        &p,
+        "--run-id",
+        rid,
+        "--keep-going",
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
     assert!(wait_for_file(&out.join("trace.csv"), Duration::from_secs(20)));
     std::thread::sleep(Duration::from_millis(1500));
     signal(&pids_of(&p, "controller"), libc::SIGKILL);
@@ -136,7 +177,18 @@ fn frozen_plant_is_detected_and_ends_the_run_non_zero() {
     let _r = Reaper(p.clone());
     let d = TempDir::new("fplant");
     let out = d.join("run");
-    let stack = spawn(&["run", "--scenario", "paper-1khz", "--duration", "30", "--prefix", &p, "--out", out.to_str().unwrap(), "--json"]);
+    let stack = spawn(&[
+        "run",
+        "--scenario",
+        "paper-1khz",
+        "--duration",
+        "30",
+        "--prefix",
+        &p,
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
     assert!(wait_for_file(&out.join("trace.csv"), Duration::from_secs(20)));
     std::thread::sleep(Duration::from_millis(1000));
     signal(&pids_of(&p, "plant-sim"), libc::SIGSTOP);
@@ -157,7 +209,18 @@ fn killed_plant_ends_the_run_non_zero() {
     let _r = Reaper(p.clone());
     let d = TempDir::new("fkplant");
     let out = d.join("run");
-    let stack = spawn(&["run", "--scenario", "paper-1khz", "--duration", "30", "--prefix", &p, "--out", out.to_str().unwrap(), "--json"]);
+    let stack = spawn(&[
+        "run",
+        "--scenario",
+        "paper-1khz",
+        "--duration",
+        "30",
+        "--prefix",
+        &p,
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
     assert!(wait_for_file(&out.join("trace.csv"), Duration::from_secs(20)));
     std::thread::sleep(Duration::from_millis(1000));
     signal(&pids_of(&p, "plant-sim"), libc::SIGKILL);
@@ -177,8 +240,22 @@ fn outliers_are_gated_or_handled_and_the_loop_stays_bounded() {
         let d = TempDir::new(&format!("fout{tag}"));
         let out = d.join("run");
         let mut args = vec![
-            "run", "--scenario", "paper-1khz", "--duration", "4", "--prefix", &p, "--out", out.to_str().unwrap(), "--json",
-            "--set", "plant.outlier_every=500", "--set", "plant.outlier_index=1", "--set", "plant.outlier_magnitude=5",
+            "run",
+            "--scenario",
+            "paper-1khz",
+            "--duration",
+            "4",
+            "--prefix",
+            &p,
+            "--out",
+            out.to_str().unwrap(),
+            "--json",
+            "--set",
+            "plant.outlier_every=500",
+            "--set",
+            "plant.outlier_index=1",
+            "--set",
+            "plant.outlier_magnitude=5",
         ];
         if !gate {
             args.extend_from_slice(&["--set", "identifier.max_rate=[]"]);
@@ -209,7 +286,20 @@ fn theta_outside_initial_bounds_is_reported() {
     let out = d.join("run");
     // payload M = 0.22 > ρ̂_u(0) = 0.2 (still trackable within u_max = 20)
     let s = finish(
-        spawn(&["run", "--scenario", "paper-1khz", "--duration", "4", "--prefix", &p, "--out", out.to_str().unwrap(), "--json", "--set", "plant.theta=[0.22, 0.1, 0.1, 0.0]"]),
+        spawn(&[
+            "run",
+            "--scenario",
+            "paper-1khz",
+            "--duration",
+            "4",
+            "--prefix",
+            &p,
+            "--out",
+            out.to_str().unwrap(),
+            "--json",
+            "--set",
+            "plant.theta=[0.22, 0.1, 0.1, 0.0]",
+        ]),
         "run",
     );
     assert_eq!(s["theta_inside_bounds_always"], false);
@@ -241,7 +331,21 @@ fn cpu_hog_on_the_shared_core_loses_no_sample() {
             std::hint::black_box(x);
         }
     });
-    let s = finish(spawn(&["run", "--scenario", "paper-1khz", "--duration", "3", "--prefix", &p, "--out", out.to_str().unwrap(), "--json"]), "run");
+    let s = finish(
+        spawn(&[
+            "run",
+            "--scenario",
+            "paper-1khz",
+            "--duration",
+            "3",
+            "--prefix",
+            &p,
+            "--out",
+            out.to_str().unwrap(),
+            "--json",
+        ]),
+        "run",
+    );
     stop.store(true, std::sync::atomic::Ordering::Relaxed);
     hog.join().unwrap();
     assert_eq!(s["samples_lost"], 0, "{s}");
@@ -256,9 +360,34 @@ fn two_stacks_side_by_side_do_not_cross_talk() {
     let (pa, pb) = (prefix("isoa"), prefix("isob"));
     let (_ra, _rb) = (Reaper(pa.clone()), Reaper(pb.clone()));
     let d = TempDir::new("iso");
-    let sim = run(&["simulate", "--duration", "1", "--out", d.join("sim").to_str().unwrap(), "--json"], Duration::from_secs(60));
-    let a = spawn(&["run", "--mode", "lockstep", "--duration", "1", "--prefix", &pa, "--out", d.join("a").to_str().unwrap(), "--json"]);
-    let b = spawn(&["run", "--mode", "lockstep", "--duration", "1", "--prefix", &pb, "--out", d.join("b").to_str().unwrap(), "--json"]);
+    let sim = run(
+        &["simulate", "--duration", "1", "--out", d.join("sim").to_str().unwrap(), "--json"],
+        Duration::from_secs(60),
+    );
+    let a = spawn(&[
+        "run",
+        "--mode",
+        "lockstep",
+        "--duration",
+        "1",
+        "--prefix",
+        &pa,
+        "--out",
+        d.join("a").to_str().unwrap(),
+        "--json",
+    ]);
+    let b = spawn(&[
+        "run",
+        "--mode",
+        "lockstep",
+        "--duration",
+        "1",
+        "--prefix",
+        &pb,
+        "--out",
+        d.join("b").to_str().unwrap(),
+        "--json",
+    ]);
     let (a, b) = (finish(a, "run a"), finish(b, "run b"));
     let sim = json(&sim);
     for s in [&a, &b] {

@@ -155,7 +155,11 @@ fn run_inner(args: ControllerArgs) -> Result<i32, String> {
         // without SCHED_FIFO's throttling (see --rt-priority).
         // SAFETY: setpriority on this process.
         if unsafe { libc::setpriority(libc::PRIO_PROCESS, 0, args.nice) } != 0 {
-            eprintln!("warning: nice {} not permitted ({}); running at the default priority", args.nice, std::io::Error::last_os_error());
+            eprintln!(
+                "warning: nice {} not permitted ({}); running at the default priority",
+                args.nice,
+                std::io::Error::last_os_error()
+            );
         }
     }
     let domain = Domain::open(&sa.prefix, "controller")?;
