@@ -7,12 +7,19 @@
 //! * [`summary`]: `summary.json` and the short human table;
 //! * [`run_dir`]: the run folder `runs/<id>/`;
 //! * [`identify`]: the identifier run offline on a recorded trace;
-//! * [`conformance`]: the plant-contract conformance suite for any plant-side process.
+//! * [`conformance`]: the plant-contract conformance suite for any plant-side process;
+//! * [`figures`]: the run's PNG figures (crate `smiarc-plots`); [`compare`]: the four
+//!   controllers side by side; [`catalog`]: the embedded scenarios; [`progress`]: the
+//!   progress bar and the logs.
 
+pub mod catalog;
+pub mod compare;
 pub mod conformance;
+pub mod figures;
 pub mod identify;
 pub mod inject;
 pub mod metrics;
+pub mod progress;
 pub mod run_dir;
 pub mod simulate;
 pub mod stack_run;

@@ -1,8 +1,9 @@
 //! The `smiarc` command line.
 
 use clap::{Parser, Subcommand};
-use smiarc::stack_run::{run_stack, StackOptions};
-use smiarc::{run_dir, simulate};
+use smiarc::progress::{self, Progress};
+use smiarc::stack_run::{run_stack_with_progress, StackOptions};
+use smiarc::{compare, figures, run_dir, simulate};
 use smiarc_contract::{load_scenario, Scenario};
 use smiarc_controller::ControllerKind;
 use smiarc_ipc::{Mode, WaitMode};
@@ -23,7 +24,7 @@ struct Cli {
 /// Options every run takes.
 #[derive(clap::Args, Clone, Debug)]
 struct RunArgs {
-    /// Scenario: an embedded name (paper, paper-1khz, small-epsilon) or a TOML path.
+    /// Scenario: an embedded name (`smiarc scenarios` lists them) or a TOML path.
     #[arg(long, default_value = "paper")]
     scenario: String,
     /// Override a scenario field by dotted path, e.g. --set controller.epsilon=5 (repeatable).
@@ -41,6 +42,9 @@ struct RunArgs {
     /// Write every N-th control period to the trace (1 = all, 0 = header only).
     #[arg(long, default_value_t = 1)]
     trace_every: u64,
+    /// No progress bar (it is also hidden with --json or when stdout is not a terminal).
+    #[arg(long, short)]
+    quiet: bool,
 }
 
 /// Options of the three-process stack.
@@ -218,6 +222,19 @@ enum Command {
         #[arg(long, default_value = "smi-arc")]
         controller: String,
     },
+    /// smi-arc, fixed-arc, drc and pid on one scenario (with `simulate`): a markdown table
+    /// (printed, and compare.md) and the |e|(t) overlay, in runs/<id>-compare/ or --out.
+    Compare {
+        #[command(flatten)]
+        run: RunArgs,
+    },
+    /// Re-render the figures of a run folder (or of a comparison folder).
+    Plot {
+        /// A run folder (with summary.json and trace.csv) or a `compare` folder.
+        dir: PathBuf,
+    },
+    /// List the embedded scenarios and what each shows.
+    Scenarios,
 }
 
 fn scenario_of(a: &RunArgs) -> Result<Scenario, String> {
@@ -242,8 +259,45 @@ fn cmd_simulate(run: &RunArgs, controller: &str) -> Result<(), String> {
     let sc = scenario_of(run)?;
     let dir = run_dir::create(run.out.as_deref(), &sc.name, kind.as_str())
         .map_err(|e| format!("cannot create the run folder: {e}"))?;
-    let s = simulate::simulate(&sc, kind, &dir, run.trace_every).map_err(|e| format!("simulate failed: {e}"))?;
-    print_summary(&s, run.json)
+    let mut bar = Progress::new(kind.as_str(), sc.steps(), progress::wanted(run.json, run.quiet));
+    let s = simulate::simulate_with_progress(&sc, kind, &dir, run.trace_every, &mut |k, _| bar.update(k))
+        .map_err(|e| format!("simulate failed: {e}"))?;
+    bar.finish();
+    let figs = figures::after_run(&dir, &sc);
+    print_summary(&s, run.json)?;
+    print_figures(&figs, run.json);
+    Ok(())
+}
+
+/// Names the figures written, after the human summary.
+fn print_figures(files: &[PathBuf], json: bool) {
+    if !json && !files.is_empty() {
+        let names: Vec<String> = files.iter().map(|f| f.display().to_string()).collect();
+        println!("  figures {}", names.join(" "));
+    }
+}
+
+fn cmd_compare(run: &RunArgs) -> Result<(), String> {
+    let sc = scenario_of(run)?;
+    let dir = compare::folder(run.out.as_deref(), &sc.name)
+        .map_err(|e| format!("cannot create the comparison folder: {e}"))?;
+    let n = smiarc_controller::ControllerKind::ALL.len() as u64;
+    let mut bar = Progress::new("compare", n * sc.steps(), progress::wanted(run.json, run.quiet));
+    let runs = compare::run_all(&sc, &dir, run.trace_every, &mut bar)?;
+    let mut sets = run.set.clone();
+    if let Some(d) = run.duration {
+        sets.push(format!("duration_s={d}"));
+    }
+    let text = compare::write(&dir, &sc, &sets, &runs)?;
+    if run.json {
+        let all: Vec<&smiarc::summary::Summary> = runs.iter().map(|r| &r.summary).collect();
+        let v = serde_json::json!({ "dir": dir.display().to_string(), "runs": all });
+        println!("{v}");
+    } else {
+        print!("{text}");
+        println!("\n{} ({}, {} and the runs' folders)", dir.display(), compare::TABLE_FILE, smiarc_plots::OVERLAY_FILE);
+    }
+    Ok(())
 }
 
 fn cmd_run(run: &RunArgs, st: &StackRunArgs) -> Result<(), String> {
@@ -260,8 +314,14 @@ fn cmd_run(run: &RunArgs, st: &StackRunArgs) -> Result<(), String> {
     opts.run_id = st.run_id;
     opts.keep_going = st.keep_going;
     opts.plant_cmd = st.plant_cmd.clone();
-    let s = run_stack(&sc, &opts, &dir)?;
-    print_summary(&s, run.json)
+    let mut bar = Progress::new(kind.as_str(), sc.steps(), progress::wanted(run.json, run.quiet));
+    let result = run_stack_with_progress(&sc, &opts, &dir, &mut |k, _| bar.update(k));
+    bar.finish();
+    // figures also for a failed run that left a summary (partial results)
+    let figs = if dir.join("summary.json").exists() { figures::after_run(&dir, &sc) } else { vec![] };
+    print_summary(&result?, run.json)?;
+    print_figures(&figs, run.json);
+    Ok(())
 }
 
 fn cmd_identify(a: &IdentifyArgs) -> Result<(), String> {
@@ -318,8 +378,19 @@ fn cmd_conformance(a: &ConformanceArgs) -> Result<bool, String> {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    progress::init_logging();
     let result = match cli.command {
         Some(Command::Simulate { run, controller }) => cmd_simulate(&run, &controller),
+        Some(Command::Compare { run }) => cmd_compare(&run),
+        Some(Command::Plot { dir }) => figures::plot_dir(&dir).map(|files| {
+            for f in files {
+                println!("{}", f.display());
+            }
+        }),
+        Some(Command::Scenarios) => {
+            print!("{}", smiarc::catalog::listing());
+            Ok(())
+        }
         Some(Command::Run { run, stack }) => cmd_run(&run, &stack),
         Some(Command::Identify(a)) => cmd_identify(&a),
         Some(Command::Conformance(a)) => match cmd_conformance(&a) {
@@ -354,6 +425,7 @@ fn main() -> ExitCode {
                 out: None,
                 json: false,
                 trace_every: 1,
+                quiet: false,
             };
             let stack = StackRunArgs {
                 mode: Mode::Realtime,

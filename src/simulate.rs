@@ -153,6 +153,23 @@ impl Recorder {
 
 /// Runs the scenario in one process and records it into `dir`.
 pub fn simulate(sc: &Scenario, kind: ControllerKind, dir: &Path, trace_every: u64) -> std::io::Result<Summary> {
+    simulate_with_progress(sc, kind, dir, trace_every, &mut |_, _| {})
+}
+
+/// How often (in control periods) [`simulate_with_progress`] reports.
+pub const PROGRESS_EVERY: u64 = 4096;
+
+/// [`simulate`] with a progress hook: `progress(periods done, periods in the run)` is called
+/// every [`PROGRESS_EVERY`] periods and once at the end. The hook only observes (it gets
+/// two counters, nothing of the state), so the results and the trace are the same with or
+/// without it.
+pub fn simulate_with_progress(
+    sc: &Scenario,
+    kind: ControllerKind,
+    dir: &Path,
+    trace_every: u64,
+    progress: &mut dyn FnMut(u64, u64),
+) -> std::io::Result<Summary> {
     let mut plant = ClassOnePlant::from_scenario(sc);
     let outliers = ClassOnePlant::outliers_from_scenario(sc);
     let mut smi = SmiCore::from_scenario(sc);
@@ -161,7 +178,11 @@ pub fn simulate(sc: &Scenario, kind: ControllerKind, dir: &Path, trace_every: u6
     let h = sc.rates.control_period_s;
     let mut xbar = vec![0.0; sc.model.order];
     let mut u_held = 0.0;
-    for k in 0..sc.steps() {
+    let steps = sc.steps();
+    for k in 0..steps {
+        if k.is_multiple_of(PROGRESS_EVERY) {
+            progress(k, steps);
+        }
         let t = k as f64 * h;
         outliers.measure(k, plant.state(), &mut xbar);
         if smi.push_sample(&xbar, u_held, t).is_some() {
@@ -185,6 +206,7 @@ pub fn simulate(sc: &Scenario, kind: ControllerKind, dir: &Path, trace_every: u6
         plant.step(out.u);
         u_held = out.u;
     }
+    progress(steps, steps);
     let (rl, ru) = ctrl.rho();
     let (bl, bu) = smi.bounds();
     let fin = FinalState {

@@ -208,6 +208,17 @@ fn u(v: &serde_json::Value, k: &str) -> u64 {
 
 /// Runs the scenario on the three-process stack and records it into `dir`.
 pub fn run_stack(sc: &Scenario, opts: &StackOptions, dir: &Path) -> Result<Summary, String> {
+    run_stack_with_progress(sc, opts, dir, &mut |_, _| {})
+}
+
+/// [`run_stack`] with a progress hook: `progress(periods recorded, periods in the run)`,
+/// called about a thousand times over the run. It only observes the run.
+pub fn run_stack_with_progress(
+    sc: &Scenario,
+    opts: &StackOptions,
+    dir: &Path,
+    progress: &mut dyn FnMut(u64, u64),
+) -> Result<Summary, String> {
     let exe = match &opts.exe {
         Some(e) => e.clone(),
         None => std::env::current_exe().map_err(|e| format!("cannot find this executable: {e}"))?,
@@ -340,6 +351,7 @@ pub fn run_stack(sc: &Scenario, opts: &StackOptions, dir: &Path) -> Result<Summa
     let mut last_tel: Option<Telemetry> = None;
     let mut last_bounds: Option<Bounds> = None;
     let mut expected_k = 0u64;
+    let mut next_progress = 0u64;
     let mut telemetry_lost = 0u64;
     let mut telemetry_rejected = 0u64;
     let mut interrupted = false;
@@ -414,6 +426,10 @@ pub fn run_stack(sc: &Scenario, opts: &StackOptions, dir: &Path) -> Result<Summa
         let now = now_ns();
         if any {
             last_progress = now;
+            if expected_k >= next_progress {
+                progress(expected_k, steps);
+                next_progress = expected_k + (steps / 1000).clamp(1, 1000);
+            }
         }
         let complete = last_tel.is_some_and(|t| t.sample_k + 1 >= steps);
         if complete && done_at.is_none() {

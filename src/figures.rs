@@ -1,0 +1,99 @@
+//! The figures of a run folder (crate `smiarc-plots`): Fig. 1 and Fig. 2 of every run, the
+//! latency plot of stack runs, the |e| overlay of a comparison. Written at the end of
+//! every `simulate` and `run`, re-rendered by `smiarc plot RUN_DIR`.
+
+use smiarc_contract::scenario::parse_scenario;
+use smiarc_contract::Scenario;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// The resolved scenario of a run, kept in its folder (stack runs write it at start).
+pub const SCENARIO_FILE: &str = "scenario.toml";
+
+/// Writes `<dir>/scenario.toml` unless it is there (so `smiarc plot` finds u_max, and the
+/// run folder says what ran).
+pub fn keep_scenario(dir: &Path, sc: &Scenario) -> Result<(), String> {
+    let f = dir.join(SCENARIO_FILE);
+    if f.exists() {
+        return Ok(());
+    }
+    let text = toml::to_string(sc).map_err(|e| format!("cannot write the scenario: {e}"))?;
+    std::fs::write(&f, text).map_err(|e| format!("cannot write {}: {e}", f.display()))
+}
+
+/// The run's u_max, from its `scenario.toml` (None when the folder has none).
+fn u_max_of(dir: &Path) -> Option<f64> {
+    let text = std::fs::read_to_string(dir.join(SCENARIO_FILE)).ok()?;
+    parse_scenario(&text, &[]).ok().map(|sc| sc.controller.u_max)
+}
+
+/// Draws every figure of a run folder; returns the files written.
+pub fn render(dir: &Path) -> Result<Vec<PathBuf>, String> {
+    let started = Instant::now();
+    let files = smiarc_plots::render_run(dir, u_max_of(dir)).map_err(|e| e.to_string())?;
+    tracing::debug!(dir = %dir.display(), files = files.len(), secs = started.elapsed().as_secs_f64(), "figures drawn");
+    Ok(files)
+}
+
+/// Whether the run's trace holds no rows (`--trace-every 0`: nothing to draw).
+fn trace_is_empty(dir: &Path) -> bool {
+    use std::io::BufRead;
+    match std::fs::File::open(dir.join("trace.csv")) {
+        Ok(f) => std::io::BufReader::new(f).lines().nth(1).is_none(),
+        Err(_) => false,
+    }
+}
+
+/// The end of a run: keeps the scenario and draws the figures. A failure is a warning on
+/// stderr (the run's results stand); a run without trace rows (`--trace-every 0`) gets no
+/// figures and no warning. Returns the files written.
+pub fn after_run(dir: &Path, sc: &Scenario) -> Vec<PathBuf> {
+    if let Err(e) = keep_scenario(dir, sc) {
+        eprintln!("smiarc: warning: {e}");
+    }
+    if trace_is_empty(dir) {
+        tracing::info!(dir = %dir.display(), "no trace rows: no figures");
+        return vec![];
+    }
+    match render(dir) {
+        Ok(f) => f,
+        Err(e) => {
+            eprintln!("smiarc: warning: no figures for {}: {e}", dir.display());
+            vec![]
+        }
+    }
+}
+
+/// The |e|(t) overlay of the runs in `runs` (label, run folder) into `out`.
+pub fn render_overlay(runs: &[(String, PathBuf)], title: &str, out: &Path) -> Result<(), String> {
+    let mut traces = Vec::with_capacity(runs.len());
+    for (label, dir) in runs {
+        let tr = smiarc_plots::Trace::read_columns(&dir.join("trace.csv"), |c| c == "t" || c == "e")
+            .map_err(|e| e.to_string())?;
+        traces.push((label.clone(), tr));
+    }
+    smiarc_plots::overlay(&traces, title, out).map_err(|e| e.to_string())
+}
+
+/// `smiarc plot DIR`: re-renders a run folder, or a comparison folder (its runs and the
+/// overlay). Returns the files written.
+pub fn plot_dir(dir: &Path) -> Result<Vec<PathBuf>, String> {
+    if !dir.is_dir() {
+        return Err(format!("{} is not a folder", dir.display()));
+    }
+    if dir.join("summary.json").exists() {
+        return render(dir);
+    }
+    let runs = crate::compare::runs_in(dir);
+    if runs.is_empty() {
+        return Err(format!("{} holds neither a run (summary.json) nor a comparison", dir.display()));
+    }
+    let mut files = vec![];
+    for (_, d) in &runs {
+        files.extend(render(d)?);
+    }
+    let out = dir.join(smiarc_plots::OVERLAY_FILE);
+    render_overlay(&runs, &crate::compare::overlay_title(dir), &out)?;
+    files.push(out);
+    Ok(files)
+}
