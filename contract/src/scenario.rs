@@ -14,6 +14,7 @@ pub const EMBEDDED: &[(&str, &str)] = &[
     ("paper", include_str!("../../scenarios/paper.toml")),
     ("paper-1khz", include_str!("../../scenarios/paper-1khz.toml")),
     ("small-epsilon", include_str!("../../scenarios/small-epsilon.toml")),
+    ("outliers", include_str!("../../scenarios/outliers.toml")),
 ];
 
 /// A configuration error: the offending field (dotted path) and the rule it breaks.
