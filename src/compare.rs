@@ -113,7 +113,8 @@ fn heading(sc: &Scenario, sets: &[String]) -> String {
 }
 
 /// Writes `compare.md` and `overlay.png` into `dir`; returns the table's text (heading +
-/// table). An overlay that cannot be drawn is a warning.
+/// table). An overlay that cannot be drawn is a warning; runs without trace rows
+/// (`--trace-every 0`) get none.
 pub fn write(dir: &Path, sc: &Scenario, sets: &[String], runs: &[CompareRun]) -> Result<String, String> {
     let text = format!("{}\n\n{}", heading(sc, sets), table(runs));
     let md = format!(
@@ -126,7 +127,12 @@ pub fn write(dir: &Path, sc: &Scenario, sets: &[String], runs: &[CompareRun]) ->
     let f = dir.join(TABLE_FILE);
     std::fs::write(&f, md).map_err(|e| format!("cannot write {}: {e}", f.display()))?;
     let labelled: Vec<(String, PathBuf)> = runs.iter().map(|r| (r.kind.to_string(), r.dir.clone())).collect();
-    if let Err(e) = figures::render_overlay(&labelled, &overlay_title(dir), &dir.join(smiarc_plots::OVERLAY_FILE)) {
+    if runs.iter().any(|r| r.summary.trace_rows == 0) {
+        // --trace-every 0: no trace, so no overlay (as a run gets no figures)
+        tracing::info!(dir = %dir.display(), "no trace rows: no overlay");
+    } else if let Err(e) =
+        figures::render_overlay(&labelled, &overlay_title(dir), &dir.join(smiarc_plots::OVERLAY_FILE))
+    {
         eprintln!("smiarc: warning: no overlay plot in {}: {e}", dir.display());
     }
     Ok(text)

@@ -295,7 +295,13 @@ fn cmd_compare(run: &RunArgs) -> Result<(), String> {
         println!("{v}");
     } else {
         print!("{text}");
-        println!("\n{} ({}, {} and the runs' folders)", dir.display(), compare::TABLE_FILE, smiarc_plots::OVERLAY_FILE);
+        let overlay = dir.join(smiarc_plots::OVERLAY_FILE);
+        let files = if overlay.exists() {
+            format!("{}, {}", compare::TABLE_FILE, smiarc_plots::OVERLAY_FILE)
+        } else {
+            compare::TABLE_FILE.to_string()
+        };
+        println!("\n{} ({files} and the runs' folders)", dir.display());
     }
     Ok(())
 }
