@@ -21,10 +21,16 @@ pub fn keep_scenario(dir: &Path, sc: &Scenario) -> Result<(), String> {
     std::fs::write(&f, text).map_err(|e| format!("cannot write {}: {e}", f.display()))
 }
 
-/// The run's u_max, from its `scenario.toml` (None when the folder has none).
+/// The run's u_max, from its `scenario.toml`; for a folder written before runs kept it,
+/// from the embedded scenario of the same name when the run's max |u| agrees with it.
 fn u_max_of(dir: &Path) -> Option<f64> {
-    let text = std::fs::read_to_string(dir.join(SCENARIO_FILE)).ok()?;
-    parse_scenario(&text, &[]).ok().map(|sc| sc.controller.u_max)
+    if let Ok(text) = std::fs::read_to_string(dir.join(SCENARIO_FILE)) {
+        return parse_scenario(&text, &[]).ok().map(|sc| sc.controller.u_max);
+    }
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).ok()?).ok()?;
+    let sc = parse_scenario(smiarc_contract::scenario::embedded(v["scenario"].as_str()?)?, &[]).ok()?;
+    let u_max = sc.controller.u_max;
+    (v["max_abs_u"].as_f64()? <= u_max * (1.0 + 1e-9)).then_some(u_max)
 }
 
 /// Draws every figure of a run folder; returns the files written.
