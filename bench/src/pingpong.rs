@@ -59,6 +59,8 @@ pub struct IoxVariant {
     /// Publish each request at the next multiple of this period (ns), as the plant does
     /// (absolute sleep to 60 µs before, then spin).
     pub pace_ns: Option<u64>,
+    /// Paced, but spinning through the whole period instead of sleeping to 60 µs before.
+    pub pace_spin_all: bool,
     /// `publisher.send_copy(v)` instead of loan + write + send.
     pub copy: bool,
     /// Subscriber buffer of both services (default: the stack's: 0.5 s of samples, 16).
@@ -296,7 +298,7 @@ fn iox_case_inner(prefix: &str, plan: Plan, v: IoxVariant) -> Result<Histogram<u
 
     let h = on_core(PING_CORE, || -> Result<Histogram<u64>, String> {
         let mut h = new_hist();
-        let spin_ns = 60_000;
+        let spin_ns = if v.pace_spin_all { u64::MAX } else { 60_000 };
         let t_start = now_ns() + 1_000_000;
         for i in 0..plan.warmup + plan.n {
             let k = i as u64;

@@ -63,13 +63,15 @@ pub struct StackRun {
     pub hist: Option<Histogram<u64>>,
 }
 
-/// Runs the paper scenario on the stack in real time for `duration_s` and reads the
-/// plant's round trips. `prefix` must be unused; `dir` is created.
+/// Runs the paper scenario on the stack in real time for `duration_s` (extra `plant-sim`
+/// options in `plant_args`) and reads the plant's round trips. `prefix` must be unused;
+/// `dir` is created.
 pub fn stack_round(
     case: &str,
     round: usize,
     prefix: &str,
     wait: WaitMode,
+    plant_args: &[String],
     duration_s: f64,
     dir: &Path,
 ) -> Result<StackRun, String> {
@@ -78,6 +80,7 @@ pub fn stack_round(
     let mut opts = StackOptions::new(Mode::Realtime, prefix, ControllerKind::SmiArc);
     opts.wait = wait;
     opts.trace_every = 1;
+    opts.plant_args = plant_args.to_vec();
     let r = run_stack(&sc, &opts, dir);
     allow_all_cores();
     let error = r.err();

@@ -48,7 +48,8 @@ struct Cli {
     #[arg(long)]
     stack_seconds: Option<f64>,
     /// Cases to run, comma-separated (default: the six). Analysis variants: iceoryx2-paced,
-    /// iceoryx2-copy, iceoryx2-buf2, iceoryx2-2sub, iceoryx2-paced-2sub, iceoryx2-exp4.
+    /// iceoryx2-paced-spin, iceoryx2-copy, iceoryx2-buf2, iceoryx2-2sub, iceoryx2-paced-2sub,
+    /// iceoryx2-exp4, stack-spin-plantspin (the plant spins through its whole period).
     #[arg(long, value_delimiter = ',')]
     cases: Vec<String>,
     /// iceoryx2 prefix base (each run adds a suffix); default bench<pid>.
@@ -92,7 +93,8 @@ enum Pong {
 
 #[derive(Debug, Clone, Copy)]
 enum Kind {
-    Stack(WaitMode),
+    /// The stack with this wait mode; `true`: the plant spins through the whole period.
+    Stack(WaitMode, bool),
     Iox(IoxVariant),
     Uds,
     Crossbeam,
@@ -102,16 +104,19 @@ enum Kind {
 fn kind_of(name: &str) -> Option<Kind> {
     let paced = Some(100_000);
     Some(match name {
-        "stack-spin" => Kind::Stack(WaitMode::Spin),
-        "stack-event" => Kind::Stack(WaitMode::Event),
+        "stack-spin" => Kind::Stack(WaitMode::Spin, false),
+        "stack-event" => Kind::Stack(WaitMode::Event, false),
+        "stack-spin-plantspin" => Kind::Stack(WaitMode::Spin, true),
         "iceoryx2-raw" => Kind::Iox(IoxVariant::default()),
         "iceoryx2-paced" => Kind::Iox(IoxVariant { pace_ns: paced, ..Default::default() }),
+        "iceoryx2-paced-spin" => Kind::Iox(IoxVariant { pace_ns: paced, pace_spin_all: true, ..Default::default() }),
         "iceoryx2-copy" => Kind::Iox(IoxVariant { copy: true, ..Default::default() }),
         "iceoryx2-buf2" => Kind::Iox(IoxVariant { buffer: Some(2), ..Default::default() }),
         "iceoryx2-2sub" => Kind::Iox(IoxVariant { second_subscriber: true, ..Default::default() }),
         "iceoryx2-paced-2sub" => {
             Kind::Iox(IoxVariant { pace_ns: paced, second_subscriber: true, ..Default::default() })
         }
+        "iceoryx2-exp4" => Kind::Iox(IoxVariant { expired_buffer: Some(4), ..Default::default() }),
         "uds" => Kind::Uds,
         "crossbeam" => Kind::Crossbeam,
         "cacheline" => Kind::Cacheline,
@@ -214,9 +219,12 @@ fn run(cli: &Cli) -> Result<(), String> {
             let tag = format!("{}-r{}", a.name, r + 1);
             let t0 = std::time::Instant::now();
             let res: Result<Histogram<u64>, String> = match a.kind {
-                Kind::Stack(wait) => {
+                Kind::Stack(wait, spin_all) => {
                     let prefix = format!("{base}-s{i}r{r}");
-                    match stack::stack_round(&a.name, r + 1, &prefix, wait, stack_round_s, &runs_dir.join(&tag)) {
+                    let plant_args: Vec<String> =
+                        if spin_all { vec!["--spin-us".into(), "100".into()] } else { vec![] };
+                    let dir = runs_dir.join(&tag);
+                    match stack::stack_round(&a.name, r + 1, &prefix, wait, &plant_args, stack_round_s, &dir) {
                         Ok(mut sr) => {
                             a.misses += sr.deadline_misses;
                             if let Some(e) = &sr.error {
@@ -287,7 +295,7 @@ fn run(cli: &Cli) -> Result<(), String> {
         .map(|a| CaseResult {
             name: a.name.clone(),
             pcts: Pcts::of(&a.hist),
-            deadline_misses: matches!(a.kind, Kind::Stack(_)).then_some(a.misses),
+            deadline_misses: matches!(a.kind, Kind::Stack(..)).then_some(a.misses),
             errors: a.errors.clone(),
         })
         .collect();
