@@ -600,6 +600,9 @@ fn run_shrink(case: &ShrinkCase) -> Result<(), TestCaseError> {
                     (sl[i], su[i]) = (rf.tl[i] - 1.0, rf.tu[i] + 1.0);
                     continue;
                 }
+                if bl[i] < rf.tl[i] && bu[i] > rf.tu[i] {
+                    rf.counters.looser_entries += 1; // changes nothing, but is counted
+                }
                 let (nl, nu) = (rf.tl[i].max(bl[i]), rf.tu[i].min(bu[i]));
                 if nl > nu {
                     rf.frozen[i] = true;
