@@ -63,24 +63,34 @@ pub struct StackRun {
     pub hist: Option<Histogram<u64>>,
 }
 
-/// Runs the paper scenario on the stack in real time for `duration_s` (extra `plant-sim`
-/// options in `plant_args`) and reads the plant's round trips. `prefix` must be unused;
-/// `dir` is created.
+/// How a stack case runs the stack.
+#[derive(Debug, Clone)]
+pub struct StackCase {
+    /// The controller's wait mode.
+    pub wait: WaitMode,
+    /// The controller's SCHED_FIFO priority (None: the default scheduler).
+    pub rt_priority: Option<i32>,
+    /// Extra `plant-sim` options.
+    pub plant_args: Vec<String>,
+}
+
+/// Runs the paper scenario on the stack in real time for `duration_s` and reads the
+/// plant's round trips. `prefix` must be unused; `dir` is created.
 pub fn stack_round(
     case: &str,
     round: usize,
     prefix: &str,
-    wait: WaitMode,
-    plant_args: &[String],
+    how: &StackCase,
     duration_s: f64,
     dir: &Path,
 ) -> Result<StackRun, String> {
     std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
     let sc = paper(duration_s);
     let mut opts = StackOptions::new(Mode::Realtime, prefix, ControllerKind::SmiArc);
-    opts.wait = wait;
+    opts.wait = how.wait;
     opts.trace_every = 1;
-    opts.plant_args = plant_args.to_vec();
+    opts.plant_args = how.plant_args.clone();
+    opts.rt_priority = how.rt_priority;
     let r = run_stack(&sc, &opts, dir);
     allow_all_cores();
     let error = r.err();

@@ -49,7 +49,8 @@ struct Cli {
     stack_seconds: Option<f64>,
     /// Cases to run, comma-separated (default: the six). Analysis variants: iceoryx2-paced,
     /// iceoryx2-paced-spin, iceoryx2-copy, iceoryx2-buf2, iceoryx2-2sub, iceoryx2-paced-2sub,
-    /// iceoryx2-exp4, stack-spin-plantspin (the plant spins through its whole period).
+    /// iceoryx2-exp4, stack-spin-plantspin (the plant spins through its whole period),
+    /// stack-paced (`smiarc run`'s default: paced controller, SCHED_FIFO 70).
     #[arg(long, value_delimiter = ',')]
     cases: Vec<String>,
     /// iceoryx2 prefix base (each run adds a suffix); default bench<pid>.
@@ -93,8 +94,9 @@ enum Pong {
 
 #[derive(Debug, Clone, Copy)]
 enum Kind {
-    /// The stack with this wait mode; `true`: the plant spins through the whole period.
-    Stack(WaitMode, bool),
+    /// The stack with this wait mode; `true`: the plant spins through the whole period;
+    /// the controller's SCHED_FIFO priority.
+    Stack(WaitMode, bool, Option<i32>),
     Iox(IoxVariant),
     Uds,
     Crossbeam,
@@ -104,9 +106,11 @@ enum Kind {
 fn kind_of(name: &str) -> Option<Kind> {
     let paced = Some(100_000);
     Some(match name {
-        "stack-spin" => Kind::Stack(WaitMode::Spin, false),
-        "stack-event" => Kind::Stack(WaitMode::Event, false),
-        "stack-spin-plantspin" => Kind::Stack(WaitMode::Spin, true),
+        "stack-spin" => Kind::Stack(WaitMode::Spin, false, None),
+        "stack-event" => Kind::Stack(WaitMode::Event, false, None),
+        "stack-spin-plantspin" => Kind::Stack(WaitMode::Spin, true, None),
+        // what `smiarc run` does by default: paced controller at SCHED_FIFO 70
+        "stack-paced" => Kind::Stack(WaitMode::Paced, false, Some(70)),
         "iceoryx2-raw" => Kind::Iox(IoxVariant::default()),
         "iceoryx2-paced" => Kind::Iox(IoxVariant { pace_ns: paced, ..Default::default() }),
         "iceoryx2-paced-spin" => Kind::Iox(IoxVariant { pace_ns: paced, pace_spin_all: true, ..Default::default() }),
@@ -219,12 +223,13 @@ fn run(cli: &Cli) -> Result<(), String> {
             let tag = format!("{}-r{}", a.name, r + 1);
             let t0 = std::time::Instant::now();
             let res: Result<Histogram<u64>, String> = match a.kind {
-                Kind::Stack(wait, spin_all) => {
+                Kind::Stack(wait, spin_all, rt_priority) => {
                     let prefix = format!("{base}-s{i}r{r}");
                     let plant_args: Vec<String> =
                         if spin_all { vec!["--spin-us".into(), "100".into()] } else { vec![] };
+                    let how = stack::StackCase { wait, rt_priority, plant_args };
                     let dir = runs_dir.join(&tag);
-                    match stack::stack_round(&a.name, r + 1, &prefix, wait, &plant_args, stack_round_s, &dir) {
+                    match stack::stack_round(&a.name, r + 1, &prefix, &how, stack_round_s, &dir) {
                         Ok(mut sr) => {
                             a.misses += sr.deadline_misses;
                             if let Some(e) = &sr.error {
