@@ -89,14 +89,20 @@ fn finish(child: Child, what: &str) -> serde_json::Value {
     json(&out)
 }
 
-#[test]
-fn identifier_killed_then_restarted_only_tightens() {
-    let _g = spin_lock();
-    let p = prefix("fid");
-    let _r = Reaper(p.clone());
-    let d = TempDir::new("fid");
+/// Runs paper-1khz for 6 s with `--keep-going`, SIGKILLs the process of `role` 1.5 s in,
+/// starts a new one by hand `down_ms` later, and returns the run's summary, its folder
+/// (kept alive by the returned guards) and the reaper of its prefix.
+fn kill_and_restart(
+    tag: &str,
+    rid: &str,
+    role: &str,
+    restart_args: &[&str],
+    down_ms: u64,
+) -> (serde_json::Value, TempDir, std::path::PathBuf, Reaper) {
+    let p = prefix(tag);
+    let reaper = Reaper(p.clone());
+    let d = TempDir::new(tag);
     let out = d.join("run");
-    let rid = "7001";
     let stack = spawn(&[
         "run",
         "--scenario",
@@ -114,11 +120,18 @@ fn identifier_killed_then_restarted_only_tightens() {
     ]);
     assert!(wait_for_file(&out.join("trace.csv"), Duration::from_secs(20)));
     std::thread::sleep(Duration::from_millis(1500));
-    signal(&pids_of(&p, "identifier"), libc::SIGKILL);
-    std::thread::sleep(Duration::from_millis(1500));
-    let newcomer = start_role("identifier", &p, rid, &out, &[]);
+    signal(&pids_of(&p, role), libc::SIGKILL);
+    std::thread::sleep(Duration::from_millis(down_ms));
+    let newcomer = start_role(role, &p, rid, &out, restart_args);
     let s = finish(stack, "run");
-    let _ = wait_output(newcomer, Duration::from_secs(10), &["identifier"]);
+    let _ = wait_output(newcomer, Duration::from_secs(10), &[role]);
+    (s, d, out, reaper)
+}
+
+#[test]
+fn identifier_killed_then_restarted_only_tightens() {
+    let _g = spin_lock();
+    let (s, _d, out, _r) = kill_and_restart("fid", "7001", "identifier", &[], 1500);
     assert!(s["identifier_lost_events"].as_u64().unwrap() >= 1, "the controller did not notice: {s}");
     assert!(s["events"].to_string().contains("identifier exited"), "{}", s["events"]);
     assert_eq!(s["theta_inside_bounds_always"], true);
@@ -136,33 +149,7 @@ fn identifier_killed_then_restarted_only_tightens() {
 #[test]
 fn controller_killed_gives_safe_stop_and_rearms_on_handshake() {
     let _g = spin_lock();
-    let p = prefix("fctl");
-    let _r = Reaper(p.clone());
-    let d = TempDir::new("fctl");
-    let out = d.join("run");
-    let rid = "7002";
-    let stack = spawn(&[
-        "run",
-        "--scenario",
-        "paper-1khz",
-        "--duration",
-        "6",
-        "--prefix",
-        &p,
-        "--run-id",
-        rid,
-        "--keep-going",
-        "--out",
-        out.to_str().unwrap(),
-        "--json",
-    ]);
-    assert!(wait_for_file(&out.join("trace.csv"), Duration::from_secs(20)));
-    std::thread::sleep(Duration::from_millis(1500));
-    signal(&pids_of(&p, "controller"), libc::SIGKILL);
-    std::thread::sleep(Duration::from_millis(1000));
-    let newcomer = start_role("controller", &p, rid, &out, &["--controller", "smi-arc"]);
-    let s = finish(stack, "run");
-    let _ = wait_output(newcomer, Duration::from_secs(10), &["controller"]);
+    let (s, _d, out, _r) = kill_and_restart("fctl", "7002", "controller", &["--controller", "smi-arc"], 1000);
     assert!(s["safe_stops"].as_u64().unwrap() >= 1, "no safe stop: {s}");
     let to_stop = s["periods_to_safe_stop"][0].as_u64().unwrap();
     assert!(to_stop <= 3, "safe stop after {to_stop} missed periods (limit 3)");
