@@ -42,6 +42,11 @@ pub mod sample_status {
     pub const FINAL: u32 = 1 << 5;
     /// The measurement of this sample carries an injected outlier (simulation only).
     pub const OUTLIER_INJECTED: u32 = 1 << 6;
+    /// `u_applied` (over [t_{k−1}, t_k]) was an entry of the controller's [`Horizon`]
+    /// (the command for k − 1 missed its deadline).
+    ///
+    /// [`Horizon`]: super::Horizon
+    pub const ON_HORIZON: u32 = 1 << 7;
 }
 
 /// plant → controller, identifier: one state sample.
@@ -90,6 +95,42 @@ pub struct Command {
     /// [`command_status`] bits.
     pub status: u32,
     pub _reserved: u32,
+}
+
+/// Largest number of predicted inputs a [`Horizon`] holds (25.6 ms at 10 kHz, 256 ms at
+/// 1 kHz). The scenario's `controller.horizon_s` sets how many are used.
+pub const MAX_HORIZON: usize = 256;
+
+/// controller → plant: the controller's predicted inputs for the periods after a command,
+/// published on `<prefix>/controller/horizon` right after the [`Command`] answering
+/// `base_k` (never on the critical path between sample and command).
+///
+/// Entry `u[j]` (j < `len`) is the input predicted for period `base_k + 1 + j`, i.e. over
+/// [t_{base_k+1+j}, t_{base_k+2+j}]. A plant that misses the command for sample m applies
+/// `u[m − base_k − 1]` of its newest horizon with `base_k < m`, if that index is `< len`,
+/// and never anything beyond it (docs/plant-contract.md, "Command horizon"). Every entry
+/// is saturated at ±u_max. `len` = 0: no horizon (the plant holds the last command).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("smiarc::Horizon")]
+pub struct Horizon {
+    pub header: Header,
+    /// The sample whose command this horizon follows (predicted from x̄(t_{base_k})).
+    pub base_k: u64,
+    /// Entries used (≤ [`MAX_HORIZON`]).
+    pub len: u32,
+    /// [`horizon_predictor`] that produced the entries.
+    pub predictor: u32,
+    /// Inputs, N, for periods base_k + 1 … base_k + len.
+    pub u: [f64; MAX_HORIZON],
+}
+
+/// Predictors named in [`Horizon::predictor`].
+pub mod horizon_predictor {
+    /// The ARC law on the desired trajectory, the last robust feedback held.
+    pub const DESIRED: u32 = 1;
+    /// The ARC law on states predicted by the nominal model with θ̂.
+    pub const MODEL: u32 = 2;
 }
 
 /// Identifier status carried by [`Bounds`].
@@ -157,13 +198,17 @@ pub struct Telemetry {
     pub u_unsat: f64,
     /// h of (35).
     pub h: f64,
+    /// The input the plant applied over [t_{k−1}, t_k], as sample k reports it (differs
+    /// from the previous command during safe stops and on horizon entries).
+    pub u_applied: f64,
     /// Time from sample receipt to command published, ns.
     pub compute_ns: u64,
     pub order: u32,
     pub p: u32,
     /// [`telemetry_flags`].
     pub flags: u32,
-    pub _reserved: u32,
+    /// The [`sample_status`] bits of sample k.
+    pub plant_status: u32,
     pub theta_hat: [f64; MAX_PARAMS],
     pub rho_l: [f64; MAX_PARAMS],
     pub rho_u: [f64; MAX_PARAMS],
@@ -254,15 +299,16 @@ macro_rules! zeroed_default {
         }
     )*};
 }
-zeroed_default!(PlantSample, Command, Bounds, Telemetry, ProcessStatus, RunControl);
+zeroed_default!(PlantSample, Command, Horizon, Bounds, Telemetry, ProcessStatus, RunControl);
 
 /// Type names as iceoryx2 records them (must match between binaries).
-pub fn type_names() -> [&'static str; 6] {
+pub fn type_names() -> [&'static str; 7] {
     // SAFETY: type_name() is only unsafe to *implement*; calling it is harmless.
     unsafe {
         [
             PlantSample::type_name(),
             Command::type_name(),
+            Horizon::type_name(),
             Bounds::type_name(),
             Telemetry::type_name(),
             ProcessStatus::type_name(),
@@ -281,6 +327,7 @@ mod tests {
         assert_eq!(core::mem::size_of::<PlantSample>(), 24 + 8 + 8 + 8 * MAX_ORDER + 8 + 8);
         assert_eq!(core::mem::size_of::<Command>(), 24 + 8 + 8 + 8);
         assert_eq!(core::mem::size_of::<RunControl>(), 24 + 16);
+        assert_eq!(core::mem::size_of::<Horizon>(), 24 + 8 + 8 + 8 * MAX_HORIZON);
         assert_eq!(type_names()[0], "smiarc::PlantSample");
         let d = Bounds::default();
         assert_eq!(d.beta_l, [0.0; MAX_PARAMS]);

@@ -56,6 +56,9 @@ pub struct Scenario {
     pub trajectory: Trajectory,
     pub controller: ControllerParams,
     pub identifier: IdentifierParams,
+    /// The plant side's supervision of the command stream (docs/plant-contract.md).
+    #[serde(default)]
+    pub supervision: Supervision,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -142,6 +145,73 @@ pub struct ControllerParams {
     pub norm: Norm,
     pub shrink_profile: ShrinkProfile,
     pub pid: PidParams,
+    /// Command horizon, s: with each command the controller publishes its predicted inputs
+    /// for the next `horizon_s / control_period_s` periods (at most
+    /// [`crate::messages::MAX_HORIZON`]); a plant applies them on missed deadlines. 0 = no
+    /// horizon (the plant holds the last command).
+    #[serde(default = "default_horizon_s")]
+    pub horizon_s: f64,
+    /// How the horizon is predicted.
+    #[serde(default)]
+    pub horizon_predictor: HorizonPredictor,
+}
+
+/// The default command horizon, s (docs/faults.md has the measurements behind it).
+pub const DEFAULT_HORIZON_S: f64 = 0.01;
+
+fn default_horizon_s() -> f64 {
+    DEFAULT_HORIZON_S
+}
+
+/// How the controller predicts the inputs of its command horizon.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum HorizonPredictor {
+    /// The ARC law (33) on the desired trajectory (e = 0, so φ_c = φ_c(x̄_d)) with θ̂ and
+    /// the last robust feedback u_s held: u(k+j) = sat(−φ_c(x̄_d(t_{k+j}))ᵀθ̂ + sign·u_s(k)).
+    #[default]
+    Desired,
+    /// The ARC law on the states predicted by the nominal model with θ̂ (one explicit step
+    /// of θ̂_xn x⁽ⁿ⁾ = φᵀθ̂_φ + u per period from x̄(t_k)).
+    Model,
+}
+
+/// The plant side's supervision of the command stream, as a drive's: a time budget and a
+/// leaky miss counter. Either one running out is a safe stop (u = 0, re-arm by handshake).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Supervision {
+    /// Longest open-loop stretch, s: periods since the last fresh command, run on the
+    /// horizon (or on the held command where there is none), before the safe stop.
+    pub budget_s: f64,
+    /// Limit of the leaky miss counter (+`miss_increment` per missed command,
+    /// −`miss_decrement` per fresh one; EtherCAT's sync error counter, object 0x10F1:02);
+    /// above it: safe stop. 0 = automatic: 4 × the budget in periods (so one stall within
+    /// the budget never trips it; a sustained miss rate above 1/4 does).
+    pub miss_limit: u64,
+    pub miss_increment: u64,
+    pub miss_decrement: u64,
+}
+
+impl Default for Supervision {
+    fn default() -> Self {
+        Supervision { budget_s: DEFAULT_HORIZON_S, miss_limit: 0, miss_increment: 3, miss_decrement: 1 }
+    }
+}
+
+impl Supervision {
+    /// The budget in whole periods of `h` (at least 1).
+    pub fn budget_periods(&self, h: f64) -> u64 {
+        ((self.budget_s / h).round() as u64).max(1)
+    }
+    /// The counter limit in effect (the automatic one where `miss_limit` = 0).
+    pub fn limit(&self, h: f64) -> u64 {
+        if self.miss_limit == 0 {
+            (4 * self.budget_periods(h)).max(4 * self.miss_increment)
+        } else {
+            self.miss_limit
+        }
+    }
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -387,6 +457,11 @@ impl Scenario {
         (self.rates.smi_period_s / self.rates.control_period_s).round() as u64
     }
 
+    /// Entries of the command horizon (`controller.horizon_s` in periods).
+    pub fn horizon_len(&self) -> usize {
+        (self.controller.horizon_s / self.rates.control_period_s).round() as usize
+    }
+
     /// Number of control periods in the run.
     pub fn steps(&self) -> u64 {
         (self.duration_s / self.rates.control_period_s).round() as u64
@@ -501,6 +576,27 @@ impl Scenario {
                     ),
                 ));
             }
+        }
+        non_negative("controller.horizon_s", c.horizon_s)?;
+        if self.horizon_len() > crate::messages::MAX_HORIZON {
+            return Err(ConfigError::new(
+                "controller.horizon_s",
+                format!(
+                    "{} s is {} periods, more than a horizon message holds ({} at this rate: {} s)",
+                    c.horizon_s,
+                    self.horizon_len(),
+                    crate::messages::MAX_HORIZON,
+                    crate::messages::MAX_HORIZON as f64 * r.control_period_s
+                ),
+            ));
+        }
+        let sv = &self.supervision;
+        positive("supervision.budget_s", sv.budget_s)?;
+        if sv.budget_s < r.control_period_s * (1.0 - 1e-9) {
+            return Err(ConfigError::new("supervision.budget_s", "must be at least one control period"));
+        }
+        if sv.miss_increment == 0 {
+            return Err(ConfigError::new("supervision.miss_increment", "must be ≥ 1"));
         }
         non_negative("controller.pid.kp", c.pid.kp)?;
         non_negative("controller.pid.ki", c.pid.ki)?;

@@ -5,6 +5,7 @@
 //! | `<prefix>/plant/sample` | pub/sub | [`PlantSample`] | plant → controller, identifier |
 //! | `<prefix>/plant/sample-ready` | event | — | plant → controller (`--wait event`) |
 //! | `<prefix>/controller/command` | pub/sub | [`Command`] | controller → plant |
+//! | `<prefix>/controller/horizon` | pub/sub | [`Horizon`] | controller → plant |
 //! | `<prefix>/controller/telemetry` | pub/sub | [`Telemetry`] | controller → launcher |
 //! | `<prefix>/identifier/bounds` | pub/sub | [`Bounds`] | identifier → controller, launcher |
 //! | `<prefix>/status` | pub/sub | [`ProcessStatus`] | every process → launcher |
@@ -12,6 +13,7 @@
 //!
 //! [`PlantSample`]: crate::messages::PlantSample
 //! [`Command`]: crate::messages::Command
+//! [`Horizon`]: crate::messages::Horizon
 //! [`Telemetry`]: crate::messages::Telemetry
 //! [`Bounds`]: crate::messages::Bounds
 //! [`ProcessStatus`]: crate::messages::ProcessStatus
@@ -24,6 +26,7 @@ pub struct ServiceNames {
     pub sample: String,
     pub sample_ready: String,
     pub command: String,
+    pub horizon: String,
     pub telemetry: String,
     pub bounds: String,
     pub status: String,
@@ -49,6 +52,7 @@ impl ServiceNames {
             sample: s("plant/sample"),
             sample_ready: s("plant/sample-ready"),
             command: s("controller/command"),
+            horizon: s("controller/horizon"),
             telemetry: s("controller/telemetry"),
             bounds: s("identifier/bounds"),
             status: s("status"),

@@ -2,7 +2,7 @@
 //! id, finite values, plausible magnitudes, strictly increasing sequence numbers, sane
 //! shape. A rejected message is counted by reason and never applied.
 
-use crate::messages::{Bounds, Command, Header, PlantSample, MAX_ORDER, MAX_PARAMS};
+use crate::messages::{Bounds, Command, Header, Horizon, PlantSample, MAX_HORIZON, MAX_ORDER, MAX_PARAMS};
 
 /// Why a message was rejected.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -135,6 +135,25 @@ pub fn check_command(c: &Command, seq: &SeqCheck, lim: &Limits) -> Result<(), Re
     Ok(())
 }
 
+/// Validates a command horizon: shape (`len` ≤ [`MAX_HORIZON`]), finiteness and
+/// |u| ≤ u_max of the used entries. A horizon with one bad entry is rejected whole.
+#[inline]
+pub fn check_horizon(h: &Horizon, seq: &SeqCheck, lim: &Limits) -> Result<(), Reject> {
+    seq.check(&h.header)?;
+    let len = h.len as usize;
+    if len > MAX_HORIZON {
+        return Err(Reject::BadShape);
+    }
+    let u = &h.u[..len];
+    if !finite_all(u) {
+        return Err(Reject::NonFinite);
+    }
+    if !within(u, lim.input) {
+        return Err(Reject::Absurd);
+    }
+    Ok(())
+}
+
 /// Validates SMI bounds: shape, finiteness of the used entries, β_l ≤ β_u, magnitude.
 /// (Bounds that would *widen* ρ̂ are valid messages; the shrink rule ignores them.)
 #[inline]
@@ -201,5 +220,20 @@ mod tests {
         assert_eq!(check_bounds(&b, &seq, 4, &lim()), Ok(()));
         b.beta_u[3] = f64::NAN;
         assert_eq!(check_bounds(&b, &seq, 4, &lim()), Err(Reject::NonFinite));
+    }
+
+    #[test]
+    fn horizon_checks() {
+        let seq = SeqCheck::new(1);
+        let mut h = Horizon { header: Header { seq: 1, stamp_ns: 0, run_id: 1 }, len: 3, ..Default::default() };
+        assert_eq!(check_horizon(&h, &seq, &lim()), Ok(()));
+        h.u[2] = f64::NAN;
+        assert_eq!(check_horizon(&h, &seq, &lim()), Err(Reject::NonFinite));
+        h.u[2] = -21.0;
+        assert_eq!(check_horizon(&h, &seq, &lim()), Err(Reject::Absurd));
+        h.len = 2; // the bad entry is no longer used
+        assert_eq!(check_horizon(&h, &seq, &lim()), Ok(()));
+        h.len = MAX_HORIZON as u32 + 1;
+        assert_eq!(check_horizon(&h, &seq, &lim()), Err(Reject::BadShape));
     }
 }
