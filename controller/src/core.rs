@@ -105,6 +105,8 @@ pub struct ControllerCore {
     pid: Pid,
     beta_l: Vec<f64>,
     beta_u: Vec<f64>,
+    /// u_s = u_s1 + u_s2 of the last step (35), without sign(θ_xn).
+    u_s: f64,
     // work space
     xd: Vec<f64>,
     e_bar: Vec<f64>,
@@ -146,6 +148,7 @@ impl ControllerCore {
             pid: Pid::new(c.pid.kp, c.pid.ki, c.pid.kd, c.u_max, sc.rates.control_period_s),
             beta_l: vec![f64::NAN; p],
             beta_u: vec![f64::NAN; p],
+            u_s: 0.0,
             xd: vec![0.0; n + 1],
             e_bar: vec![0.0; n],
             phi_c: vec![0.0; p],
@@ -198,6 +201,7 @@ impl ControllerCore {
         let h = robust_gain_h(&self.phi_c, &self.lo, &self.up, self.ks2, self.model.delta, self.norm);
         let terms = arc_input(&self.phi_c, &self.theta_next, s, h, self.ks1, self.epsilon, sign);
         let u = saturate(terms.u_unsat, self.u_max);
+        self.u_s = if (terms.u_s1 + terms.u_s2).is_finite() { terms.u_s1 + terms.u_s2 } else { 0.0 };
         // adaptation (24) with τ (41), towards θ̂_{k+1}
         adaptation_function(&self.phi_c, s, sign, &mut self.tau);
         if !self.tau.iter().all(|v| v.is_finite()) {
@@ -224,6 +228,11 @@ impl ControllerCore {
         ControlOutput { u, u_unsat: terms.u_unsat, e, s, x_d: self.xd[0], h, saturated: u != terms.u_unsat }
     }
 
+    /// The robust feedback u_s = u_s1 + u_s2 (35) of the last step, without sign(θ_xn)
+    /// (0 for PID, and after a non-finite step).
+    pub fn robust_feedback(&self) -> f64 {
+        self.u_s
+    }
     /// θ̂ used by the last step.
     pub fn theta_hat(&self) -> &[f64] {
         &self.theta_hat

@@ -7,6 +7,7 @@
 //! * [`arc_law`]: the ARC law (33)–(35) with τ of (41) and input saturation.
 //! * [`pid`]: the PID baseline.
 //! * [`core`]: one control step of each variant (smi-arc, fixed-arc, drc, pid).
+//! * [`horizon`]: the command horizon, the inputs predicted for the periods after a command.
 //!
 //! Nothing here knows about clocks, threads or IPC. Nothing allocates after construction.
 
@@ -18,11 +19,15 @@ pub mod bound_shrink;
 pub mod core;
 pub mod dpvb;
 pub mod error_dynamics;
+pub mod horizon;
 pub mod pid;
 pub mod trajectory;
 
 pub use crate::core::{ControlOutput, ControllerCore, ControllerKind};
 pub use bound_shrink::BoundShrink;
+pub use horizon::HorizonPlanner;
 
 #[cfg(feature = "process")]
 pub mod process;
+#[cfg(feature = "process")]
+pub mod shell;
