@@ -10,6 +10,8 @@
 //!   velocity in increments → m, m/s; torque actual in ‰ → N: `u_applied` is the force
 //!   the drive actually applied, quantised), takes the controller's command, and sends
 //!   the master image of cycle k (controlword, mode 10, target torque in ‰);
+//! * a missed command applies the controller's horizon entry for the period, under the
+//!   supervision of `smiarc_ipc::plant_side` (time budget, leaky miss counter);
 //! * feedback that did not arrive by t_{k+1} (a lost or late datagram) is counted and the
 //!   sample of that instant is **not published** (the stack sees a gap in k: the
 //!   identifier restarts its filters, the controller counts a lost sample): a lost
@@ -31,7 +33,7 @@ use crate::units::Units;
 use clap::Parser;
 use serde::Serialize;
 use smiarc_contract::messages::{process_state, role, sample_status, Header, PlantSample, MAX_ORDER};
-use smiarc_contract::validate::{Limits, Reject};
+use smiarc_contract::validate::Limits;
 use smiarc_ipc::clock::{now_ns, sleep_until};
 use smiarc_ipc::latency::{Latency, Percentiles};
 use smiarc_ipc::lifecycle::Lifecycle;
@@ -273,6 +275,7 @@ fn run_inner(args: BridgeArgs) -> Result<i32, String> {
     let ports = StackPorts::open(&domain, &sc)?;
     let sample_pub = publisher(&ports.sample)?;
     let cmd_sub = subscriber(&ports.command, ports.sizing.command)?;
+    let horizon_sub = subscriber(&ports.horizon, ports.sizing.horizon)?;
     let notifier = if pa.notify_samples {
         Some(ports.sample_ready.notifier_builder().create().map_err(|e| format!("cannot create notifier: {e:?}"))?)
     } else {
@@ -294,7 +297,7 @@ fn run_inner(args: BridgeArgs) -> Result<i32, String> {
         steps_planned: steps,
         ..Default::default()
     };
-    let mut rule = SafeStopRule::new(pa.max_misses);
+    let mut rule = SafeStopRule::new(pa.supervision(&sc)?);
     rule.never_safe_stop = pa.never_safe_stop;
     let mut rtt = Latency::new("plant_round_trip");
     let mut wake = Latency::new("plant_wake_late");
@@ -504,7 +507,8 @@ fn run_inner(args: BridgeArgs) -> Result<i32, String> {
                 }
                 None => {
                     let was_armed = rule.armed();
-                    rule.on_miss();
+                    intake.take_horizons(&horizon_sub, &mut rule);
+                    rule.on_miss(k);
                     if was_armed && !rule.armed() {
                         want_arm = false;
                     }
@@ -538,6 +542,8 @@ fn run_inner(args: BridgeArgs) -> Result<i32, String> {
             link.rep.cycles_enabled += 1;
         }
         link.send(c, units.force_to_permille(u));
+        // off the critical path: the horizon that followed this period's command
+        intake.take_horizons(&horizon_sub, &mut rule);
         // the answer is the feedback of t_{k+1}
         link.wait_answer(t_k + h_ns - spin_ns.min(h_ns / 4));
         if k.is_multiple_of(256) {
@@ -551,13 +557,8 @@ fn run_inner(args: BridgeArgs) -> Result<i32, String> {
     }
     rep.safe_stop = rule.counters.clone();
     rep.commands_late = intake.late;
-    let rejects = &intake.rejects;
-    rep.invalid_messages = rejects.total() + life.rejected;
-    for r in Reject::ALL {
-        if rejects.get(r) > 0 {
-            rep.invalid_by_reason.insert(r.as_str().into(), rejects.get(r));
-        }
-    }
+    rep.invalid_messages = intake.rejected_total() + life.rejected;
+    rep.invalid_by_reason = intake.rejected_by_reason();
     rep.final_state = final_x.to_vec();
     finish(&out, &rep, &link, &rtt, &wake, &mut life, process_state::FINISHED);
     Ok(0)

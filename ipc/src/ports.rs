@@ -7,7 +7,7 @@
 //!   (5000 at 10 kHz), at least two SMI periods, so a subscriber that stalls briefly loses
 //!   nothing; on overflow the oldest is dropped (safe overflow: a real-time publisher never
 //!   blocks), and the subscriber sees the gap in `k`/`seq` and counts it.
-//! * commands: 16; bounds: 64 with history 1 (a late controller gets the last β);
+//! * commands: 16; horizons: 4 (only the newest matters); bounds: 64 with history 1 (a late controller gets the last β);
 //!   status: 64; control: 16 with history 1 (a process that rejoins sees Start).
 //! * up to 4 publishers per service (the real one, a fault injector, spares), 8 subscribers.
 
@@ -20,7 +20,7 @@ use iceoryx2::service::builder::publish_subscribe::{
 };
 use iceoryx2::service::port_factory::event::PortFactory as EventFactory;
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory;
-use smiarc_contract::messages::{Bounds, Command, PlantSample, ProcessStatus, RunControl, Telemetry};
+use smiarc_contract::messages::{Bounds, Command, Horizon, PlantSample, ProcessStatus, RunControl, Telemetry};
 use smiarc_contract::Scenario;
 use std::fmt::Debug;
 use std::time::{Duration, Instant};
@@ -28,6 +28,7 @@ use std::time::{Duration, Instant};
 pub type Pub<T> = Publisher<ipc::Service, T, ()>;
 pub type Sub<T> = Subscriber<ipc::Service, T, ()>;
 pub type Factory<T> = PortFactory<ipc::Service, T, ()>;
+pub type Listener = iceoryx2::port::listener::Listener<ipc::Service>;
 
 /// Seconds of samples a stream subscriber can buffer.
 pub const STREAM_BUFFER_S: f64 = 0.5;
@@ -40,6 +41,7 @@ pub const MAX_NODES: usize = 16;
 pub struct Sizing {
     pub stream: usize,
     pub command: usize,
+    pub horizon: usize,
     pub bounds: usize,
     pub status: usize,
     pub control: usize,
@@ -49,7 +51,7 @@ impl Sizing {
     pub fn for_scenario(sc: &Scenario) -> Self {
         let rate = 1.0 / sc.rates.control_period_s;
         let stream = ((rate * STREAM_BUFFER_S).ceil() as usize).max(2 * sc.smi_ratio() as usize + 16).clamp(64, 16_384);
-        Sizing { stream, command: 16, bounds: 64, status: 64, control: 16 }
+        Sizing { stream, command: 16, horizon: 4, bounds: 64, status: 64, control: 16 }
     }
 }
 
@@ -164,6 +166,7 @@ pub struct StackPorts {
     pub sizing: Sizing,
     pub sample: Factory<PlantSample>,
     pub command: Factory<Command>,
+    pub horizon: Factory<Horizon>,
     pub telemetry: Factory<Telemetry>,
     pub bounds: Factory<Bounds>,
     pub status: Factory<ProcessStatus>,
@@ -179,6 +182,7 @@ impl StackPorts {
             sizing: s,
             sample: open_pubsub(d, &n.sample, s.stream, 0)?,
             command: open_pubsub(d, &n.command, s.command, 0)?,
+            horizon: open_pubsub(d, &n.horizon, s.horizon, 0)?,
             telemetry: open_pubsub(d, &n.telemetry, s.stream, 0)?,
             bounds: open_pubsub(d, &n.bounds, s.bounds, 1)?,
             status: open_pubsub(d, &n.status, s.status, 0)?,

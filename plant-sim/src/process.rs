@@ -8,10 +8,13 @@
 //!   wait: `--peer-timeout`), so the run is the same as `smiarc simulate`;
 //! * **realtime**: sample k is published at t_k on the wall clock (absolute
 //!   `clock_nanosleep` deadlines, then a short spin); the command must arrive within
-//!   `--deadline-fraction`·h. A miss is counted and the last command is held; after
-//!   `--max-misses` consecutive misses the plant applies the safe command u = 0 and reports
-//!   a safe stop (status bit SAFE_STOP), until the controller re-arms it with a command
-//!   carrying ARM_REQUEST. A drive bridge follows the same rule.
+//!   `--deadline-fraction`·h. A miss is counted and the controller's horizon entry for
+//!   the period is applied (the last command is held where the controller sends no
+//!   horizon); when the horizon, the time budget or the leaky miss counter of the
+//!   scenario's `[supervision]` runs out, the plant applies the safe command u = 0 and
+//!   reports a safe stop (status bit SAFE_STOP), until the controller re-arms it with a
+//!   command carrying ARM_REQUEST (`smiarc_ipc::plant_side`). A drive bridge follows the
+//!   same rule.
 //!
 //! Every command is validated (run id, finite, |u| ≤ u_max, increasing seq, answering the
 //! current sample); a rejected one is counted and never applied.
@@ -24,7 +27,7 @@ use smiarc_contract::validate::Limits;
 use smiarc_ipc::clock::{now_ns, sleep_until};
 use smiarc_ipc::latency::{Latency, Percentiles};
 use smiarc_ipc::lifecycle::{Lifecycle, StartOutcome};
-use smiarc_ipc::plant_side::{CommandIntake, SafeStopCounters, SafeStopRule};
+use smiarc_ipc::plant_side::{CommandIntake, SafeStopCounters, SafeStopRule, SupervisionRule};
 use smiarc_ipc::ports::{publisher, send, subscriber, StackPorts};
 use smiarc_ipc::{rt, Domain, Mode, StackArgs};
 
@@ -39,9 +42,15 @@ pub struct PlantArgs {
     /// Realtime: the command for sample k must arrive within this fraction of the period.
     #[arg(long, default_value_t = 0.9)]
     pub deadline_fraction: f64,
-    /// Realtime: consecutive deadline misses before the safe stop (u = 0).
-    #[arg(long, default_value_t = 3)]
-    pub max_misses: u32,
+    /// Realtime: the supervision's time budget, ms (default: the scenario's
+    /// `supervision.budget_s`): the longest stretch without a fresh command before the
+    /// safe stop (u = 0).
+    #[arg(long)]
+    pub budget_ms: Option<f64>,
+    /// Realtime: the leaky miss counter's limit (default: the scenario's
+    /// `supervision.miss_limit`).
+    #[arg(long)]
+    pub miss_limit: Option<u64>,
     /// Cores the plant may run on (default: all but the last, which is the controller's).
     #[arg(long, value_delimiter = ',')]
     pub cores: Vec<usize>,
@@ -93,6 +102,23 @@ fn limits(sc: &smiarc_contract::Scenario) -> Limits {
     Limits { state: 1e6, input: sc.controller.u_max * (1.0 + 1e-9), bound: 1e9 }
 }
 
+impl PlantArgs {
+    /// The supervision rule: the scenario's, with the command line's overrides.
+    pub fn supervision(&self, sc: &smiarc_contract::Scenario) -> Result<SupervisionRule, String> {
+        let mut rule = SupervisionRule::from_scenario(sc);
+        if let Some(ms) = self.budget_ms {
+            if !(ms.is_finite() && ms > 0.0) {
+                return Err(format!("--budget-ms must be a finite number > 0 (got {ms})"));
+            }
+            rule.budget_periods = ((ms * 1e-3 / sc.rates.control_period_s).round() as u64).max(1);
+        }
+        if let Some(l) = self.miss_limit {
+            rule.limit = l;
+        }
+        Ok(rule)
+    }
+}
+
 /// Runs the plant process; returns the process exit code.
 pub fn run(args: PlantArgs) -> i32 {
     match run_inner(args) {
@@ -121,6 +147,7 @@ fn run_inner(args: PlantArgs) -> Result<i32, String> {
     let ports = StackPorts::open(&domain, &sc)?;
     let sample_pub = publisher(&ports.sample)?;
     let cmd_sub = subscriber(&ports.command, ports.sizing.command)?;
+    let horizon_sub = subscriber(&ports.horizon, ports.sizing.horizon)?;
     let notifier = if args.notify_samples {
         Some(ports.sample_ready.notifier_builder().create().map_err(|e| format!("cannot create notifier: {e:?}"))?)
     } else {
@@ -140,7 +167,7 @@ fn run_inner(args: PlantArgs) -> Result<i32, String> {
         steps_planned: steps,
         ..Default::default()
     };
-    let mut rule = SafeStopRule::new(args.max_misses);
+    let mut rule = SafeStopRule::new(args.supervision(&sc)?);
     rule.never_safe_stop = args.never_safe_stop;
     let mut rtt = Latency::new("plant_round_trip");
     let mut wake = Latency::new("plant_wake_late");
@@ -242,11 +269,16 @@ fn run_inner(args: PlantArgs) -> Result<i32, String> {
                 exit_code = 3;
                 break;
             }
-            None => rule.on_miss(),
+            None => {
+                intake.take_horizons(&horizon_sub, &mut rule);
+                rule.on_miss(k);
+            }
         }
         let u = rule.input();
         plant.step(u);
         u_held = u;
+        // off the critical path: the horizon that followed this period's command
+        intake.take_horizons(&horizon_sub, &mut rule);
         if k.is_multiple_of(256) {
             life.poll();
         }
@@ -257,12 +289,8 @@ fn run_inner(args: PlantArgs) -> Result<i32, String> {
     }
     rep.safe_stop = rule.counters.clone();
     rep.commands_late = intake.late;
-    rep.invalid_messages = intake.rejects.total() + life.rejected;
-    for r in smiarc_contract::validate::Reject::ALL {
-        if intake.rejects.get(r) > 0 {
-            rep.invalid_by_reason.insert(r.as_str().into(), intake.rejects.get(r));
-        }
-    }
+    rep.invalid_messages = intake.rejected_total() + life.rejected;
+    rep.invalid_by_reason = intake.rejected_by_reason();
     rep.final_state = plant.state().to_vec();
     let state = if exit_code == 0 { process_state::FINISHED } else { process_state::FAILED };
     finish(&out, &rep, &rtt, &wake, &mut life, state);
