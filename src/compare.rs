@@ -86,10 +86,10 @@ pub fn table(runs: &[CompareRun]) -> String {
         s.push_str(&format!(
             "| {} | {:.1e} m | {:.1e} m | {} | {:.2} % | {} | {} |\n",
             r.kind,
-            m.max_abs_error_last2s,
-            m.rms_error_last2s,
-            sig(m.max_abs_u, 3),
-            100.0 * m.saturated_fraction,
+            m.max_abs_error_last2s.unwrap_or(f64::NAN),
+            m.rms_error_last2s.unwrap_or(f64::NAN),
+            sig(m.max_abs_u.unwrap_or(f64::NAN), 3),
+            100.0 * m.saturated_fraction.unwrap_or(f64::NAN),
             widths,
             inside
         ));

@@ -1,3 +1,4 @@
+#![recursion_limit = "256"]
 //! smiarc: the driver crate. It composes the pure libraries (identifier, controller,
 //! plant-sim) into runs, and owns what every run writes:
 //!

@@ -75,10 +75,15 @@ struct StackRunArgs {
     /// Run id (default: a fresh one); messages of other runs are rejected.
     #[arg(long)]
     run_id: Option<u64>,
-    /// Keep running when the controller or the identifier exits early (the plant
-    /// safe-stops; a restarted process may rejoin). Default: such an exit ends the run.
+    /// Keep running when the controller exits early (the plant safe-stops; a restarted
+    /// controller may rejoin). Default: a lost controller ends the run.
     #[arg(long)]
     keep_going: bool,
+    /// End the run when the identifier exits early. Default: the run goes on with ρ̂ held
+    /// (it only shrinks, so holding it is safe), the loss is reported in `events`, and a
+    /// restarted identifier rejoins.
+    #[arg(long)]
+    stop_on_identifier_loss: bool,
     /// Seconds to wait for each process to become ready.
     #[arg(long, default_value_t = 10.0)]
     peer_timeout: f64,
@@ -319,15 +324,33 @@ fn cmd_run(run: &RunArgs, st: &StackRunArgs) -> Result<(), String> {
     opts.peer_timeout = st.peer_timeout;
     opts.run_id = st.run_id;
     opts.keep_going = st.keep_going;
+    opts.stop_on_identifier_loss = st.stop_on_identifier_loss;
     opts.plant_cmd = st.plant_cmd.clone();
     let mut bar = Progress::new(kind.as_str(), sc.steps(), progress::wanted(run.json, run.quiet));
     let result = run_stack_with_progress(&sc, &opts, &dir, &mut |k, _| bar.update(k));
     bar.finish();
     // figures also for a failed run that left a summary (partial results)
     let figs = if dir.join("summary.json").exists() { figures::after_run(&dir, &sc) } else { vec![] };
-    print_summary(&result?, run.json)?;
-    print_figures(&figs, run.json);
-    Ok(())
+    match result {
+        Ok(s) => {
+            print_summary(&s, run.json)?;
+            print_figures(&figs, run.json);
+            Ok(())
+        }
+        Err(f) => {
+            // --json always prints a summary, so scripts can read what was recorded
+            match (&f.summary, run.json) {
+                (Some(s), _) => print_summary(s, run.json)?,
+                (None, true) => println!(
+                    "{}",
+                    serde_json::json!({ "status": "failed", "error": f.error, "run_dir": dir.display().to_string() })
+                ),
+                (None, false) => {}
+            }
+            print_figures(&figs, run.json);
+            Err(f.error)
+        }
+    }
 }
 
 fn cmd_identify(a: &IdentifyArgs) -> Result<(), String> {
@@ -443,6 +466,7 @@ fn main() -> ExitCode {
                 peer_timeout: 10.0,
                 run_id: None,
                 keep_going: false,
+                stop_on_identifier_loss: false,
                 plant_cmd: None,
             };
             cmd_run(&run, &stack)

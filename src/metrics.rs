@@ -1,17 +1,23 @@
 //! The run's figures, accumulated one control period at a time (the same code for
 //! `simulate` and for the three-process stack, so both report alike).
+//!
+//! The "last 2 s" window is the last 2 s of the data actually recorded (so an interrupted
+//! run reports its own last 2 s, not an empty window at the planned end): the errors of
+//! the trailing 2 s are kept in a ring allocated once at the start. A figure with no data
+//! is `None` (null in summary.json), never 0.
 
 /// Accumulates tracking, input and bound statistics over a run.
 #[derive(Debug, Clone)]
 pub struct RunMetrics {
-    duration: f64,
+    period: f64,
     theta_true: Vec<f64>,
     steps: u64,
     saturated: u64,
     max_abs_u: f64,
-    max_abs_e_last2: f64,
-    sum_e2_last2: f64,
-    n_last2: u64,
+    /// (t, e) of the trailing window, oldest at `head`.
+    window: Vec<(f64, f64)>,
+    head: usize,
+    last_t: Option<f64>,
     max_abs_e: f64,
     theta_inside_always: bool,
     first_outside_t: Option<f64>,
@@ -19,22 +25,27 @@ pub struct RunMetrics {
     residual_samples: u64,
 }
 
-/// The start of the "last 2 s" window for a run of `duration` s.
-pub fn last2_start(duration: f64) -> f64 {
-    (duration - 2.0).max(0.0)
+/// The length of the trailing window, s.
+pub const WINDOW_S: f64 = 2.0;
+
+/// The start of the "last 2 s" window for data that ends at `end` s.
+pub fn last2_start(end: f64) -> f64 {
+    (end - WINDOW_S).max(0.0)
 }
 
 impl RunMetrics {
-    pub fn new(duration: f64, theta_true: &[f64]) -> Self {
+    /// Metrics of a run with control period `period` s.
+    pub fn new(period: f64, theta_true: &[f64]) -> Self {
+        let cap = (WINDOW_S / period).ceil() as usize + 2;
         RunMetrics {
-            duration,
+            period,
             theta_true: theta_true.to_vec(),
             steps: 0,
             saturated: 0,
             max_abs_u: 0.0,
-            max_abs_e_last2: 0.0,
-            sum_e2_last2: 0.0,
-            n_last2: 0,
+            window: Vec::with_capacity(cap),
+            head: 0,
+            last_t: None,
             max_abs_e: 0.0,
             theta_inside_always: true,
             first_outside_t: None,
@@ -52,12 +63,13 @@ impl RunMetrics {
         }
         self.max_abs_u = self.max_abs_u.max(u.abs());
         self.max_abs_e = self.max_abs_e.max(e.abs());
-        // half a period of slack: t = k·h carries rounding
-        if t >= last2_start(self.duration) - 1e-9 {
-            self.max_abs_e_last2 = self.max_abs_e_last2.max(e.abs());
-            self.sum_e2_last2 += e * e;
-            self.n_last2 += 1;
+        if self.window.len() < self.window.capacity() {
+            self.window.push((t, e));
+        } else {
+            self.window[self.head] = (t, e);
+            self.head = (self.head + 1) % self.window.len();
         }
+        self.last_t = Some(t);
         if self.theta_inside_always {
             let inside = self.theta_true.iter().zip(rho_l.iter().zip(rho_u)).all(|(th, (l, u))| *l <= *th && *th <= *u);
             if !inside {
@@ -79,28 +91,33 @@ impl RunMetrics {
     pub fn steps(&self) -> u64 {
         self.steps
     }
-    pub fn max_abs_error_last2s(&self) -> f64 {
-        self.max_abs_e_last2
+    /// The end of the recorded data, s (the last step's t plus one period; 0 without data).
+    pub fn recorded_duration(&self) -> f64 {
+        self.last_t.map(|t| t + self.period).unwrap_or(0.0)
     }
-    pub fn rms_error_last2s(&self) -> f64 {
-        if self.n_last2 == 0 {
-            0.0
-        } else {
-            (self.sum_e2_last2 / self.n_last2 as f64).sqrt()
-        }
+    /// The errors of the last 2 s of recorded data, oldest first.
+    fn last2(&self) -> impl Iterator<Item = f64> + '_ {
+        // half a period of slack: t = k·h carries rounding
+        let from = last2_start(self.recorded_duration()) - 1e-9;
+        let (newer, older) = self.window.split_at(self.head);
+        older.iter().chain(newer).filter(move |(t, _)| *t >= from).map(|(_, e)| *e)
     }
-    pub fn max_abs_error(&self) -> f64 {
-        self.max_abs_e
+    pub fn max_abs_error_last2s(&self) -> Option<f64> {
+        self.last_t?;
+        Some(self.last2().fold(0.0, |m: f64, e| m.max(e.abs())))
     }
-    pub fn max_abs_u(&self) -> f64 {
-        self.max_abs_u
+    pub fn rms_error_last2s(&self) -> Option<f64> {
+        let (n, sum) = self.last2().fold((0u64, 0.0), |(n, s), e| (n + 1, s + e * e));
+        (n > 0).then(|| (sum / n as f64).sqrt())
     }
-    pub fn saturated_fraction(&self) -> f64 {
-        if self.steps == 0 {
-            0.0
-        } else {
-            self.saturated as f64 / self.steps as f64
-        }
+    pub fn max_abs_error(&self) -> Option<f64> {
+        self.last_t.map(|_| self.max_abs_e)
+    }
+    pub fn max_abs_u(&self) -> Option<f64> {
+        self.last_t.map(|_| self.max_abs_u)
+    }
+    pub fn saturated_fraction(&self) -> Option<f64> {
+        (self.steps > 0).then(|| self.saturated as f64 / self.steps as f64)
     }
     pub fn theta_inside_bounds_always(&self) -> bool {
         self.theta_inside_always
@@ -110,5 +127,36 @@ impl RunMetrics {
     }
     pub fn max_normalized_residual_true_theta(&self) -> f64 {
         self.max_residual_true
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_window_is_the_last_two_seconds_of_the_data() {
+        let mut m = RunMetrics::new(0.01, &[0.1]);
+        assert_eq!(m.max_abs_error_last2s(), None, "no data: null, never 0");
+        assert_eq!(m.rms_error_last2s(), None);
+        // 3 s recorded of a run that might have been planned longer: e = 1 before 1 s, 0.5 after
+        for k in 0..300 {
+            let t = k as f64 * 0.01;
+            m.control_step(t, if t < 1.0 { 1.0 } else { 0.5 }, 0.0, false, &[0.0], &[1.0]);
+        }
+        assert!((m.recorded_duration() - 3.0).abs() < 1e-12);
+        assert_eq!(m.max_abs_error_last2s(), Some(0.5));
+        assert_eq!(m.rms_error_last2s(), Some(0.5));
+        assert_eq!(m.max_abs_error(), Some(1.0));
+    }
+
+    #[test]
+    fn a_run_shorter_than_the_window_uses_all_of_it() {
+        let mut m = RunMetrics::new(0.1, &[0.1]);
+        for k in 0..5 {
+            m.control_step(k as f64 * 0.1, k as f64, 0.0, false, &[0.0], &[1.0]);
+        }
+        assert_eq!(m.max_abs_error_last2s(), Some(4.0));
+        assert!((m.rms_error_last2s().unwrap() - (30.0f64 / 5.0).sqrt()).abs() < 1e-12);
     }
 }

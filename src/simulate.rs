@@ -11,7 +11,7 @@
 //! 5. the plant integrates [t_k, t_{k+1}] with u_k held.
 
 use crate::metrics::RunMetrics;
-use crate::summary::{Bounds, Summary};
+use crate::summary::{Bounds, RunStatus, Summary};
 use crate::trace::{TraceRow, TraceWriter};
 use smiarc_contract::Scenario;
 use smiarc_controller::{ControlOutput, ControllerCore, ControllerKind};
@@ -70,7 +70,7 @@ impl Recorder {
             kind,
             dir: dir.to_path_buf(),
             trace: TraceWriter::new(f, sc.model.order, &sc.model.parameter_names, trace_every)?,
-            metrics: RunMetrics::new(sc.duration_s, &sc.plant.theta),
+            metrics: RunMetrics::new(sc.rates.control_period_s, &sc.plant.theta),
             started: Instant::now(),
         })
     }
@@ -102,7 +102,19 @@ impl Recorder {
     }
 
     /// Closes the trace, writes `summary.json`, returns the summary.
+    /// Writes `summary.json` for a run that ran to its end.
     pub fn finish(self, fin: &FinalState, stack: Option<serde_json::Value>) -> std::io::Result<Summary> {
+        self.finish_as(fin, stack, RunStatus::Ok, None)
+    }
+
+    /// Writes `summary.json` with how the run ended (`error`: why it did not end as planned).
+    pub fn finish_as(
+        self,
+        fin: &FinalState,
+        stack: Option<serde_json::Value>,
+        status: RunStatus,
+        error: Option<String>,
+    ) -> std::io::Result<Summary> {
         let (sha, rows) = self.trace.finish()?;
         let sc = &self.scenario;
         let c = &sc.controller;
@@ -114,7 +126,11 @@ impl Recorder {
         let summary = Summary {
             scenario: sc.name.clone(),
             controller: self.kind.to_string(),
-            duration_s: sc.duration_s,
+            status,
+            error,
+            partial: status != RunStatus::Ok || m.steps() < sc.steps(),
+            duration_s: m.recorded_duration(),
+            duration_planned_s: sc.duration_s,
             control_period_s: sc.rates.control_period_s,
             smi_period_s: sc.rates.smi_period_s,
             parameter_names: sc.model.parameter_names.clone(),

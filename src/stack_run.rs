@@ -14,7 +14,7 @@
 //!    the prefix's iceoryx2 leftovers, merges the children's reports into `summary.json`.
 
 use crate::simulate::{FinalState, Recorder, StepRecord};
-use crate::summary::Summary;
+use crate::summary::{RunStatus, Summary};
 use iceoryx2::port::update_connections::UpdateConnections;
 use smiarc_contract::messages::{
     control_command, fail_reason, process_state, role, telemetry_flags, Bounds, Header, ProcessStatus, RunControl,
@@ -61,9 +61,33 @@ pub struct StackOptions {
     /// arguments (`--prefix`, `--run-id`, `--scenario`, `--mode`, `--out`, …) and
     /// `plant_args` are appended.
     pub plant_cmd: Option<String>,
-    /// A controller or identifier that exits early is reported, and the run goes on (the
-    /// plant safe-stops; a restarted process may rejoin). Without it, the run ends.
+    /// A controller that exits early is reported, and the run goes on (the plant
+    /// safe-stops; a restarted controller may rejoin). Without it, the run ends.
     pub keep_going: bool,
+    /// An identifier that exits early ends the run (the behaviour before the command
+    /// horizon). By default the run goes on with ρ̂ held (it only ever shrinks, so holding
+    /// it is safe), the loss is in `events`, and a restarted identifier rejoins.
+    pub stop_on_identifier_loss: bool,
+}
+
+/// A run that did not end as planned: why, and its summary where one was written
+/// (partial results: `status`, `error`, the data recorded until then).
+#[derive(Debug)]
+pub struct RunFailure {
+    pub error: String,
+    pub summary: Option<Summary>,
+}
+
+impl From<String> for RunFailure {
+    fn from(error: String) -> Self {
+        RunFailure { error, summary: None }
+    }
+}
+
+impl std::fmt::Display for RunFailure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.error)
+    }
 }
 
 impl StackOptions {
@@ -84,6 +108,7 @@ impl StackOptions {
             exe: None,
             run_id: None,
             keep_going: false,
+            stop_on_identifier_loss: false,
             plant_cmd: None,
         }
     }
@@ -207,7 +232,7 @@ fn u(v: &serde_json::Value, k: &str) -> u64 {
 }
 
 /// Runs the scenario on the three-process stack and records it into `dir`.
-pub fn run_stack(sc: &Scenario, opts: &StackOptions, dir: &Path) -> Result<Summary, String> {
+pub fn run_stack(sc: &Scenario, opts: &StackOptions, dir: &Path) -> Result<Summary, RunFailure> {
     run_stack_with_progress(sc, opts, dir, &mut |_, _| {})
 }
 
@@ -218,7 +243,7 @@ pub fn run_stack_with_progress(
     opts: &StackOptions,
     dir: &Path,
     progress: &mut dyn FnMut(u64, u64),
-) -> Result<Summary, String> {
+) -> Result<Summary, RunFailure> {
     let exe = match &opts.exe {
         Some(e) => e.clone(),
         None => std::env::current_exe().map_err(|e| format!("cannot find this executable: {e}"))?,
@@ -295,7 +320,7 @@ pub fn run_stack_with_progress(
             &common(&plant_extra),
             &dir.join("plant.log"),
         )?,
-        Some(_) => return Err("--plant-cmd is empty".into()),
+        Some(_) => return Err(String::from("--plant-cmd is empty").into()),
         None => kids.spawn(&exe, role::PLANT, "plant-sim", &common(&plant_extra), &dir.join("plant.log"))?,
     }
 
@@ -317,15 +342,16 @@ pub fn run_stack_with_progress(
                 role::name(r),
                 log.display(),
                 log_tail(&log)
-            ));
+            )
+            .into());
         }
         if signals::stop_requested() {
             kids.reap(Duration::from_millis(500));
-            return Err("interrupted during start-up".into());
+            return Err(String::from("interrupted during start-up").into());
         }
         if now_ns() > until {
             let missing: Vec<&str> = roles.iter().filter(|r| !ready[**r as usize]).map(|r| role::name(*r)).collect();
-            return Err(format!("{} not ready within {} s", missing.join(", "), opts.peer_timeout));
+            return Err(format!("{} not ready within {} s", missing.join(", "), opts.peer_timeout).into());
         }
         nap(1_000_000);
     }
@@ -337,7 +363,7 @@ pub fn run_stack_with_progress(
         _reserved: 0,
         arg: now_ns() + 5_000_000,
     };
-    send(&control_pub, start).ok_or("cannot send START")?;
+    send(&control_pub, start).ok_or_else(|| String::from("cannot send START"))?;
 
     // ---- the run
     let kind = opts.controller;
@@ -454,6 +480,10 @@ pub fn run_stack_with_progress(
                 if !st.success() && failure.is_none() {
                     failure = Some(format!("the plant exited ({st}); see plant.log"));
                 }
+            } else if r == role::IDENTIFIER && !opts.stop_on_identifier_loss {
+                // degrade, do not stop: ρ̂ is held by the controller, a restarted
+                // identifier rejoins
+                events.push(format!("identifier lost {t_run:.3} s into the run: ρ̂ held until it rejoins"));
             } else if done_at.is_none() && !opts.keep_going && failure.is_none() {
                 failure = Some(format!("{} exited early ({st}); see {}.log", role::name(r), role::name(r)));
             }
@@ -561,6 +591,18 @@ pub fn run_stack_with_progress(
         "deadline_misses": u(&plant, "deadline_misses"),
         "max_consecutive_misses": u(&plant, "max_consecutive_misses"),
         "safe_stops": u(&plant, "safe_stops"),
+        "late_periods": u(&plant, "deadline_misses"),
+        "periods_on_horizon": u(&plant, "periods_on_horizon"),
+        "periods_held": u(&plant, "periods_held"),
+        "horizon_exhaustions": u(&plant, "horizon_exhaustions"),
+        "budget_exhaustions": u(&plant, "budget_exhaustions"),
+        "counter_trips": u(&plant, "counter_trips"),
+        "miss_counter_max": u(&plant, "miss_counter_max"),
+        "horizons_published": u(&ctl, "horizons_published"),
+        "horizons_received": u(&plant, "horizons_received"),
+        "horizon_periods": sc.horizon_len(),
+        "supervision_budget_periods": sc.supervision.budget_periods(sc.rates.control_period_s),
+        "supervision_miss_limit": sc.supervision.limit(sc.rates.control_period_s),
         "periods_to_safe_stop": plant["periods_to_safe_stop"],
         "rearms": u(&plant, "rearms"),
         "commands_late": u(&plant, "commands_late"),
@@ -582,6 +624,7 @@ pub fn run_stack_with_progress(
             "sample_to_command": pct(&ctl["sample_to_command"]),
             "round_trip": pct(&plant["round_trip"]),
             "plant_wake_late": pct(&plant["wake_late"]),
+            "controller_predict": pct(&ctl["predict"]),
         },
         "controller_core": ctl["core"],
         "controller_pinned": ctl["pinned"],
@@ -596,12 +639,24 @@ pub fn run_stack_with_progress(
         "dead_nodes_cleaned_at_end": after.dead_found,
         "iceoryx2_leftovers_removed": leftovers_removed,
     });
-    let summary = rec.finish(&fin, Some(stack)).map_err(|e| format!("cannot write the summary: {e}"))?;
+    let (status, error) = match (&failure, interrupted) {
+        (_, true) => (RunStatus::Interrupted, Some("interrupted (SIGINT or SIGTERM)".to_string())),
+        (Some(f), false) => (RunStatus::Failed, Some(f.clone())),
+        (None, false) => (RunStatus::Ok, None),
+    };
+    let summary =
+        rec.finish_as(&fin, Some(stack), status, error).map_err(|e| format!("cannot write the summary: {e}"))?;
+    let failed = |what: String| {
+        Err(RunFailure {
+            error: format!("{what}; partial results in {}", dir.display()),
+            summary: Some(summary.clone()),
+        })
+    };
     if interrupted {
-        return Err(format!("interrupted; partial results in {}", dir.display()));
+        return failed("interrupted".into());
     }
     if let Some(f) = failure {
-        return Err(format!("{f}; partial results in {}", dir.display()));
+        return failed(f);
     }
     Ok(summary)
 }

@@ -18,19 +18,40 @@ impl Bounds {
     }
 }
 
+/// How a run ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RunStatus {
+    /// It ran to its planned end.
+    Ok,
+    /// Ctrl-C or SIGTERM ended it early.
+    Interrupted,
+    /// A process failed or the run could not go on (`error` says why).
+    Failed,
+}
+
 #[derive(Debug, Clone, Serialize)]
 pub struct Summary {
     pub scenario: String,
     pub controller: String,
+    pub status: RunStatus,
+    /// Why the run did not end as planned (with `status` ≠ ok).
+    pub error: Option<String>,
+    /// Fewer periods were recorded than planned (interrupted, failed, or data lost).
+    pub partial: bool,
+    /// The data recorded, s (from the first to the last recorded period).
     pub duration_s: f64,
+    /// The scenario's duration.
+    pub duration_planned_s: f64,
     pub control_period_s: f64,
     pub smi_period_s: f64,
     pub parameter_names: Vec<String>,
-    pub max_abs_error_last2s: f64,
-    pub rms_error_last2s: f64,
-    pub max_abs_error: f64,
-    pub max_abs_u: f64,
-    pub saturated_fraction: f64,
+    /// Over the last 2 s of the recorded data; null without data.
+    pub max_abs_error_last2s: Option<f64>,
+    pub rms_error_last2s: Option<f64>,
+    pub max_abs_error: Option<f64>,
+    pub max_abs_u: Option<f64>,
+    pub saturated_fraction: Option<f64>,
     pub theta_true: Vec<f64>,
     pub theta_hat_final: Vec<f64>,
     pub bounds_initial: Bounds,
@@ -70,12 +91,22 @@ impl Summary {
             (1.0 / self.control_period_s).round(),
             self.smi_period_s
         ));
-        s.push_str(&format!("  max |e| last 2 s   {:.3e} m\n", self.max_abs_error_last2s));
-        s.push_str(&format!("  rms e last 2 s     {:.3e} m\n", self.rms_error_last2s));
+        if self.status != RunStatus::Ok || self.partial {
+            s.push_str(&format!(
+                "  {:?}: {:.3} s of {} s recorded{}\n",
+                self.status,
+                self.duration_s,
+                self.duration_planned_s,
+                self.error.as_ref().map(|e| format!(" ({e})")).unwrap_or_default()
+            ));
+        }
+        let m = |v: Option<f64>| v.map(|v| format!("{v:.3e} m")).unwrap_or_else(|| "— (no data)".into());
+        s.push_str(&format!("  max |e| last 2 s   {}\n", m(self.max_abs_error_last2s)));
+        s.push_str(&format!("  rms e last 2 s     {}\n", m(self.rms_error_last2s)));
         s.push_str(&format!(
-            "  max |u|            {:.3}   saturated {:.2} %\n",
-            self.max_abs_u,
-            100.0 * self.saturated_fraction
+            "  max |u|            {}   saturated {}\n",
+            self.max_abs_u.map(|u| format!("{u:.3}")).unwrap_or_else(|| "—".into()),
+            self.saturated_fraction.map(|f| format!("{:.2} %", 100.0 * f)).unwrap_or_else(|| "—".into())
         ));
         s.push_str(&format!("  θ inside ρ̂ always  {}\n", self.theta_inside_bounds_always));
         s.push_str(&format!(

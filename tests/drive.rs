@@ -343,8 +343,8 @@ fn paper_scenario_through_the_bridge_to_an_emulator_in_a_network_namespace() {
         let sim_dir = TempDir::new("drive-netns-sim");
         let sim =
             smiarc::simulate::simulate(&sc, smiarc_controller::ControllerKind::SmiArc, sim_dir.path(), 0).unwrap();
-        let bound = (20.0 * sim.max_abs_error_last2s).min(5e-4);
-        assert!(e2 <= bound, "max|e| last 2 s = {e2}, simulate {}, bound {bound}", sim.max_abs_error_last2s);
+        let bound = (20.0 * sim.max_abs_error_last2s.unwrap()).min(5e-4);
+        assert!(e2 <= bound, "max|e| last 2 s = {e2}, simulate {}, bound {bound}", sim.max_abs_error_last2s.unwrap());
     } else {
         eprintln!(
             "drive netns test: {misses} deadline misses, {safe_stops} safe stops, stalls of up to {stall} periods in {steps}: tracking not compared with simulate"

@@ -28,8 +28,8 @@ fn paper_scenario_meets_the_papers_claims_with_margin() {
     let s = run("paper", &[], ControllerKind::SmiArc, 0);
     assert_eq!(s.duration_s, 20.0);
     assert_eq!(s.control_period_s, 1e-4);
-    assert!(s.max_abs_error_last2s <= 1e-5, "max |e| last 2 s = {}", s.max_abs_error_last2s);
-    assert!(s.max_abs_u <= 20.0, "max |u| = {}", s.max_abs_u);
+    assert!(s.max_abs_error_last2s.unwrap() <= 1e-5, "max |e| last 2 s = {}", s.max_abs_error_last2s.unwrap());
+    assert!(s.max_abs_u.unwrap() <= 20.0, "max |u| = {:?}", s.max_abs_u);
     assert!(s.theta_inside_bounds_always, "θ left ρ̂ at {:?}", s.first_time_theta_outside_s);
     assert!(
         s.max_normalized_residual_true_theta <= 1.0,
@@ -54,7 +54,7 @@ fn paper_scenario_meets_the_papers_claims_with_margin() {
 fn one_khz_variant_also_tracks_within_1e_5() {
     let s = run("paper-1khz", &[], ControllerKind::SmiArc, 0);
     assert_eq!(s.control_period_s, 1e-3);
-    assert!(s.max_abs_error_last2s <= 1e-5, "max |e| last 2 s = {}", s.max_abs_error_last2s);
+    assert!(s.max_abs_error_last2s.unwrap() <= 1e-5, "max |e| last 2 s = {}", s.max_abs_error_last2s.unwrap());
     assert!(s.theta_inside_bounds_always);
 }
 
@@ -63,10 +63,10 @@ fn smi_pays_at_small_epsilon() {
     let smi = run("paper", &["controller.epsilon=5"], ControllerKind::SmiArc, 0);
     let fixed = run("paper", &["controller.epsilon=5"], ControllerKind::FixedArc, 0);
     assert!(
-        fixed.max_abs_error_last2s >= 5.0 * smi.max_abs_error_last2s,
+        fixed.max_abs_error_last2s.unwrap() >= 5.0 * smi.max_abs_error_last2s.unwrap(),
         "smi-arc {} vs fixed-arc {}",
-        smi.max_abs_error_last2s,
-        fixed.max_abs_error_last2s
+        smi.max_abs_error_last2s.unwrap(),
+        fixed.max_abs_error_last2s.unwrap()
     );
 }
 
@@ -75,7 +75,7 @@ fn baselines_keep_their_bounds_and_run() {
     for kind in [ControllerKind::FixedArc, ControllerKind::Drc, ControllerKind::Pid] {
         let s = run("paper", &["duration_s=2"], kind, 0);
         assert_eq!(s.bounds_final, s.bounds_initial, "{kind} must not shrink ρ̂");
-        assert!(s.max_abs_u <= 20.0);
+        assert!(s.max_abs_u.unwrap() <= 20.0);
     }
     let drc = run("paper", &["duration_s=2"], ControllerKind::Drc, 0);
     assert_eq!(drc.theta_hat_final, vec![0.0; 4], "DRC does not adapt");

@@ -93,7 +93,7 @@ pub fn stack_round(
     opts.rt_priority = how.rt_priority;
     let r = run_stack(&sc, &opts, dir);
     allow_all_cores();
-    let error = r.err();
+    let error = r.err().map(|f| f.error);
     let plant = smiarc_ipc::report::read_report(dir, "plant")
         .ok_or_else(|| format!("no plant report in {} ({})", dir.display(), error.clone().unwrap_or_default()))?;
     let ctl = smiarc_ipc::report::read_report(dir, "controller").unwrap_or_default();
@@ -175,7 +175,7 @@ pub fn lockstep_throughput(prefix: &str, duration_s: f64, dir: &Path) -> Result<
     let r = run_stack(&sc, &opts, &d);
     let total = t.elapsed().as_secs_f64();
     allow_all_cores();
-    let s = r?;
+    let s = r.map_err(|f| f.error)?;
     Ok(Throughput {
         what: "lock-step stack (3 processes), trace_every 1".into(),
         simulated_s: duration_s,
