@@ -10,11 +10,13 @@
 //! * [`conformance`]: the plant-contract conformance suite for any plant-side process;
 //! * [`figures`]: the run's PNG figures (crate `smiarc-plots`); [`compare`]: the four
 //!   controllers side by side; [`catalog`]: the embedded scenarios; [`progress`]: the
-//!   progress bar and the logs.
+//!   progress bar and the logs;
+//! * [`doctor`]: `smiarc doctor`, how fit this machine is for real-time work.
 
 pub mod catalog;
 pub mod compare;
 pub mod conformance;
+pub mod doctor;
 pub mod figures;
 pub mod identify;
 pub mod inject;

@@ -235,6 +235,9 @@ enum Command {
     },
     /// List the embedded scenarios and what each shows.
     Scenarios,
+    /// Measure this machine for real-time work (per-core stalls, RT limits, isolation,
+    /// clocksource, governor) and say which loop rates and horizons it supports.
+    Doctor(smiarc::doctor::DoctorArgs),
 }
 
 fn scenario_of(a: &RunArgs) -> Result<Scenario, String> {
@@ -399,6 +402,7 @@ fn main() -> ExitCode {
         }
         Some(Command::Run { run, stack }) => cmd_run(&run, &stack),
         Some(Command::Identify(a)) => cmd_identify(&a),
+        Some(Command::Doctor(a)) => smiarc::doctor::run(&a),
         Some(Command::Conformance(a)) => match cmd_conformance(&a) {
             Ok(true) => Ok(()),
             Ok(false) => return ExitCode::FAILURE,
