@@ -4,6 +4,10 @@
 //! (life-cycle, sample publication at t_k, validation, deadline, safe stop, re-arm on
 //! ARM_REQUEST, `plant.json`), and in addition:
 //!
+//! * agrees on the cycle time with the drive first: every master image carries the
+//!   stack's period (0x60C2), the drive answers with its own, and a drive with another
+//!   cycle time is refused before it is enabled (`drive cycle time 1 ms ≠ stack period
+//!   0.1 ms`, FAILED, exit 3);
 //! * enables the drive through the 402 state machine *before* announcing READY (and keeps
 //!   cycling it while waiting for START: a drive faults when cycles stop);
 //! * per period k: publishes sample k from the drive's feedback at t_k (position and
@@ -26,6 +30,7 @@
 //!   reports operation enabled.
 
 use crate::cia402::{cw, next_controlword, State, Target, MODE_CST};
+use crate::cycle_time::CycleTime;
 use crate::image::{RxImage, TxImage};
 use crate::units::Units;
 use clap::Parser;
@@ -132,10 +137,12 @@ struct Link {
     rtt: Latency,
     rep: DriveReport,
     last_cw: u16,
+    /// The stack's period, sent in every image (0x60C2).
+    cycle_time: CycleTime,
 }
 
 impl Link {
-    fn open(bind: &str, drive: &str) -> Result<Self, String> {
+    fn open(bind: &str, drive: &str, cycle_time: CycleTime) -> Result<Self, String> {
         let sock = UdpSocket::bind(bind).map_err(|e| format!("cannot bind {bind}: {e}"))?;
         sock.connect(drive).map_err(|e| format!("cannot reach the drive at {drive}: {e}"))?;
         Ok(Link {
@@ -147,6 +154,7 @@ impl Link {
             rtt: Latency::new("drive_cycle_round_trip"),
             rep: DriveReport { drive: drive.into(), ..Default::default() },
             last_cw: 0,
+            cycle_time,
         })
     }
 
@@ -156,7 +164,13 @@ impl Link {
             self.rep.datagrams_lost += 1;
         }
         self.cycle = self.cycle.wrapping_add(1);
-        let img = RxImage { cycle: self.cycle, controlword, mode: MODE_CST, target_torque: torque };
+        let img = RxImage {
+            cycle: self.cycle,
+            controlword,
+            mode: MODE_CST,
+            target_torque: torque,
+            cycle_time: self.cycle_time,
+        };
         self.last_cw = controlword;
         self.sent_at = now_ns();
         self.answered = false;
@@ -279,11 +293,14 @@ fn run_inner(args: BridgeArgs) -> Result<i32, String> {
         None
     };
     let mut life = Lifecycle::new(&ports, role::PLANT, run_id)?;
-    let mut link = Link::open(&args.bind, &args.drive)?;
+    let h = sc.rates.control_period_s;
+    let cycle_time = CycleTime::from_seconds(h).ok_or_else(|| {
+        format!("rates.control_period_s = {h} s is not a drive cycle time (0x60C2: 1..=255 · 10^-9..0 s)")
+    })?;
+    let mut link = Link::open(&args.bind, &args.drive, cycle_time)?;
     link.rep.force_resolution_n = units.force_resolution();
     link.rep.position_resolution_m = 1.0 / units.counts_per_m;
 
-    let h = sc.rates.control_period_s;
     let h_ns = (h * 1e9).round() as u64;
     let steps = sc.steps();
     let lim = limits(&sc);
@@ -340,6 +357,16 @@ fn run_inner(args: BridgeArgs) -> Result<i32, String> {
         link.wait_answer(next);
         if let Some(t) = link.last {
             link.note_error(t.error_code);
+            if !t.cycle_time.same_as(cycle_time) {
+                let why = format!(
+                    "drive at {}: drive cycle time {} ≠ stack period {cycle_time} (scenario {}); run the stack at the drive's period (e.g. --scenario paper-1khz) or set the drive's",
+                    args.drive, t.cycle_time, sc.name
+                );
+                rep.failure = Some(why.clone());
+                eprintln!("drive-bridge: error: {why}");
+                finish(&out, &rep, &link, &rtt, &wake, &mut life, process_state::FAILED);
+                return Ok(3);
+            }
         }
         sleep_until(next, 0);
     }

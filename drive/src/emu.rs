@@ -14,8 +14,17 @@
 //! `glitch_counts` for one answer at the first answered drive cycle ≥ K), an over-current
 //! trip (fault 0x2310 at the first answered drive cycle ≥ K), and dropping every N-th datagram (no answer, the torque of that cycle
 //! is not taken).
+//!
+//! Cycle time: the drive has one (0x60C2, its scenario's h) and answers with it; a master
+//! image whose cycle time is another gets only "disable voltage" applied (the power stage
+//! never comes on; counted in `cycle_time_mismatch`).
+//!
+//! Sessions: a master that has gone silent (the process measures the watchdog time) may
+//! be followed by a new one whose cycle counter starts again ([`DriveEmu::new_session`]):
+//! the drive keeps its state (a fault stays until reset) and its motor where it is.
 
-use crate::cia402::{error_code, DriveStateMachine, State, MODE_CST};
+use crate::cia402::{cw, error_code, DriveStateMachine, State, MODE_CST};
+use crate::cycle_time::CycleTime;
 use crate::image::{RxImage, TxImage};
 use crate::units::Units;
 use serde::Serialize;
@@ -50,6 +59,12 @@ pub struct EmuCounters {
     pub wrong_mode_cycles: u64,
     pub cycles_enabled: u64,
     pub drive_cycles: u64,
+    /// Cycles whose master image carried another cycle time (only disable applied).
+    pub cycle_time_mismatch: u64,
+    /// Masters served (a new one after the previous one went silent).
+    pub sessions: u64,
+    /// Datagrams from another address while a master was active (not answered).
+    pub datagrams_foreign: u64,
 }
 
 /// The emulated drive.
@@ -59,19 +74,22 @@ pub struct DriveEmu {
     pub units: Units,
     pub faults: Faults,
     pub counters: EmuCounters,
+    /// The drive's own cycle time (0x60C2).
+    pub cycle_time: CycleTime,
     last_cycle: Option<u32>,
     torque_pm: i16,
     last_state: State,
 }
 
 impl DriveEmu {
-    pub fn new(plant: ClassOnePlant, units: Units, faults: Faults) -> Self {
+    pub fn new(plant: ClassOnePlant, units: Units, faults: Faults, cycle_time: CycleTime) -> Self {
         DriveEmu {
             sm: DriveStateMachine::new(),
             plant,
             units,
             faults,
-            counters: EmuCounters::default(),
+            counters: EmuCounters { sessions: 1, ..Default::default() },
+            cycle_time,
             last_cycle: None,
             torque_pm: 0,
             last_state: State::SwitchOnDisabled,
@@ -84,6 +102,25 @@ impl DriveEmu {
             self.sm.fault(error_code::WATCHDOG);
             self.counters.watchdog_faults += 1;
             self.torque_pm = 0;
+        }
+    }
+
+    /// A new master (the previous one went silent): its cycle counter starts afresh.
+    pub fn new_session(&mut self) {
+        self.last_cycle = None;
+        self.counters.sessions += 1;
+    }
+
+    /// Whether the datagram's cycle counter continues the current session (newer than the
+    /// last one); an undecodable datagram does not.
+    pub fn continues_session(&self, bytes: &[u8]) -> bool {
+        match (RxImage::decode(bytes), self.last_cycle) {
+            (Ok(rx), Some(l)) => {
+                let d = rx.cycle.wrapping_sub(l);
+                d != 0 && d <= u32::MAX / 2
+            }
+            (Ok(_), None) => true,
+            (Err(_), _) => false,
         }
     }
 
@@ -141,7 +178,13 @@ impl DriveEmu {
 
     /// One drive cycle with a valid image.
     pub fn cycle(&mut self, rx: &RxImage) -> TxImage {
-        let state = self.sm.apply(rx.controlword);
+        let controlword = if rx.cycle_time.same_as(self.cycle_time) {
+            rx.controlword
+        } else {
+            self.counters.cycle_time_mismatch += 1;
+            cw::DISABLE_VOLTAGE
+        };
+        let state = self.sm.apply(controlword);
         if self.last_state == State::Fault && state == State::SwitchOnDisabled {
             self.counters.faults_reset += 1;
         }
@@ -179,6 +222,7 @@ impl DriveEmu {
             position: pos,
             velocity: self.units.mps_to_counts(x.get(1).copied().unwrap_or(0.0)),
             drive_cycles: self.counters.drive_cycles as u32,
+            cycle_time: self.cycle_time,
         }
     }
 }
@@ -186,11 +230,17 @@ impl DriveEmu {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::cia402::{cw, next_controlword, Target};
+    use crate::cia402::{next_controlword, Target};
+
+    const MS1: CycleTime = CycleTime { value: 1, index: -3 };
 
     fn emu(f: Faults) -> DriveEmu {
         let sc = smiarc_contract::load_scenario("paper-1khz", &[]).unwrap();
-        DriveEmu::new(ClassOnePlant::from_scenario(&sc), Units::default(), f)
+        DriveEmu::new(ClassOnePlant::from_scenario(&sc), Units::default(), f, MS1)
+    }
+
+    fn img(cycle: u32, controlword: u16, target_torque: i16) -> RxImage {
+        RxImage { cycle, controlword, mode: MODE_CST, target_torque, cycle_time: MS1 }
     }
 
     fn enable(e: &mut DriveEmu, cycle: &mut u32) -> TxImage {
@@ -199,9 +249,7 @@ mod tests {
         for _ in 0..4 {
             c = next_controlword(State::from_statusword(e.sm.statusword()), Target::Enabled, c);
             *cycle += 1;
-            tx = e
-                .on_datagram(&RxImage { cycle: *cycle, controlword: c, mode: MODE_CST, target_torque: 0 }.encode())
-                .unwrap();
+            tx = e.on_datagram(&img(*cycle, c, 0).encode()).unwrap();
         }
         tx
     }
@@ -212,32 +260,20 @@ mod tests {
         let mut cyc = 0;
         // not enabled: 500 ‰ does nothing
         cyc += 1;
-        let tx = e
-            .on_datagram(&RxImage { cycle: cyc, controlword: 0, mode: MODE_CST, target_torque: 500 }.encode())
-            .unwrap();
+        let tx = e.on_datagram(&img(cyc, 0, 500).encode()).unwrap();
         assert_eq!(tx.torque_actual, 0);
         let tx = enable(&mut e, &mut cyc);
         assert_eq!(State::from_statusword(tx.statusword), State::OperationEnabled);
         let x0 = e.plant.state()[0];
         for _ in 0..100 {
             cyc += 1;
-            let tx = e
-                .on_datagram(
-                    &RxImage { cycle: cyc, controlword: cw::ENABLE_OPERATION, mode: MODE_CST, target_torque: 250 }
-                        .encode(),
-                )
-                .unwrap();
+            let tx = e.on_datagram(&img(cyc, cw::ENABLE_OPERATION, 250).encode()).unwrap();
             assert_eq!(tx.torque_actual, 250);
             assert_eq!(tx.cycle, cyc);
         }
         let x = e.plant.state()[0];
         assert!(x - x0 > 1e-3, "moved {}", x - x0);
-        let tx = e
-            .on_datagram(
-                &RxImage { cycle: cyc + 1, controlword: cw::ENABLE_OPERATION, mode: MODE_CST, target_torque: 0 }
-                    .encode(),
-            )
-            .unwrap();
+        let tx = e.on_datagram(&img(cyc + 1, cw::ENABLE_OPERATION, 0).encode()).unwrap();
         assert_eq!(tx.position, Units::default().m_to_counts(e.plant.state()[0]));
     }
 
@@ -251,12 +287,7 @@ mod tests {
         let mut glitch = None;
         for _ in 0..8 {
             cyc += 1;
-            let tx = e
-                .on_datagram(
-                    &RxImage { cycle: cyc, controlword: cw::ENABLE_OPERATION, mode: MODE_CST, target_torque: 0 }
-                        .encode(),
-                )
-                .unwrap();
+            let tx = e.on_datagram(&img(cyc, cw::ENABLE_OPERATION, 0).encode()).unwrap();
             if tx.drive_cycles == 7 {
                 glitch = Some(tx.position);
             }
@@ -275,8 +306,7 @@ mod tests {
         let mut e = emu(Faults { drop_every: Some(5), drop_from: 1, ..Default::default() });
         let mut answered = 0;
         for c in 1..=21u32 {
-            if e.on_datagram(&RxImage { cycle: c, controlword: 0, mode: MODE_CST, target_torque: 0 }.encode()).is_some()
-            {
+            if e.on_datagram(&img(c, 0, 0).encode()).is_some() {
                 answered += 1;
             }
         }
@@ -301,5 +331,33 @@ mod tests {
         e.watchdog();
         assert!(e.sm.state().is_fault());
         assert_eq!(e.sm.error_code(), error_code::WATCHDOG);
+    }
+
+    #[test]
+    fn a_master_with_another_cycle_time_is_never_enabled() {
+        let mut e = emu(Faults::default());
+        let fast = CycleTime { value: 1, index: -4 };
+        let mut c = 0;
+        for cyc in 1..=8u32 {
+            c = next_controlword(State::from_statusword(e.sm.statusword()), Target::Enabled, c);
+            let rx = RxImage { cycle_time: fast, ..img(cyc, c, 0) };
+            let tx = e.on_datagram(&rx.encode()).unwrap();
+            assert_eq!(State::from_statusword(tx.statusword), State::SwitchOnDisabled);
+            assert_eq!(tx.cycle_time, MS1, "the answer carries the drive's own cycle time");
+        }
+        assert_eq!(e.counters.cycle_time_mismatch, 8);
+    }
+
+    #[test]
+    fn a_new_master_after_silence_starts_its_own_cycle_count() {
+        let mut e = emu(Faults::default());
+        let mut cyc = 0;
+        enable(&mut e, &mut cyc);
+        assert!(!e.continues_session(&img(1, 0, 0).encode()), "a restarted counter is stale");
+        e.new_session();
+        let mut c2 = 0;
+        let tx = enable(&mut e, &mut c2);
+        assert_eq!(State::from_statusword(tx.statusword), State::OperationEnabled);
+        assert_eq!(e.counters.sessions, 2);
     }
 }

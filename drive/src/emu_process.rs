@@ -1,13 +1,19 @@
 //! The `drive-emu` process: a CiA 402 drive in cyclic synchronous torque mode behind UDP, with the
 //! paper's linear motor inside (see `smiarc_drive::emu`). Prints `drive-emu: listening
 //! on ADDR:PORT` on stdout once bound; SIGINT/SIGTERM end it (report written).
+//!
+//! One master at a time: while a master cycles (a datagram within the watchdog time),
+//! datagrams from another address are not answered (`datagrams_foreign`). Once it has
+//! been silent for the watchdog time, the next master is served (a new session: its cycle
+//! counter starts afresh; a drive the watchdog faulted needs a fault reset).
 
+use crate::cycle_time::CycleTime;
 use crate::emu::{DriveEmu, Faults};
 use crate::units::Units;
 use clap::Parser;
 use smiarc_plant::ClassOnePlant;
 use std::io::Write;
-use std::net::UdpSocket;
+use std::net::{SocketAddr, UdpSocket};
 use std::time::{Duration, Instant};
 
 #[derive(Debug, Parser)]
@@ -16,9 +22,11 @@ pub struct EmuArgs {
     /// Address to listen on, ADDR:PORT (port 0 = any; the bound address is printed).
     #[arg(long, default_value = "127.0.0.1:0")]
     pub listen: String,
-    /// Scenario of the motor (plant parameters, x0, h).
+    /// Scenario of the motor (plant parameters, x0, h: the drive's cycle time, which the
+    /// master must use too).
     #[arg(long, default_value = "paper-1khz")]
     pub scenario: String,
+    /// Override a scenario field by dotted path, e.g. --set plant.theta=[…] (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
     /// Force constant, N/A.
@@ -92,7 +100,11 @@ fn run_inner(a: EmuArgs) -> Result<(), String> {
         drop_every: a.drop_every,
         drop_from: a.drop_from,
     };
-    let mut emu = DriveEmu::new(ClassOnePlant::from_scenario(&sc), units, faults);
+    let h_s = sc.rates.control_period_s;
+    let cycle_time = CycleTime::from_seconds(h_s).ok_or_else(|| {
+        format!("rates.control_period_s = {h_s} s is not a drive cycle time (0x60C2: 1..=255 · 10^-9..0 s)")
+    })?;
+    let mut emu = DriveEmu::new(ClassOnePlant::from_scenario(&sc), units, faults, cycle_time);
     let sock = UdpSocket::bind(&a.listen).map_err(|e| format!("cannot bind {}: {e}", a.listen))?;
     let h = Duration::from_secs_f64(sc.rates.control_period_s);
     sock.set_read_timeout(Some(h.max(Duration::from_micros(200)))).map_err(|e| e.to_string())?;
@@ -113,15 +125,27 @@ fn run_inner(a: EmuArgs) -> Result<(), String> {
     let mut last_rx = Instant::now();
     let watchdog = h * a.watchdog_periods.max(1) as u32;
     let mut buf = [0u8; 256];
+    let mut master: Option<SocketAddr> = None;
     while !smiarc_ipc::signals::stop_requested() {
         if a.max_runtime.is_some_and(|m| started.elapsed().as_secs_f64() > m) {
             break;
         }
         match sock.recv_from(&mut buf) {
             Ok((n, from)) => {
+                let gone = last_rx.elapsed() > watchdog;
+                if !admit(&mut emu, &mut master, from, gone, &buf[..n]) {
+                    continue;
+                }
                 last_rx = Instant::now();
+                let mismatched = emu.counters.cycle_time_mismatch;
                 if let Some(tx) = emu.on_datagram(&buf[..n]) {
                     let _ = sock.send_to(&tx.encode(), from);
+                }
+                if mismatched == 0 && emu.counters.cycle_time_mismatch == 1 {
+                    eprintln!(
+                        "drive-emu: master {from} cycles at {}, the drive at {cycle_time}: not enabled",
+                        crate::image::RxImage::decode(&buf[..n]).map(|r| r.cycle_time).unwrap_or_default()
+                    );
                 }
             }
             Err(e) if matches!(e.kind(), std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut) => {}
@@ -134,6 +158,9 @@ fn run_inner(a: EmuArgs) -> Result<(), String> {
         }
     }
     let c = &emu.counters;
+    if c.sessions > 1 || c.datagrams_foreign > 0 {
+        eprintln!("drive-emu: {} sessions, {} datagrams from a second master ignored", c.sessions, c.datagrams_foreign);
+    }
     eprintln!(
         "drive-emu: {} datagrams, {} answered, {} dropped (injected), {} missing cycles, {} watchdog faults, {} trips, {} glitches, state {}",
         c.datagrams_received,
@@ -153,4 +180,24 @@ fn run_inner(a: EmuArgs) -> Result<(), String> {
             .map_err(|e| format!("cannot write {}: {e}", p.display()))?;
     }
     Ok(())
+}
+
+/// Whether a datagram from `from` is taken: from the current master, or from any address
+/// once the current master is `gone` (silent for the watchdog time), which starts a new
+/// session when it comes from another address or restarts the cycle counter.
+fn admit(emu: &mut DriveEmu, master: &mut Option<SocketAddr>, from: SocketAddr, gone: bool, bytes: &[u8]) -> bool {
+    match *master {
+        None => {}
+        Some(m) if m == from && (!gone || emu.continues_session(bytes)) => return true,
+        Some(_) if gone => {
+            emu.new_session();
+            eprintln!("drive-emu: new master {from} (session {})", emu.counters.sessions);
+        }
+        Some(_) => {
+            emu.counters.datagrams_foreign += 1;
+            return false;
+        }
+    }
+    *master = Some(from);
+    true
 }

@@ -5,7 +5,7 @@
 //!
 //! | offset | size | field |
 //! |---|---|---|
-//! | 0 | 2 | magic 0x5D02 ("smiarc drive", version 2 of the layout) |
+//! | 0 | 2 | magic 0x5D03 ("smiarc drive", version 3 of the layout) |
 //! | 2 | 1 | kind = 1 (master → drive) |
 //! | 3 | 1 | reserved (0) |
 //! | 4 | 4 | cycle counter u32 (the master's, +1 per cycle, wraps) |
@@ -13,13 +13,14 @@
 //! | 10 | 1 | mode of operation 0x6060 i8 (10 = CST) |
 //! | 11 | 1 | reserved (0) |
 //! | 12 | 2 | target torque 0x6071 i16, per-mille of rated torque |
-//! | 14 | 2 | reserved (0) |
+//! | 14 | 1 | interpolation time period 0x60C2 sub 1, value u8 (the master's cycle time) |
+//! | 15 | 1 | interpolation time period 0x60C2 sub 2, index i8 (period = value · 10^index s) |
 //!
-//! Drive → master (`TxImage`, 28 bytes):
+//! Drive → master (`TxImage`, 30 bytes):
 //!
 //! | offset | size | field |
 //! |---|---|---|
-//! | 0 | 2 | magic 0x5D02 |
+//! | 0 | 2 | magic 0x5D03 |
 //! | 2 | 1 | kind = 2 (drive → master) |
 //! | 3 | 1 | reserved |
 //! | 4 | 4 | cycle counter u32: the master cycle this answers |
@@ -31,12 +32,16 @@
 //! | 16 | 4 | position actual 0x6064 i32, increments |
 //! | 20 | 4 | velocity actual 0x606C i32, increments/s |
 //! | 24 | 4 | drive cycles processed u32 (the drive's own counter) |
+//! | 28 | 1 | the drive's cycle time, 0x60C2 value u8 |
+//! | 29 | 1 | the drive's cycle time, 0x60C2 index i8 |
 
-pub const MAGIC: u16 = 0x5D02;
+use crate::cycle_time::CycleTime;
+
+pub const MAGIC: u16 = 0x5D03;
 pub const KIND_RX: u8 = 1;
 pub const KIND_TX: u8 = 2;
 pub const RX_LEN: usize = 16;
-pub const TX_LEN: usize = 28;
+pub const TX_LEN: usize = 30;
 
 /// Master → drive.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -45,6 +50,8 @@ pub struct RxImage {
     pub controlword: u16,
     pub mode: i8,
     pub target_torque: i16,
+    /// The master's cycle time (0x60C2).
+    pub cycle_time: CycleTime,
 }
 
 /// Drive → master.
@@ -58,6 +65,8 @@ pub struct TxImage {
     pub position: i32,
     pub velocity: i32,
     pub drive_cycles: u32,
+    /// The drive's cycle time (0x60C2).
+    pub cycle_time: CycleTime,
 }
 
 /// Why a datagram was not accepted.
@@ -108,6 +117,8 @@ impl RxImage {
         b[8..10].copy_from_slice(&self.controlword.to_le_bytes());
         b[10] = self.mode as u8;
         b[12..14].copy_from_slice(&self.target_torque.to_le_bytes());
+        b[14] = self.cycle_time.value;
+        b[15] = self.cycle_time.index as u8;
         b
     }
     pub fn decode(b: &[u8]) -> Result<Self, DecodeError> {
@@ -117,6 +128,7 @@ impl RxImage {
             controlword: u16_at(b, 8),
             mode: b[10] as i8,
             target_torque: u16_at(b, 12) as i16,
+            cycle_time: CycleTime { value: b[14], index: b[15] as i8 },
         })
     }
 }
@@ -134,6 +146,8 @@ impl TxImage {
         b[16..20].copy_from_slice(&self.position.to_le_bytes());
         b[20..24].copy_from_slice(&self.velocity.to_le_bytes());
         b[24..28].copy_from_slice(&self.drive_cycles.to_le_bytes());
+        b[28] = self.cycle_time.value;
+        b[29] = self.cycle_time.index as u8;
         b
     }
     pub fn decode(b: &[u8]) -> Result<Self, DecodeError> {
@@ -147,6 +161,7 @@ impl TxImage {
             position: u32_at(b, 16) as i32,
             velocity: u32_at(b, 20) as i32,
             drive_cycles: u32_at(b, 24),
+            cycle_time: CycleTime { value: b[28], index: b[29] as i8 },
         })
     }
 }
@@ -157,9 +172,16 @@ mod tests {
 
     #[test]
     fn rx_round_trips_with_a_fixed_little_endian_layout() {
-        let r = RxImage { cycle: 0x0102_0304, controlword: 0x000F, mode: 10, target_torque: -1000 };
+        let r = RxImage {
+            cycle: 0x0102_0304,
+            controlword: 0x000F,
+            mode: 10,
+            target_torque: -1000,
+            cycle_time: CycleTime { value: 1, index: -4 },
+        };
         let b = r.encode();
-        assert_eq!(&b[0..4], &[0x02, 0x5D, 1, 0]);
+        assert_eq!(&b[0..4], &[0x03, 0x5D, 1, 0]);
+        assert_eq!(&b[14..16], &[1, 0xFC]);
         assert_eq!(&b[4..8], &[4, 3, 2, 1]);
         assert_eq!(&b[8..10], &[0x0F, 0]);
         assert_eq!(b[10], 10);
@@ -178,10 +200,11 @@ mod tests {
             position: -123_456_789,
             velocity: 42,
             drive_cycles: 7,
+            cycle_time: CycleTime { value: 1, index: -3 },
         };
         let b = t.encode();
         assert_eq!(TxImage::decode(&b), Ok(t));
-        assert_eq!(TxImage::decode(&b[..27]), Err(DecodeError::Length(27)));
+        assert_eq!(TxImage::decode(&b[..29]), Err(DecodeError::Length(29)));
         assert_eq!(RxImage::decode(&b[..16]), Err(DecodeError::Kind(2)));
         let mut bad = b;
         bad[0] = 0;

@@ -2,6 +2,7 @@
 //!
 //! * [`cia402`]: the drive state machine (statusword 0x6041, controlword 0x6040) on both
 //!   sides: the drive's transitions, and the master's next controlword towards a target;
+//! * [`cycle_time`]: the cycle time both ends agree on (0x60C2);
 //! * [`image`]: the cyclic process image (cyclic synchronous torque mode, 0x6060 = 10)
 //!   and its fixed little-endian UDP datagram layout with a cycle counter;
 //! * [`units`]: SI ↔ drive units (force constant, rated current, encoder resolution);
@@ -13,6 +14,7 @@
 
 pub mod bridge;
 pub mod cia402;
+pub mod cycle_time;
 pub mod emu;
 pub mod emu_process;
 pub mod image;
