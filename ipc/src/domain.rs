@@ -110,3 +110,100 @@ pub fn remove_leftovers(prefix: &str) -> Result<bool, String> {
     let _ = std::fs::remove_dir_all(root_dir(prefix));
     Ok(true)
 }
+
+/// What [`remove_dead_prefixes`] did.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct PrefixSweep {
+    /// Prefixes whose leftovers were removed (no live node, nothing new for a while).
+    pub removed: Vec<String>,
+    /// Prefixes left alone: a node of theirs lives, or they changed just now (starting).
+    pub in_use: Vec<String>,
+}
+
+/// A prefix whose folder changed more recently than this is taken as starting up.
+const SETTLE: std::time::Duration = std::time::Duration::from_secs(2);
+
+const SHM_DIR: &str = "/dev/shm";
+const ROOT_PARENT: &str = "/tmp/smiarc-iceoryx2";
+
+/// The prefix of a shared-memory file name `smiarc_<prefix>_<40 hex digits>_…`.
+fn prefix_of_shm(name: &str) -> Option<&str> {
+    let rest = name.strip_prefix("smiarc_")?;
+    let b = rest.as_bytes();
+    (1..b.len()).find_map(|i| {
+        let hex = b.get(i + 1..i + 41)?;
+        let ok = b[i] == b'_' && b.get(i + 41) == Some(&b'_') && hex.iter().all(u8::is_ascii_hexdigit);
+        ok.then(|| &rest[..i])
+    })
+}
+
+/// Every prefix that has something on this machine: a root folder under
+/// /tmp/smiarc-iceoryx2/ or a shared-memory file in /dev/shm (sorted, each once).
+pub fn known_prefixes() -> Vec<String> {
+    let names = |dir: &str| -> Vec<String> {
+        std::fs::read_dir(dir).into_iter().flatten().flatten().map(|e| e.file_name().to_string_lossy().into()).collect()
+    };
+    let mut v: Vec<String> = names(ROOT_PARENT);
+    v.extend(names(SHM_DIR).iter().filter_map(|n| prefix_of_shm(n).map(String::from)));
+    v.retain(|p| check_prefix(p).is_ok());
+    v.sort();
+    v.dedup();
+    v
+}
+
+/// Whether the prefix's root folder (or its node list) changed within [`SETTLE`].
+fn changed_just_now(prefix: &str) -> bool {
+    let root = root_dir(prefix);
+    [root.clone(), format!("{root}nodes")].iter().any(|d| {
+        std::fs::metadata(d).and_then(|m| m.modified()).is_ok_and(|t| t.elapsed().map_or(true, |age| age < SETTLE))
+    })
+}
+
+/// Shared-memory files of `prefix` left after iceoryx2's own cleanup (none of its nodes
+/// lives: they are orphans).
+fn remove_orphan_segments(prefix: &str) {
+    for e in std::fs::read_dir(SHM_DIR).into_iter().flatten().flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        if prefix_of_shm(&name) == Some(prefix) {
+            let _ = std::fs::remove_file(e.path());
+        }
+    }
+}
+
+/// `smiarc cleanup` without a prefix: removes the leftovers of every smiarc prefix that no
+/// live node uses (dead nodes' resources, the management segment, orphan segments, the
+/// root folder). A prefix that changed in the last 2 s is left alone (a stack starting).
+pub fn remove_dead_prefixes() -> Result<PrefixSweep, String> {
+    let mut sweep = PrefixSweep::default();
+    for p in known_prefixes() {
+        // before the dead-node cleanup, which itself changes the node list
+        let recent = changed_just_now(&p);
+        let cfg = config(&p)?;
+        let alive = cleanup_dead_nodes(&cfg).map(|c| c.alive).unwrap_or(0);
+        if alive > 0 || recent {
+            sweep.in_use.push(p);
+            continue;
+        }
+        if remove_leftovers(&p)? {
+            remove_orphan_segments(&p);
+            sweep.removed.push(p);
+        } else {
+            sweep.in_use.push(p);
+        }
+    }
+    Ok(sweep)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_prefix_of_a_segment_name_is_found_before_its_hash() {
+        let h = "9204dd183d1c4d8e1ff592a30766ffa6765aa8b5";
+        assert_eq!(prefix_of_shm(&format!("smiarc_exp17_{h}_node.0_10_0.global_mgmt")), Some("exp17"));
+        assert_eq!(prefix_of_shm(&format!("smiarc_t12_drive_conf1_{h}_x")), Some("t12_drive_conf1"));
+        assert_eq!(prefix_of_shm("smiarc_exp17_nothex_x"), None);
+        assert_eq!(prefix_of_shm("other_exp17"), None);
+    }
+}
