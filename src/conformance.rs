@@ -89,8 +89,9 @@ impl ConformanceReport {
             "conformance of `{}` ({} at {} Hz), run folder {}",
             self.plant, self.scenario, self.rate_hz, self.out
         );
+        let w = self.checks.iter().map(|c| c.name.chars().count()).max().unwrap_or(0);
         for c in &self.checks {
-            let _ = writeln!(s, "  {}  {:<44} {}", if c.pass { "PASS" } else { "FAIL" }, c.name, c.detail);
+            let _ = writeln!(s, "  {}  {:<w$}  {}", if c.pass { "PASS" } else { "FAIL" }, c.name, c.detail);
         }
         let n = self.checks.iter().filter(|c| !c.pass).count();
         let _ = writeln!(
@@ -108,6 +109,15 @@ struct Rows(Vec<Check>);
 impl Rows {
     fn add(&mut self, name: &str, pass: bool, detail: impl Into<String>) {
         self.0.push(Check { name: name.into(), pass, detail: detail.into() });
+    }
+}
+
+/// Removes the prefix's iceoryx2 leftovers (dead nodes, then the management segment and
+/// the root folder once no node lives) when dropped.
+struct PrefixCleanup(String);
+impl Drop for PrefixCleanup {
+    fn drop(&mut self) {
+        let _ = smiarc_ipc::domain::remove_leftovers(&self.0);
     }
 }
 
@@ -140,10 +150,7 @@ fn u_test(k: u64) -> f64 {
 /// Runs the suite. `sc` is the scenario the plant gets (its duration must cover `END_AT`
 /// samples: [`prepare_scenario`] makes sure).
 pub fn run(sc: &Scenario, opts: &ConformanceOptions, dir: &Path) -> Result<ConformanceReport, String> {
-    let words: Vec<String> = opts.plant.split_whitespace().map(String::from).collect();
-    if words.is_empty() {
-        return Err("--plant is empty".into());
-    }
+    let (program, words) = crate::plant_cmd::resolve(&opts.plant, "--plant")?;
     let run_id = smiarc_ipc::args::fresh_run_id();
     let scenario_file = dir.join("scenario.toml");
     std::fs::write(&scenario_file, toml::to_string(sc).map_err(|e| e.to_string())?)
@@ -152,6 +159,8 @@ pub fn run(sc: &Scenario, opts: &ConformanceOptions, dir: &Path) -> Result<Confo
     let h_ns = (h * 1e9).round() as u64;
     let u_max = sc.controller.u_max;
 
+    // declared before the domain and the plant: dropped after both, on every exit path
+    let _leftovers = PrefixCleanup(opts.prefix.clone());
     let domain = Domain::open(&opts.prefix, "conformance")?;
     let ports = StackPorts::open(&domain, sc)?;
     let sample_sub = subscriber(&ports.sample, ports.sizing.stream)?;
@@ -162,8 +171,8 @@ pub fn run(sc: &Scenario, opts: &ConformanceOptions, dir: &Path) -> Result<Confo
     let log = dir.join("plant.log");
     let f = std::fs::File::create(&log).map_err(|e| e.to_string())?;
     let f2 = f.try_clone().map_err(|e| e.to_string())?;
-    let mut cmd = std::process::Command::new(&words[0]);
-    cmd.args(&words[1..])
+    let mut cmd = std::process::Command::new(&program);
+    cmd.args(&words)
         .args([
             "--prefix",
             &opts.prefix,

@@ -52,13 +52,16 @@ fn trace_is_empty(dir: &Path) -> bool {
 
 /// The end of a run: keeps the scenario and draws the figures. A failure is a warning on
 /// stderr (the run's results stand); a run without trace rows (`--trace-every 0`) gets no
-/// figures and no warning. Returns the files written.
+/// figures, and a warning saying so. Returns the files written.
 pub fn after_run(dir: &Path, sc: &Scenario) -> Vec<PathBuf> {
     if let Err(e) = keep_scenario(dir, sc) {
         eprintln!("smiarc: warning: {e}");
     }
     if trace_is_empty(dir) {
-        tracing::info!(dir = %dir.display(), "no trace rows: no figures");
+        eprintln!(
+            "smiarc: warning: no figures for {}: the trace has no rows (--trace-every 0); --trace-every N (N ≥ 1) draws them",
+            dir.display()
+        );
         return vec![];
     }
     match render(dir) {

@@ -29,7 +29,10 @@
 //! Samples are placed on the scenario's grid h (index = round((t − t_0)/h)); a time that
 //! is off the grid by more than h/100 is an error (give the scenario's rate with `--set
 //! rates.control_period_s=…`). Missing samples (gaps) restart the filters, as in the
-//! identifier process; they are counted.
+//! identifier process; they are counted. A row with a non-finite value (NaN, ±inf) in a
+//! column the identifier uses is a gap too, as in the live identifier (which rejects such
+//! a sample on receipt): it is left out before any derivative or integral, counted
+//! (`non_finite_rows`) and reported; it never reaches the filters.
 
 use serde::Serialize;
 use smiarc_contract::Scenario;
@@ -130,6 +133,8 @@ pub struct IdentifyReport {
     pub control_period_s: f64,
     pub smi_period_s: f64,
     pub rows: u64,
+    /// Rows left out because a used column was not finite (each is a gap).
+    pub non_finite_rows: u64,
     /// Samples missing from the grid (each gap restarts the filters).
     pub samples_missing: u64,
     pub filter_restarts: u64,
@@ -249,12 +254,18 @@ pub fn identify(path: &Path, sc: &Scenario, opts: &IdentifyOptions) -> Result<Id
 
 /// [`identify`] on the text of a trace.
 pub fn identify_text(text: &str, name: &str, sc: &Scenario, opts: &IdentifyOptions) -> Result<IdentifyReport, String> {
-    let csv = read_csv(text).map_err(|e| format!("{name}: {e}"))?;
+    let mut csv = read_csv(text).map_err(|e| format!("{name}: {e}"))?;
     let order = sc.model.order;
     let h = sc.rates.control_period_s;
+    let rows_read = csv.rows.len();
+    if rows_read == 0 {
+        return Err(format!("{name}: no data rows"));
+    }
+    let used = used_columns(&csv, opts, order).map_err(|e| format!("{name}: {e}"))?;
+    let non_finite = drop_non_finite_rows(&mut csv, &used);
     let n = csv.rows.len();
     if n == 0 {
-        return Err(format!("{name}: no data rows"));
+        return Err(format!("{name}: no row has finite values in the columns used ({rows_read} rows read)"));
     }
     // columns → t, xbar per row, u as given
     let (format, t, states, u_col, u_timing, vel_src, pos_src) = match &opts.columns {
@@ -378,7 +389,8 @@ pub fn identify_text(text: &str, name: &str, sc: &Scenario, opts: &IdentifyOptio
         parameter_names: sc.model.parameter_names.clone(),
         control_period_s: h,
         smi_period_s: sc.rates.smi_period_s,
-        rows: n as u64,
+        rows: rows_read as u64,
+        non_finite_rows: non_finite,
         samples_missing: missing,
         filter_restarts: smi.filter_restarts(),
         velocity_source: vel_src.into(),
@@ -400,6 +412,30 @@ pub fn identify_text(text: &str, name: &str, sc: &Scenario, opts: &IdentifyOptio
         full_history,
         theta_scenario: sc.plant.theta.clone(),
     })
+}
+
+/// The columns the identification reads (t, the states, u), for the finiteness check.
+/// A header that does not fit is reported later, with its own message: here it gives
+/// no columns.
+fn used_columns(csv: &Csv, opts: &IdentifyOptions, order: usize) -> Result<Vec<usize>, String> {
+    match &opts.columns {
+        None if is_stack_trace(&csv.header, order) => Ok((0..=order).chain([order + 3]).collect()),
+        None => Ok(vec![]),
+        Some(map) => {
+            let mut v = vec![csv.col(&map.t)?, csv.col(&map.u)?];
+            for c in [&map.x, &map.xdot].into_iter().flatten() {
+                v.push(csv.col(c)?);
+            }
+            Ok(v)
+        }
+    }
+}
+
+/// Leaves out the rows with a non-finite value in a used column; returns how many.
+fn drop_non_finite_rows(csv: &mut Csv, used: &[usize]) -> u64 {
+    let before = csv.rows.len();
+    csv.rows.retain(|r| used.iter().all(|&c| r[c].is_finite()));
+    (before - csv.rows.len()) as u64
 }
 
 /// `gap[i]`: samples are missing between row i − 1 and row i.
@@ -456,10 +492,17 @@ impl IdentifyReport {
                 .caption(&self.parameter_names[i], ("sans-serif", 18))
                 .margin(10)
                 .x_label_area_size(35)
-                .y_label_area_size(70)
+                .y_label_area_size(85)
                 .build_cartesian_2d(t_min..t_end, lo..hi)
                 .map_err(|x| e(&x))?;
-            chart.configure_mesh().x_desc("t [s]").label_style(("sans-serif", 13)).draw().map_err(|x| e(&x))?;
+            let y_desc = format!("β of {}", self.parameter_names[i]);
+            chart
+                .configure_mesh()
+                .x_desc("t [s]")
+                .y_desc(y_desc)
+                .label_style(("sans-serif", 13))
+                .draw()
+                .map_err(|x| e(&x))?;
             let clip = |v: f64| v.clamp(lo, hi);
             chart
                 .draw_series(LineSeries::new(h.iter().map(|b| (b.t, clip(b.beta_l[i]))), &BLUE))
@@ -496,13 +539,14 @@ impl IdentifyReport {
         let mut s = String::new();
         let _ = writeln!(
             s,
-            "identify {} ({}, scenario {}, h = {} s, T = {} s): {} rows, {} SMI steps ({} updates, {} skipped, {} divergences, {} no data), {} samples missing, {} filter restarts",
+            "identify {} ({}, scenario {}, h = {} s, T = {} s): {} rows ({} non-finite, left out as gaps), {} SMI steps ({} updates, {} skipped, {} divergences, {} no data), {} samples missing, {} filter restarts",
             self.trace,
             self.format,
             self.scenario,
             self.control_period_s,
             self.smi_period_s,
             self.rows,
+            self.non_finite_rows,
             self.smi_steps,
             self.obe_updates,
             self.obe_skipped,

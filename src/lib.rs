@@ -5,9 +5,11 @@
 //! * [`trace`]: the trace CSV (one row per control period, or decimated) and its SHA-256;
 //! * [`metrics`]: the run's summary figures, accumulated step by step;
 //! * [`summary`]: `summary.json` and the short human table;
-//! * [`run_dir`]: the run folder `runs/<id>/`;
+//! * [`run_dir`]: the run folder `runs/<id>/` (and what `--out` may write into);
+//!   [`space`]: the disk space a trace needs;
 //! * [`identify`]: the identifier run offline on a recorded trace;
 //! * [`conformance`]: the plant-contract conformance suite for any plant-side process;
+//!   [`plant_cmd`]: the program of a plant-side command line;
 //! * [`figures`]: the run's PNG figures (crate `smiarc-plots`); [`compare`]: the four
 //!   controllers side by side; [`catalog`]: the embedded scenarios; [`progress`]: the
 //!   progress bar and the logs.
@@ -19,9 +21,11 @@ pub mod figures;
 pub mod identify;
 pub mod inject;
 pub mod metrics;
+pub mod plant_cmd;
 pub mod progress;
 pub mod run_dir;
 pub mod simulate;
+pub mod space;
 pub mod stack_run;
 pub mod summary;
 pub mod trace;

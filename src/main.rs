@@ -31,11 +31,15 @@ struct RunArgs {
     #[arg(long = "set", value_name = "KEY=VALUE")]
     set: Vec<String>,
     /// Simulated duration in seconds (overrides duration_s).
-    #[arg(long)]
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
     duration: Option<f64>,
-    /// Run folder (default: runs/<id>/).
+    /// Run folder (default: runs/<id>/). A folder that is not empty must be a run folder
+    /// of the same kind (written again), unless --force.
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Write into --out even if it holds something else.
+    #[arg(long)]
+    force: bool,
     /// Print the summary as one JSON object on stdout (nothing else on stdout).
     #[arg(long)]
     json: bool,
@@ -82,8 +86,9 @@ struct StackRunArgs {
     /// Seconds to wait for each process to become ready.
     #[arg(long, default_value_t = 10.0)]
     peer_timeout: f64,
-    /// Plant-side process instead of `smiarc plant-sim`, e.g. "drive-bridge --drive
-    /// 127.0.0.1:7402" (words separated by spaces; the contract's arguments are appended).
+    /// Plant-side process instead of `smiarc plant-sim`, e.g. "smiarc drive-bridge --drive
+    /// 127.0.0.1:7402" (words separated by spaces; the contract's arguments are appended;
+    /// a leading `smiarc` is this executable, any other program is a path or on PATH).
     #[arg(long)]
     plant_cmd: Option<String>,
 }
@@ -126,13 +131,15 @@ struct IdentifyArgs {
 /// Options of `smiarc conformance`.
 #[derive(clap::Args, Clone, Debug)]
 struct ConformanceArgs {
-    /// The plant-side command line, e.g. "smiarc plant-sim" or "drive-bridge --drive
-    /// 127.0.0.1:7402" (words separated by spaces; the contract's arguments are appended).
+    /// The plant-side command line, e.g. "smiarc plant-sim" or "smiarc drive-bridge --drive
+    /// 127.0.0.1:7402" (words separated by spaces; the contract's arguments are appended;
+    /// a leading `smiarc` is this executable, any other program is a path or on PATH).
     #[arg(long)]
     plant: String,
     /// Scenario given to the plant (its duration is extended to cover the suite).
     #[arg(long, default_value = "paper-1khz")]
     scenario: String,
+    /// Override a scenario field by dotted path (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     set: Vec<String>,
     /// Service-name prefix (default: one unique to this process).
@@ -150,9 +157,13 @@ struct ConformanceArgs {
     /// Seconds to wait for READY.
     #[arg(long, default_value_t = 10.0)]
     peer_timeout: f64,
-    /// Folder for the plant's log and report (default: runs/<id>/).
+    /// Folder for the plant's log and report (default: runs/<id>-conformance-<pid>/). A
+    /// folder that is not empty must be a conformance folder, unless --force.
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Write into --out even if it holds something else.
+    #[arg(long)]
+    force: bool,
     /// Print the result as one JSON object on stdout.
     #[arg(long)]
     json: bool,
@@ -161,6 +172,9 @@ struct ConformanceArgs {
 #[derive(Subcommand)]
 enum Command {
     /// The three-process stack (plant-sim, controller, identifier over iceoryx2).
+    #[command(mut_arg("duration", |a| a.help(
+        "Duration in seconds (overrides duration_s): of simulated time in lockstep mode, of wall-clock time in realtime mode"
+    )))]
     Run {
         #[command(flatten)]
         run: RunArgs,
@@ -168,28 +182,37 @@ enum Command {
         stack: StackRunArgs,
     },
     /// Remove the iceoryx2 leftovers of a prefix (dead nodes; and, when no process of the
-    /// prefix lives, its management segment). Safe to run at any time.
+    /// prefix lives, its management segment and root folder), or, without --prefix, of
+    /// every smiarc prefix no live process uses. Safe to run at any time.
     Cleanup {
-        #[arg(long, default_value = "smiarc")]
-        prefix: String,
+        /// The stack's service-name prefix (default: every dead smiarc prefix).
+        #[arg(long)]
+        prefix: Option<String>,
     },
     /// Test tool: publish deliberately bad messages into a running stack.
     Inject {
+        /// The running stack's service-name prefix.
         #[arg(long)]
         prefix: String,
+        /// The running stack's run id (its summary's `stack.run_id`).
         #[arg(long)]
         run_id: u64,
         /// The running stack's scenario (for the services' sizes).
         #[arg(long, default_value = "paper")]
         scenario: String,
+        /// Override a scenario field by dotted path, as the stack was started (repeatable).
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
+        /// The service to publish on.
         #[arg(long, value_enum)]
         target: smiarc::inject::Target,
+        /// What is wrong with each message.
         #[arg(long, value_enum)]
         fault: smiarc::inject::Fault,
+        /// Messages to publish.
         #[arg(long, default_value_t = 10)]
         count: u64,
+        /// Pause between messages, µs.
         #[arg(long, default_value_t = 1000)]
         interval_us: u64,
     },
@@ -224,6 +247,9 @@ enum Command {
     },
     /// smi-arc, fixed-arc, drc and pid on one scenario (with `simulate`): a markdown table
     /// (printed, and compare.md) and the |e|(t) overlay, in runs/<id>-compare/ or --out.
+    #[command(mut_arg("out", |a| a.help(
+        "Comparison folder (default: runs/<id>-compare/). A folder that is not empty must be a comparison folder, unless --force"
+    )))]
     Compare {
         #[command(flatten)]
         run: RunArgs,
@@ -237,12 +263,20 @@ enum Command {
     Scenarios,
 }
 
-fn scenario_of(a: &RunArgs) -> Result<Scenario, String> {
+/// The `--set` overrides of a run, `--duration` last.
+fn sets_of(a: &RunArgs) -> Result<Vec<String>, String> {
     let mut sets = a.set.clone();
     if let Some(d) = a.duration {
-        sets.push(format!("duration_s={d}"));
+        if !(d.is_finite() && d > 0.0) {
+            return Err(format!("--duration: must be a finite number of seconds > 0 (got {d})"));
+        }
+        sets.push(format!("duration_s={d:?}"));
     }
-    load_scenario(&a.scenario, &sets).map_err(|e| e.to_string())
+    Ok(sets)
+}
+
+fn scenario_of(a: &RunArgs) -> Result<Scenario, String> {
+    load_scenario(&a.scenario, &sets_of(a)?).map_err(|e| e.to_string())
 }
 
 fn print_summary(s: &smiarc::summary::Summary, json: bool) -> Result<(), String> {
@@ -254,19 +288,27 @@ fn print_summary(s: &smiarc::summary::Summary, json: bool) -> Result<(), String>
     Ok(())
 }
 
-fn cmd_simulate(run: &RunArgs, controller: &str) -> Result<(), String> {
+/// `smiarc simulate`; `Ok(false)` when SIGINT or SIGTERM stopped it (partial results).
+fn cmd_simulate(run: &RunArgs, controller: &str) -> Result<bool, String> {
     let kind: ControllerKind = controller.parse()?;
     let sc = scenario_of(run)?;
-    let dir = run_dir::create(run.out.as_deref(), &sc.name, kind.as_str())
-        .map_err(|e| format!("cannot create the run folder: {e}"))?;
+    let default = run_dir::default_dir(&sc.name, kind.as_str());
+    smiarc::space::check_trace(run.out.as_deref().unwrap_or(&default), &sc, run.trace_every)?;
+    let dir = run_dir::prepare(run.out.as_deref(), default, run_dir::Kind::Simulate, run.force)?;
+    smiarc_ipc::signals::install();
     let mut bar = Progress::new(kind.as_str(), sc.steps(), progress::wanted(run.json, run.quiet));
-    let s = simulate::simulate_with_progress(&sc, kind, &dir, run.trace_every, &mut |k, _| bar.update(k))
-        .map_err(|e| format!("simulate failed: {e}"))?;
+    let stop = smiarc_ipc::signals::stop_requested;
+    let (s, stopped) = simulate::simulate_until(&sc, kind, &dir, run.trace_every, &mut |k, _| bar.update(k), &stop)
+        .map_err(|e| format!("simulate failed ({}): {e}", dir.display()))?;
     bar.finish();
     let figs = figures::after_run(&dir, &sc);
+    if stopped {
+        eprintln!("smiarc: interrupted; partial results in {}", dir.display());
+        return Ok(false);
+    }
     print_summary(&s, run.json)?;
     print_figures(&figs, run.json);
-    Ok(())
+    Ok(true)
 }
 
 /// Names the figures written, after the human summary.
@@ -279,16 +321,20 @@ fn print_figures(files: &[PathBuf], json: bool) {
 
 fn cmd_compare(run: &RunArgs) -> Result<(), String> {
     let sc = scenario_of(run)?;
-    let dir = compare::folder(run.out.as_deref(), &sc.name)
-        .map_err(|e| format!("cannot create the comparison folder: {e}"))?;
+    if let Some(o) = run.out.as_deref() {
+        run_dir::check_out(o, run_dir::Kind::Compare, run.force)?;
+    }
+    smiarc::space::check_trace(run.out.as_deref().unwrap_or(std::path::Path::new("runs")), &sc, run.trace_every)?;
+    let dir = compare::folder(run.out.as_deref(), &sc.name).map_err(|e| {
+        format!(
+            "cannot create the comparison folder {}: {e}",
+            run.out.as_deref().unwrap_or(std::path::Path::new("runs")).display()
+        )
+    })?;
     let n = smiarc_controller::ControllerKind::ALL.len() as u64;
     let mut bar = Progress::new("compare", n * sc.steps(), progress::wanted(run.json, run.quiet));
     let runs = compare::run_all(&sc, &dir, run.trace_every, &mut bar)?;
-    let mut sets = run.set.clone();
-    if let Some(d) = run.duration {
-        sets.push(format!("duration_s={d}"));
-    }
-    let text = compare::write(&dir, &sc, &sets, &runs)?;
+    let text = compare::write(&dir, &sc, &sets_of(run)?, &runs)?;
     if run.json {
         let all: Vec<&smiarc::summary::Summary> = runs.iter().map(|r| &r.summary).collect();
         let v = serde_json::json!({ "dir": dir.display().to_string(), "runs": all });
@@ -309,8 +355,12 @@ fn cmd_compare(run: &RunArgs) -> Result<(), String> {
 fn cmd_run(run: &RunArgs, st: &StackRunArgs) -> Result<(), String> {
     let kind: ControllerKind = st.controller.parse()?;
     let sc = scenario_of(run)?;
-    let dir = run_dir::create(run.out.as_deref(), &sc.name, kind.as_str())
-        .map_err(|e| format!("cannot create the run folder: {e}"))?;
+    if let Some(cmd) = &st.plant_cmd {
+        smiarc::plant_cmd::resolve(cmd, "--plant-cmd")?; // before anything is written
+    }
+    let default = run_dir::default_dir(&sc.name, kind.as_str());
+    smiarc::space::check_trace(run.out.as_deref().unwrap_or(&default), &sc, run.trace_every)?;
+    let dir = run_dir::prepare(run.out.as_deref(), default, run_dir::Kind::Run, run.force)?;
     let mut opts = StackOptions::new(st.mode, &st.prefix, kind);
     opts.wait = st.wait;
     opts.core = st.core;
@@ -349,6 +399,13 @@ fn cmd_identify(a: &IdentifyArgs) -> Result<(), String> {
         every: a.every,
     };
     let rep = smiarc::identify::identify(&a.trace, &sc, &opts)?;
+    if rep.non_finite_rows > 0 {
+        eprintln!(
+            "smiarc: warning: {}: {} rows with a non-finite value left out (gaps: the filters restart after each)",
+            a.trace.display(),
+            rep.non_finite_rows
+        );
+    }
     if let Some(p) = &a.plot {
         rep.plot(p)?;
     }
@@ -363,8 +420,16 @@ fn cmd_identify(a: &IdentifyArgs) -> Result<(), String> {
 fn cmd_conformance(a: &ConformanceArgs) -> Result<bool, String> {
     let mut sc = load_scenario(&a.scenario, &a.set).map_err(|e| e.to_string())?;
     smiarc::conformance::prepare_scenario(&mut sc);
-    let dir =
-        smiarc::conformance::out_dir(a.out.as_deref()).map_err(|e| format!("cannot create the run folder: {e}"))?;
+    smiarc::plant_cmd::resolve(&a.plant, "--plant")?; // before anything is written
+    if let Some(o) = a.out.as_deref() {
+        run_dir::check_out(o, run_dir::Kind::Conformance, a.force)?;
+    }
+    let dir = smiarc::conformance::out_dir(a.out.as_deref()).map_err(|e| {
+        format!(
+            "cannot create the run folder {}: {e}",
+            a.out.as_deref().unwrap_or(std::path::Path::new("runs")).display()
+        )
+    })?;
     let opts = smiarc::conformance::ConformanceOptions {
         plant: a.plant.clone(),
         prefix: a.prefix.clone().unwrap_or_else(|| format!("conf{}", std::process::id())),
@@ -386,7 +451,11 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     progress::init_logging();
     let result = match cli.command {
-        Some(Command::Simulate { run, controller }) => cmd_simulate(&run, &controller),
+        Some(Command::Simulate { run, controller }) => match cmd_simulate(&run, &controller) {
+            Ok(true) => Ok(()),
+            Ok(false) => return ExitCode::from(130),
+            Err(e) => Err(e),
+        },
         Some(Command::Compare { run }) => cmd_compare(&run),
         Some(Command::Plot { dir }) => figures::plot_dir(&dir).map(|files| {
             for f in files {
@@ -410,13 +479,19 @@ fn main() -> ExitCode {
                 .and_then(|sc| smiarc::inject::inject(&prefix, &sc, run_id, target, fault, count, interval_us))
                 .map(|n| println!("{n}"))
         }
-        Some(Command::Cleanup { prefix }) => {
+        Some(Command::Cleanup { prefix: Some(prefix) }) => {
             smiarc_ipc::domain::config(&prefix).and_then(|c| smiarc_ipc::domain::cleanup_dead_nodes(&c)).and_then(|c| {
                 let removed = smiarc_ipc::domain::remove_leftovers(&prefix)?;
                 println!("dead nodes cleaned: {}; live nodes: {}; leftovers removed: {removed}", c.dead_found, c.alive);
                 Ok(())
             })
         }
+        Some(Command::Cleanup { prefix: None }) => smiarc_ipc::domain::remove_dead_prefixes().map(|r| {
+            for p in &r.removed {
+                println!("removed dead prefix {p}");
+            }
+            println!("dead prefixes removed: {}; prefixes in use: {}", r.removed.len(), r.in_use.len());
+        }),
         Some(Command::PlantSim(a)) => return ExitCode::from(smiarc_plant::process::run(a) as u8),
         Some(Command::Controller(a)) => return ExitCode::from(smiarc_controller::process::run(a) as u8),
         Some(Command::Identifier(a)) => return ExitCode::from(smiarc_identifier::process::run(a) as u8),
@@ -429,6 +504,7 @@ fn main() -> ExitCode {
                 set: vec![],
                 duration: None,
                 out: None,
+                force: false,
                 json: false,
                 trace_every: 1,
                 quiet: false,

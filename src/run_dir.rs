@@ -33,3 +33,80 @@ pub fn create(out: Option<&Path>, scenario: &str, controller: &str) -> std::io::
     std::fs::create_dir_all(&dir)?;
     Ok(dir)
 }
+
+/// What wrote a folder: the kind of run `--out` may write into again.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kind {
+    Simulate,
+    Run,
+    Compare,
+    Conformance,
+}
+
+impl Kind {
+    pub fn name(self) -> &'static str {
+        match self {
+            Kind::Simulate => "simulate",
+            Kind::Run => "run",
+            Kind::Compare => "compare",
+            Kind::Conformance => "conformance",
+        }
+    }
+}
+
+/// The kind of run folder `dir` is, from what it holds (`None`: not a run folder).
+pub fn kind_of(dir: &Path) -> Option<Kind> {
+    let compare_run = |k: &smiarc_controller::ControllerKind| dir.join(k.as_str()).join("summary.json").is_file();
+    if dir.join(crate::compare::TABLE_FILE).is_file() || smiarc_controller::ControllerKind::ALL.iter().any(compare_run)
+    {
+        return Some(Kind::Compare);
+    }
+    if dir.join("controller.log").is_file() {
+        return Some(Kind::Run);
+    }
+    if let Ok(text) = std::fs::read_to_string(dir.join("summary.json")) {
+        let v: serde_json::Value = serde_json::from_str(&text).ok()?;
+        return Some(if v["stack"].is_null() { Kind::Simulate } else { Kind::Run });
+    }
+    dir.join("plant.log").is_file().then_some(Kind::Conformance)
+}
+
+/// Checks that a run of `kind` may write into `--out dir`: a new or empty folder, a run
+/// folder of the same kind (written again), or anything with `force`.
+pub fn check_out(dir: &Path, kind: Kind, force: bool) -> Result<(), String> {
+    let mut entries = match std::fs::read_dir(dir) {
+        Ok(e) => e,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
+        Err(_) if dir.exists() && !dir.is_dir() => return Err(format!("--out {}: not a folder", dir.display())),
+        Err(e) => return Err(format!("--out {}: {e}", dir.display())),
+    };
+    if force || entries.next().is_none() {
+        return Ok(());
+    }
+    match kind_of(dir) {
+        Some(k) if k == kind => Ok(()),
+        found => Err(format!(
+            "--out {}: the folder is not empty and {}; give a new or empty folder, or --force",
+            dir.display(),
+            match found {
+                Some(k) => format!("holds a `{}` run, not a `{}` one", k.name(), kind.name()),
+                None => "is not a run folder".into(),
+            }
+        )),
+    }
+}
+
+/// Checks `out` (see [`check_out`]) and creates the folder: `out`, or `default`.
+pub fn prepare(out: Option<&Path>, default: PathBuf, kind: Kind, force: bool) -> Result<PathBuf, String> {
+    if let Some(o) = out {
+        check_out(o, kind, force)?;
+    }
+    let dir = out.map(Path::to_path_buf).unwrap_or(default);
+    std::fs::create_dir_all(&dir).map_err(|e| format!("cannot create the run folder {}: {e}", dir.display()))?;
+    Ok(dir)
+}
+
+/// The default run folder `runs/<id>` of a run.
+pub fn default_dir(scenario: &str, controller: &str) -> PathBuf {
+    PathBuf::from("runs").join(format!("{}-{}-{}-{}", utc_stamp(), scenario, controller, std::process::id()))
+}

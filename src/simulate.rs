@@ -159,6 +159,9 @@ pub fn simulate(sc: &Scenario, kind: ControllerKind, dir: &Path, trace_every: u6
 /// How often (in control periods) [`simulate_with_progress`] reports.
 pub const PROGRESS_EVERY: u64 = 4096;
 
+/// How often (in control periods) [`simulate_until`] asks whether to stop.
+pub const STOP_POLL_EVERY: u64 = 1024;
+
 /// [`simulate`] with a progress hook: `progress(periods done, periods in the run)` is called
 /// every [`PROGRESS_EVERY`] periods and once at the end. The hook only observes (it gets
 /// two counters, nothing of the state), so the results and the trace are the same with or
@@ -170,6 +173,20 @@ pub fn simulate_with_progress(
     trace_every: u64,
     progress: &mut dyn FnMut(u64, u64),
 ) -> std::io::Result<Summary> {
+    simulate_until(sc, kind, dir, trace_every, progress, &|| false).map(|(s, _)| s)
+}
+
+/// [`simulate_with_progress`] that ends early when `stop()` says so (asked every
+/// [`STOP_POLL_EVERY`] periods, e.g. on SIGINT): the trace and the summary then hold the
+/// periods run so far. Returns the summary and whether the run was stopped early.
+pub fn simulate_until(
+    sc: &Scenario,
+    kind: ControllerKind,
+    dir: &Path,
+    trace_every: u64,
+    progress: &mut dyn FnMut(u64, u64),
+    stop: &dyn Fn() -> bool,
+) -> std::io::Result<(Summary, bool)> {
     let mut plant = ClassOnePlant::from_scenario(sc);
     let outliers = ClassOnePlant::outliers_from_scenario(sc);
     let mut smi = SmiCore::from_scenario(sc);
@@ -179,9 +196,14 @@ pub fn simulate_with_progress(
     let mut xbar = vec![0.0; sc.model.order];
     let mut u_held = 0.0;
     let steps = sc.steps();
+    let mut stopped = false;
     for k in 0..steps {
         if k.is_multiple_of(PROGRESS_EVERY) {
             progress(k, steps);
+        }
+        if k.is_multiple_of(STOP_POLL_EVERY) && stop() {
+            stopped = true;
+            break;
         }
         let t = k as f64 * h;
         outliers.measure(k, plant.state(), &mut xbar);
@@ -206,7 +228,9 @@ pub fn simulate_with_progress(
         plant.step(out.u);
         u_held = out.u;
     }
-    progress(steps, steps);
+    if !stopped {
+        progress(steps, steps);
+    }
     let (rl, ru) = ctrl.rho();
     let (bl, bu) = smi.bounds();
     let fin = FinalState {
@@ -219,5 +243,5 @@ pub fn simulate_with_progress(
         beta_entries_ignored: ctrl.shrink_counters().ignored_entries,
         bounds_frozen: ctrl.shrink_counters().frozen,
     };
-    rec.finish(&fin, None)
+    rec.finish(&fin, None).map(|s| (s, stopped))
 }

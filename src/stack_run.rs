@@ -289,7 +289,7 @@ pub fn run_stack_with_progress(
     }
     match opts.plant_cmd.as_deref().map(|c| c.split_whitespace().map(String::from).collect::<Vec<_>>()) {
         Some(words) if !words.is_empty() => kids.spawn_cmd(
-            Path::new(&words[0]),
+            &crate::plant_cmd::program(&words[0])?,
             &words[1..],
             role::PLANT,
             &common(&plant_extra),

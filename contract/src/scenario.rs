@@ -25,8 +25,11 @@ pub struct ConfigError {
 }
 
 impl ConfigError {
+    /// The rule is kept on one line (a parser's multi-line message is joined with `; `).
     pub fn new(field: impl Into<String>, rule: impl Into<String>) -> Self {
-        ConfigError { field: field.into(), rule: rule.into() }
+        let rule: String = rule.into();
+        let rule = rule.lines().map(str::trim).filter(|l| !l.is_empty()).collect::<Vec<_>>().join("; ");
+        ConfigError { field: field.into(), rule }
     }
 }
 
@@ -342,6 +345,10 @@ fn coerce_like(old: &toml::Value, new: toml::Value, field: &str) -> Result<toml:
     })
 }
 
+/// The longest run a scenario may ask for, s: one week (a generous limit; a run that
+/// long at 10 kHz is 6·10⁹ periods).
+pub const MAX_DURATION_S: f64 = 604_800.0;
+
 fn positive(field: &str, v: f64) -> Result<(), ConfigError> {
     if v.is_finite() && v > 0.0 {
         Ok(())
@@ -395,6 +402,12 @@ impl Scenario {
     /// Checks every rule that the types cannot express. The first broken rule is returned.
     pub fn validate(&self) -> Result<(), ConfigError> {
         positive("duration_s", self.duration_s)?;
+        if self.duration_s > MAX_DURATION_S {
+            return Err(ConfigError::new(
+                "duration_s",
+                format!("must be at most {MAX_DURATION_S} s (one week; got {})", self.duration_s),
+            ));
+        }
         let r = &self.rates;
         positive("rates.control_period_s", r.control_period_s)?;
         positive("rates.smi_period_s", r.smi_period_s)?;

@@ -300,7 +300,7 @@ pub fn fig1(trace: &Trace, info: &RunInfo, u_max: Option<f64>, out: &Path) -> Re
             .build_cartesian_2d(0.0..t_end, lo..hi)?;
         c.configure_mesh()
             .x_desc("t [s]")
-            .y_desc("u")
+            .y_desc("u [N]")
             .label_style(font(15))
             .axis_desc_style(font(16))
             .x_label_formatter(&fx)
