@@ -99,14 +99,17 @@ fn every_plot_renders_from_a_short_run() {
 }
 
 #[test]
-fn a_run_without_trace_rows_has_no_figures_and_plot_says_why() {
+fn a_run_without_trace_rows_has_no_figures_says_so_and_plot_says_why() {
     let d = TempDir::new("plots-empty");
     let out = run(
         &["simulate", "--duration", "0.2", "--trace-every", "0", "--out", d.path().to_str().unwrap(), "--json"],
         Duration::from_secs(60),
     );
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    assert!(out.stderr.is_empty(), "{}", String::from_utf8_lossy(&out.stderr));
+    // no figures, and one warning line that says so (issue 17, item 10)
+    let warn = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(warn.lines().count(), 1, "{warn}");
+    assert!(warn.starts_with("smiarc: warning: no figures") && warn.contains("--trace-every 0"), "{warn}");
     assert!(!d.join("fig1.png").exists());
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("stdout is the summary only");
     assert_eq!(v["trace_rows"], 0);
