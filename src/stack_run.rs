@@ -594,6 +594,7 @@ pub fn run_stack_with_progress(
         "late_periods": u(&plant, "deadline_misses"),
         "periods_on_horizon": u(&plant, "periods_on_horizon"),
         "periods_held": u(&plant, "periods_held"),
+        "longest_open_loop": u(&plant, "longest_open_loop"),
         "horizon_exhaustions": u(&plant, "horizon_exhaustions"),
         "budget_exhaustions": u(&plant, "budget_exhaustions"),
         "counter_trips": u(&plant, "counter_trips"),

@@ -147,6 +147,9 @@ pub struct SafeStopCounters {
     pub periods_on_horizon: u64,
     /// Missed periods that held the last command (no horizon).
     pub periods_held: u64,
+    /// The longest run of stand-in periods (horizon entries or the held command) while
+    /// armed: the longest open-loop stretch, periods (never more than the budget).
+    pub longest_open_loop: u64,
     /// Safe stops because the horizon had no entry for the period.
     pub horizon_exhaustions: u64,
     /// Safe stops because the open-loop stretch exceeded the time budget.
@@ -343,19 +346,22 @@ impl SafeStopRule {
     /// where there is no horizon. `Some(Horizon)` when the horizon has no entry for k.
     fn stand_in(&mut self, k: u64) -> Option<StopCause> {
         let (a, b) = (&self.horizons[self.newest], &self.horizons[self.newest ^ 1]);
+        let c = &mut self.counters;
         if a.len == 0 && b.len == 0 {
             self.u_next = self.u_cmd;
-            self.counters.periods_held += 1;
+            c.periods_held += 1;
+            c.longest_open_loop = c.longest_open_loop.max(self.consecutive);
             return None;
         }
         match a.entry(k).or_else(|| b.entry(k)) {
+            None => Some(StopCause::Horizon),
             Some(u) => {
                 self.u_next = u;
                 self.on_horizon_last = true;
-                self.counters.periods_on_horizon += 1;
+                c.periods_on_horizon += 1;
+                c.longest_open_loop = c.longest_open_loop.max(self.consecutive);
                 None
             }
-            None => Some(StopCause::Horizon),
         }
     }
 
@@ -473,6 +479,7 @@ mod tests {
         assert_eq!(r.input(), 0.0);
         assert_eq!(r.counters.horizon_exhaustions, 1);
         assert_eq!(r.counters.periods_on_horizon, 3);
+        assert_eq!(r.counters.longest_open_loop, 3);
         assert_eq!(r.counters.periods_to_safe_stop, vec![4]);
     }
 
