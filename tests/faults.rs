@@ -151,8 +151,16 @@ fn controller_killed_gives_safe_stop_and_rearms_on_handshake() {
     let _g = spin_lock();
     let (s, _d, out, _r) = kill_and_restart("fctl", "7002", "controller", &["--controller", "smi-arc"], 1000);
     assert!(s["safe_stops"].as_u64().unwrap() >= 1, "no safe stop: {s}");
-    let to_stop = s["periods_to_safe_stop"][0].as_u64().unwrap();
-    assert!(to_stop <= 3, "safe stop after {to_stop} missed periods (limit 3)");
+    // u = 0 within the budget + 1 period (the horizon, then the stop), and never an entry
+    // beyond the horizon
+    let budget = s["supervision_budget_periods"].as_u64().unwrap();
+    let horizon = s["horizon_periods"].as_u64().unwrap();
+    assert_eq!(budget, 15, "paper-1khz: 15 ms");
+    for stop in s["periods_to_safe_stop"].as_array().unwrap() {
+        assert!(stop.as_u64().unwrap() <= budget + 1, "safe stop after {stop} missed periods (budget {budget})");
+    }
+    assert!(s["longest_open_loop"].as_u64().unwrap() <= horizon.min(budget), "{s}");
+    assert!(s["periods_on_horizon"].as_u64().unwrap() >= 1, "the horizon was not used: {s}");
     assert!(s["rearms"].as_u64().unwrap() >= 1, "the new controller did not re-arm the plant: {s}");
     let plant = read_json(&out.join("plant.json"));
     // u = 0 was applied from the safe stop until the re-arm (≈ 1 s at 1 kHz)
@@ -218,6 +226,12 @@ fn killed_plant_ends_the_run_non_zero() {
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("plant"), "unclear error: {err}");
+    // --json still prints the summary of what was recorded, with the status and the error
+    let s = json(&o);
+    assert_eq!(s["status"], "failed", "{s}");
+    assert!(s["error"].as_str().unwrap().contains("plant"), "{s}");
+    assert_eq!(s["partial"], true);
+    assert!(s["duration_s"].as_f64().unwrap() < 30.0);
     assert!(wait_no_processes(&p, Duration::from_secs(5)).is_some(), "processes left behind");
 }
 

@@ -126,6 +126,18 @@ fn sigint_stops_all_children_within_one_second() {
     assert!(!out_status.status.success(), "an interrupted run must exit non-zero");
     let s = read_json(&out.join("summary.json"));
     assert_eq!(s["interrupted"], true);
+    // the truth about a partial run: its status, what was recorded, metrics of that data
+    assert_eq!(s["status"], "interrupted");
+    assert_eq!(s["partial"], true);
+    let dur = s["duration_s"].as_f64().unwrap();
+    assert!(dur > 0.3 && dur < 10.0, "recorded duration {dur} (planned 60)");
+    assert_eq!(s["duration_planned_s"].as_f64().unwrap(), 60.0);
+    let e2 = s["max_abs_error_last2s"].as_f64().expect("last-2-s window of the recorded data, not null");
+    assert!(e2 > 0.0, "the window holds the recorded data, so not 0");
+    // --json printed the same summary on stdout, though the run failed
+    let printed = json(&out_status);
+    assert_eq!(printed["status"], "interrupted");
+    assert_eq!(printed["duration_s"], s["duration_s"]);
     eprintln!("SIGINT → all children gone in {:?} (launcher done {:?})", took, t0.elapsed());
 }
 

@@ -160,7 +160,7 @@ pub struct ControllerParams {
 }
 
 /// The default command horizon, s (docs/faults.md has the measurements behind it).
-pub const DEFAULT_HORIZON_S: f64 = 0.01;
+pub const DEFAULT_HORIZON_S: f64 = 0.015;
 
 fn default_horizon_s() -> f64 {
     DEFAULT_HORIZON_S

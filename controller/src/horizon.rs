@@ -233,7 +233,8 @@ mod tests {
     use smiarc_contract::load_scenario;
 
     fn scenario(extra: &[&str]) -> Scenario {
-        let mut ov: Vec<String> = vec!["controller.theta_hat0=[0.1,0.1,0.1,0.0]".into()];
+        let mut ov: Vec<String> =
+            vec!["controller.theta_hat0=[0.1,0.1,0.1,0.0]".into(), "controller.horizon_s=0.01".into()];
         ov.extend(extra.iter().map(|s| s.to_string()));
         load_scenario("paper", &ov).unwrap()
     }

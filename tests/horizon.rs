@@ -1,0 +1,188 @@
+//! The command horizon and the plant side's supervision through the real processes: the
+//! default real-time run (paper, 10 kHz) with the controller stalled by SIGSTOP/SIGCONT,
+//! and with the identifier killed. See docs/faults.md ("Stalls").
+//!
+//! What is asserted holds on a loaded 2-core machine: the injected stalls are compared with
+//! a run without them made in the same test, and the supervision's rules are checked on the
+//! plant's own counters (every safe stop within the budget + 1 period, no open-loop stretch
+//! longer than the budget).
+
+mod common;
+use common::*;
+use std::time::{Duration, Instant};
+
+/// Pids of the prefix's processes running a given subcommand.
+fn pids_of(prefix: &str, sub: &str) -> Vec<i32> {
+    pids_with_prefix(prefix)
+        .into_iter()
+        .filter(|pid| {
+            std::fs::read(format!("/proc/{pid}/cmdline"))
+                .map(|c| c.split(|b| *b == 0).nth(1).is_some_and(|a| a == sub.as_bytes()))
+                .unwrap_or(false)
+        })
+        .collect()
+}
+
+fn kill(pids: &[i32], sig: i32) {
+    for pid in pids {
+        // SAFETY: plain kill(2).
+        unsafe {
+            libc::kill(*pid, sig);
+        }
+    }
+}
+
+/// Sleeps `d` (the last 2 ms spinning, so a stall is as long as asked).
+fn precise_sleep(d: Duration) {
+    let end = Instant::now() + d;
+    if d > Duration::from_millis(2) {
+        std::thread::sleep(d - Duration::from_millis(2));
+    }
+    while Instant::now() < end {
+        std::hint::spin_loop();
+    }
+}
+
+/// Makes the calling thread the stall injector: SCHED_FIFO 80 on the controller's core
+/// (the last one). At the default scheduler its SIGCONT waits behind other tasks for tens
+/// of ms, and a stall is longer than asked; while the controller is stopped its core is free.
+fn realtime_injector() {
+    // SAFETY: affinity and scheduler of the calling thread (pid 0).
+    unsafe {
+        let n = libc::sysconf(libc::_SC_NPROCESSORS_ONLN).max(1) as usize;
+        let mut set: libc::cpu_set_t = std::mem::zeroed();
+        libc::CPU_SET(n - 1, &mut set);
+        libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set);
+        let param = libc::sched_param { sched_priority: 80 };
+        if libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) != 0 {
+            eprintln!("warning: SCHED_FIFO not permitted: stalls may be longer than asked");
+        }
+    }
+}
+
+/// Runs the default scenario (paper, 10 kHz) in real time for `secs`; with `stall`, the
+/// controller is stopped for that long every 250 ms from 1 s into the run until 1 s
+/// before its end. Returns the summary (`--json`) and the number of stalls injected.
+fn run_with_stalls(tag: &str, secs: u64, stall: Option<Duration>) -> (serde_json::Value, u32) {
+    let p = prefix(tag);
+    let _r = Reaper(p.clone());
+    let d = TempDir::new(tag);
+    let out = d.join("run");
+    let dur = secs.to_string();
+    let child = spawn(&["run", "--duration", &dur, "--prefix", &p, "--out", out.to_str().unwrap(), "--json"]);
+    let mut stalls = 0;
+    if let Some(stall) = stall {
+        assert!(wait_for_file(&out.join("trace.csv"), Duration::from_secs(30)), "the run did not start");
+        let ctl = pids_of(&p, "controller");
+        assert!(!ctl.is_empty(), "no controller process");
+        std::thread::sleep(Duration::from_secs(1));
+        let until = Instant::now() + Duration::from_secs(secs.saturating_sub(2));
+        stalls = std::thread::spawn(move || {
+            realtime_injector();
+            let mut n = 0;
+            while Instant::now() < until {
+                kill(&ctl, libc::SIGSTOP);
+                precise_sleep(stall);
+                kill(&ctl, libc::SIGCONT);
+                n += 1;
+                std::thread::sleep(Duration::from_millis(250) - stall);
+            }
+            n
+        })
+        .join()
+        .unwrap();
+    }
+    let o = wait_output(child, Duration::from_secs(secs * 3 + 60), &["run"]);
+    assert!(o.status.success(), "{tag}: the run failed: {}", String::from_utf8_lossy(&o.stderr));
+    (json(&o), stalls)
+}
+
+fn f(s: &serde_json::Value, k: &str) -> f64 {
+    s[k].as_f64().unwrap_or_else(|| panic!("no {k} in {s}"))
+}
+
+fn n(s: &serde_json::Value, k: &str) -> u64 {
+    s[k].as_u64().unwrap_or_else(|| panic!("no {k} in {s}"))
+}
+
+/// The supervision's rules, on the plant's counters: each safe stop within the budget + 1
+/// period, no open-loop stretch longer than the budget or the horizon.
+fn assert_supervision_rules(s: &serde_json::Value) {
+    let budget = n(s, "supervision_budget_periods");
+    for stop in s["periods_to_safe_stop"].as_array().unwrap() {
+        assert!(stop.as_u64().unwrap() <= budget + 1, "a safe stop after {stop} missed periods (budget {budget})");
+    }
+    assert!(n(s, "longest_open_loop") <= budget.min(n(s, "horizon_periods")), "{s}");
+}
+
+#[test]
+fn controller_stalls_shorter_than_the_horizon_cost_no_tracking() {
+    let _g = spin_lock();
+    let stall = Duration::from_millis(5);
+    // a stall of 5 ms is 50 periods, within the 15 ms horizon: bridged by the horizon
+    let mut tries = vec![];
+    for attempt in 0..2 {
+        let (base, _) = run_with_stalls(&format!("hzb{attempt}"), 6, None);
+        let (s, stalls) = run_with_stalls(&format!("hzs{attempt}"), 6, Some(stall));
+        assert!(stalls >= 10, "only {stalls} stalls injected");
+        assert_supervision_rules(&s);
+        assert!(n(&s, "periods_on_horizon") >= 40 * stalls as u64, "the stalls were not run on the horizon: {s}");
+        let (e, e0) = (f(&s, "max_abs_error_last2s"), f(&base, "max_abs_error_last2s"));
+        eprintln!(
+            "5 ms stalls ({stalls}): max |e| last 2 s {e:.3e} m, without stalls {e0:.3e} m ({:.2}×), {} safe stops",
+            e / e0,
+            n(&s, "safe_stops")
+        );
+        if e <= 1.5 * e0 {
+            return;
+        }
+        // a machine stall of its own on top of an injected one can exceed the horizon: one
+        // more pair of runs before calling it a failure
+        tries.push((e, e0));
+    }
+    panic!("with 5 ms stalls max |e| last 2 s exceeded 1.5× the run without stalls twice: {tries:?}");
+}
+
+#[test]
+fn controller_stalls_beyond_the_budget_safe_stop_and_re_arm() {
+    let _g = spin_lock();
+    // 20 ms: beyond the 15 ms budget. Each stall: the horizon, then the safe stop, then the
+    // controller re-arms the plant by the handshake
+    let (s, stalls) = run_with_stalls("hzlong", 6, Some(Duration::from_millis(20)));
+    assert!(stalls >= 10, "only {stalls} stalls injected");
+    assert_supervision_rules(&s);
+    let stops = n(&s, "safe_stops");
+    assert!(stops + 1 >= stalls as u64, "{stops} safe stops for {stalls} stalls beyond the budget: {s}");
+    assert!(n(&s, "budget_exhaustions") + n(&s, "horizon_exhaustions") >= stops.saturating_sub(1), "{s}");
+    assert!(n(&s, "rearms") + 1 >= stops, "{} re-arms for {stops} safe stops", n(&s, "rearms"));
+    assert!(f(&s, "max_abs_u") <= 20.0);
+    // bounded well inside the trajectory's 0.5 m amplitude (each stop costs ~1e-4 m)
+    assert!(f(&s, "max_abs_error_last2s") < 5e-3, "{}", s["max_abs_error_last2s"]);
+    eprintln!("20 ms stalls ({stalls}): {stops} safe stops, max |e| last 2 s {:.3e} m", f(&s, "max_abs_error_last2s"));
+}
+
+#[test]
+fn losing_the_identifier_is_not_a_stop() {
+    let _g = spin_lock();
+    let p = prefix("hzid");
+    let _r = Reaper(p.clone());
+    let d = TempDir::new("hzid");
+    let out = d.join("run");
+    // the default run, without --keep-going
+    let child = spawn(&["run", "--duration", "10", "--prefix", &p, "--out", out.to_str().unwrap(), "--json"]);
+    assert!(wait_for_file(&out.join("trace.csv"), Duration::from_secs(30)), "the run did not start");
+    std::thread::sleep(Duration::from_secs(3));
+    let id = pids_of(&p, "identifier");
+    assert!(!id.is_empty(), "no identifier process");
+    kill(&id, libc::SIGKILL);
+    let o = wait_output(child, Duration::from_secs(90), &["run"]);
+    assert!(o.status.success(), "the run must go on and end normally: {}", String::from_utf8_lossy(&o.stderr));
+    let s = json(&o);
+    assert_eq!(s["status"], "ok");
+    assert!(s["events"].to_string().contains("identifier lost"), "{}", s["events"]);
+    assert!(n(&s, "identifier_lost_events") >= 1, "the controller did not notice: {s}");
+    assert_eq!(s["theta_inside_bounds_always"], true);
+    let e = f(&s, "max_abs_error_last2s");
+    eprintln!("identifier killed at 3 s: max |e| last 2 s = {e:.3e} m");
+    assert!(e <= 1e-5, "max |e| last 2 s = {e}");
+}
