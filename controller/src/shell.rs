@@ -10,8 +10,7 @@
 //! 5. [`ControlLoop::take_bounds`]: SMI β (realtime: after the command; lock-step: before
 //!    the step at SMI instants, as `simulate` does, in [`ControlLoop::wait_bounds`]);
 //! 6. [`ControlLoop::publish_telemetry`];
-//! 7. [`ControlLoop::pace`]: sleep until shortly before the next sample is due on the
-//!    plant's schedule (`--wait paced`).
+//! 7. [`ControlLoop::pace`]: sleep until shortly before the next sample (`--wait paced`).
 //!
 //! Nothing here allocates, locks or logs.
 
@@ -95,10 +94,6 @@ pub struct ControlLoop {
     fresh: u64,
     spins: u32,
     pending_bounds: Option<Bounds>,
-    /// The plant's schedule: min over samples of (publication stamp − k·h), i.e. when
-    /// sample 0 was due (`--wait paced` sleeps until shortly before the next sample is
-    /// *due*, so a plant that catches up after its own stall is answered at once).
-    schedule_ns: u64,
 }
 
 /// One answered sample: what the later phases need.
@@ -185,7 +180,6 @@ impl ControlLoop {
             fresh: 0,
             spins: 0,
             pending_bounds: None,
-            schedule_ns: u64::MAX,
         })
     }
 
@@ -486,14 +480,16 @@ impl ControlLoop {
     }
 
     /// Phase 7 (`--wait paced`): sleep until shortly before the next sample is due.
-    fn pace(&mut self, s: &PlantSample) {
+    ///
+    /// The next sample is expected one period after this one's publication (not after its
+    /// place in the plant's schedule: a controller that never sleeps while a late plant
+    /// catches up spins at SCHED_FIFO long enough for the kernel's RT throttling to stop
+    /// it for 50 ms, which was measured to leave the plant safe-stopped for seconds).
+    fn pace(&self, s: &PlantSample) {
         if !self.cfg.paced {
             return;
         }
-        let h = self.cfg.h_ns;
-        self.schedule_ns = self.schedule_ns.min(s.header.stamp_ns.saturating_sub(s.k.saturating_mul(h)));
-        let due = self.schedule_ns.saturating_add((s.k + 1).saturating_mul(h));
-        let wake = due.saturating_sub(self.cfg.pace_margin_ns);
+        let wake = s.header.stamp_ns.saturating_add(self.cfg.h_ns).saturating_sub(self.cfg.pace_margin_ns);
         if wake > now_ns() + 5_000 {
             smiarc_ipc::clock::sleep_until(wake, 0);
         }
