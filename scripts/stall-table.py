@@ -92,13 +92,17 @@ def main():
     ap.add_argument("--stalls-ms", default="0,0.5,2,5,20")
     ap.add_argument("--out", default="/tmp")
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--compare-predictors", action="store_true",
+                    help="compare the horizon's predictors (desired, model) instead of horizon vs hold only")
     args = ap.parse_args()
     settings = [("horizon", []), ("hold only", ["controller.horizon_s=0"])]
+    if args.compare_predictors:
+        settings = [("desired", []), ("model", ['controller.horizon_predictor="model"'])]
     realtime_injector()
     rows = []
     for ms in [float(x) for x in args.stalls_ms.split(",")]:
         for name, sets in settings:
-            tag = f"{ms:g}ms-{'h' if sets == [] else 'hold'}".replace(".", "p")
+            tag = f"{ms:g}ms-{name.replace(' ', '')}".replace(".", "p")
             s = run(args, tag, ms / 1000.0, sets)
             rows.append((ms, name, s))
             print(f"{ms:g} ms, {name}: max|e| last 2 s = {s.get('max_abs_error_last2s')}, "

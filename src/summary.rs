@@ -125,7 +125,46 @@ impl Summary {
                 self.width_ratio_final[i]
             ));
         }
+        if let Some(st) = &self.stack {
+            s.push_str(&stack_health(st));
+        }
         s.push_str(&format!("  trace {} ({} rows)  wall {:.2} s\n", self.run_dir, self.trace_rows, self.wall_time_s));
         s
     }
+}
+
+/// The stack's health in the human summary: late periods and how they were bridged, safe
+/// stops, samples lost, and a one-line verdict.
+fn stack_health(st: &serde_json::Value) -> String {
+    let n = |k: &str| st[k].as_u64().unwrap_or(0);
+    let samples = n("samples_published").max(1);
+    let late = n("late_periods");
+    let stops = n("safe_stops");
+    let lost = n("samples_lost");
+    let mut s = format!(
+        "  stack: {} late periods ({:.2} %), {} on the horizon, {} held, longest open loop {} periods\n",
+        late,
+        100.0 * late as f64 / samples as f64,
+        n("periods_on_horizon"),
+        n("periods_held"),
+        n("longest_open_loop")
+    );
+    s.push_str(&format!(
+        "         {} safe stops ({} budget, {} horizon, {} counter), {} samples lost, {} invalid messages\n",
+        stops,
+        n("budget_exhaustions"),
+        n("horizon_exhaustions"),
+        n("counter_trips"),
+        lost,
+        n("invalid_messages")
+    ));
+    let verdict = if stops == 0 && lost == 0 {
+        "healthy: every late period was bridged".to_string()
+    } else if stops == 0 {
+        format!("degraded: {lost} samples lost in transport")
+    } else {
+        format!("degraded: {stops} safe stops (a stall longer than the budget, or frequent misses); see `smiarc doctor`")
+    };
+    s.push_str(&format!("  verdict: {verdict}\n"));
+    s
 }

@@ -287,10 +287,10 @@ fn paper_scenario_through_the_bridge_to_an_emulator_in_a_network_namespace() {
         None => ("127.0.0.1:0".to_string(), "127.0.0.1:0".to_string()),
     };
     let mut emu = Emu::start(netns.as_ref().map(|n| n.ns.as_str()), &listen, &[], &dir.join("emu.json"));
-    // the shared test machine stalls for a few periods now and then: the bridge holds the
-    // last command for up to 10 missed deadlines before its safe stop (the contract's rule
-    // with --max-misses 10), so such a stall is not a safe stop that costs millimetres
-    let (s, p) = run_through_bridge_with("drive_netns", &emu.addr, &bind, "paper-1khz", "6", &dir, "--max-misses 10");
+    // the shared test machine stalls for a few periods now and then: the bridge applies the
+    // controller's horizon for up to the 15 ms budget before its safe stop, so such a stall
+    // is not a safe stop that costs millimetres
+    let (s, p) = run_through_bridge_with("drive_netns", &emu.addr, &bind, "paper-1khz", "6", &dir, "");
     emu.stop();
     let e = read_json(&dir.join("emu.json"));
     let transport = if netns.is_some() { "veth pair between network namespaces" } else { "loopback" };

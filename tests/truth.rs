@@ -100,7 +100,7 @@ impl Drop for Emu {
 fn run_through_bridge(emu: &Emu, scenario: &str, tag: &str, dir: &std::path::Path) -> std::process::Output {
     let prefix = prefix(tag);
     let _reaper = Reaper(prefix.clone());
-    let plant = format!("smiarc drive-bridge --drive {} --bind 127.0.0.1:0 --max-misses 10", emu.addr);
+    let plant = format!("smiarc drive-bridge --drive {} --bind 127.0.0.1:0", emu.addr);
     let args = [
         "run",
         "--scenario",
