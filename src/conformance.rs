@@ -9,7 +9,7 @@
 //! |---|---|---|
 //! | 0 … | answers every sample at once with a known u (a slow sine, ±2 N) | READY/START handshake; consecutive k, t = k·h, increasing seq; the declared rate; `u_applied` echoes the command answering k − 1 |
 //! | `bad_at` + 0/10/20/30 | sends a bad command first (NaN, foreign run id, an old seq, \|u\| > u_max), each with a distinctive u, then the good one | the bad one is never applied |
-//! | `stop_at` (the first armed, in-time sample from 600 on) … | stops answering | DEADLINE_MISSED reported; SAFE_STOP within `--max-misses` + 1 samples with `u_applied` = 0 |
+//! | `stop_at` (the first armed, in-time sample from 600 on) … | stops answering | DEADLINE_MISSED reported; the last command held for the budget (`supervision.budget_s`, in periods), SAFE_STOP at `stop_at` + budget + 1 at the latest, with `u_applied` = 0 |
 //! | `stop_at` + 20 … | answers again, without ARM_REQUEST (u = 3 N) | stays safe-stopped, `u_applied` = 0 |
 //! | `stop_at` + 70 … | sets ARM_REQUEST | re-armed within 10 samples, echoes again |
 //! | `end_at` | sends STOP | FINISHED announced, exit code 0 within 3 s, `plant.json` with the rejections by reason |
@@ -44,8 +44,6 @@ pub struct ConformanceOptions {
     pub prefix: String,
     /// Tolerance of the `u_applied` echo, N.
     pub u_tolerance: f64,
-    /// The plant's `--max-misses` (the contract's default is 3).
-    pub max_misses: u32,
     /// Controller core (default: the last one).
     pub core: Option<usize>,
     pub peer_timeout: f64,
@@ -186,8 +184,6 @@ pub fn run(sc: &Scenario, opts: &ConformanceOptions, dir: &Path) -> Result<Confo
             &dir.display().to_string(),
             "--peer-timeout",
             &opts.peer_timeout.to_string(),
-            "--max-misses",
-            &opts.max_misses.to_string(),
         ])
         .stdin(Stdio::null())
         .stdout(f)
@@ -522,10 +518,10 @@ pub fn run(sc: &Scenario, opts: &ConformanceOptions, dir: &Path) -> Result<Confo
         missed_seen,
         if missed_seen { "reported" } else { "no sample carried DEADLINE_MISSED" },
     );
-    let limit = stop_at.saturating_add(opts.max_misses as u64 + 1);
+    let limit = stop_at.saturating_add(sc.supervision.budget_periods(h) + 1);
     let safe_ok = stop_at != u64::MAX && safe_at.is_some_and(|k| k <= limit) && !safe_u_bad;
     rows.add(
-        "SAFE_STOP within max_misses+1, u_applied = 0",
+        "SAFE_STOP after the budget (hold only), u_applied = 0",
         safe_ok,
         match safe_at {
             Some(k) => format!(
@@ -647,13 +643,24 @@ fn report(
     }
 }
 
+/// The plant's time budget in the suite, periods.
+pub const BUDGET: u64 = 3;
+
 /// The scenario for the suite: its duration covers the phases (and a margin), so the
-/// plant does not end before STOP.
+/// plant does not end before STOP; the supervision is the suite's (`[supervision]`: a
+/// budget of [`BUDGET`] periods, the counter's limit 4 × that, +3 per miss, −1 per fresh
+/// command), so the checks know what to expect.
 pub fn prepare_scenario(sc: &mut Scenario) {
-    let need = (END_LIMIT + 2000) as f64 * sc.rates.control_period_s;
+    let h = sc.rates.control_period_s;
+    let need = (END_LIMIT + 2000) as f64 * h;
     if sc.duration_s < need {
         sc.duration_s = need;
     }
+    let sv = &mut sc.supervision;
+    sv.budget_s = BUDGET as f64 * h;
+    sv.miss_increment = 3;
+    sv.miss_decrement = 1;
+    sv.miss_limit = 4 * BUDGET;
 }
 
 /// A run folder for the suite.

@@ -153,9 +153,6 @@ struct ConformanceArgs {
     /// Tolerance of the u_applied echo, N (a drive quantises: half its force step).
     #[arg(long, default_value_t = 0.021)]
     u_tolerance: f64,
-    /// The plant's --max-misses.
-    #[arg(long, default_value_t = 3)]
-    max_misses: u32,
     /// Core of the test controller (default: the last core).
     #[arg(long)]
     core: Option<usize>,
@@ -460,7 +457,6 @@ fn cmd_conformance(a: &ConformanceArgs) -> Result<bool, String> {
         plant: a.plant.clone(),
         prefix: a.prefix.clone().unwrap_or_else(|| format!("conf{}", std::process::id())),
         u_tolerance: a.u_tolerance,
-        max_misses: a.max_misses,
         core: a.core,
         peer_timeout: a.peer_timeout,
     };

@@ -45,7 +45,7 @@ fn a_plant_that_never_safe_stops_fails_with_a_clear_row() {
     let (out, v) = conformance(&plant, "broken");
     assert!(!out.status.success(), "the broken plant passed:\n{v:#}");
     assert_eq!(v["passed"], false);
-    let r = row(&v, "SAFE_STOP within");
+    let r = row(&v, "SAFE_STOP after the budget");
     assert_eq!(r["pass"], false, "{r}");
     assert!(r["detail"].as_str().unwrap().contains("no SAFE_STOP"), "{r}");
     // what does not depend on the safe stop still passes
@@ -66,7 +66,7 @@ fn the_human_table_names_each_check_and_the_verdict() {
     );
     kill_prefix(&prefix);
     let text = String::from_utf8_lossy(&out.stdout);
-    assert!(text.contains("FAIL  SAFE_STOP within max_misses+1"), "{text}");
+    assert!(text.contains("FAIL  SAFE_STOP after the budget (hold only)"), "{text}");
     assert!(text.contains("PASS  READY handshake"), "{text}");
     assert!(text.contains("DOES NOT CONFORM"), "{text}");
     assert_eq!(out.status.code(), Some(1));
