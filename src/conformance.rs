@@ -9,15 +9,21 @@
 //! |---|---|---|
 //! | 0 … | answers every sample at once with a known u (a slow sine, ±2 N) | READY/START handshake; consecutive k, t = k·h, increasing seq; the declared rate; `u_applied` echoes the command answering k − 1 |
 //! | `bad_at` + 0/10/20/30 | sends a bad command first (NaN, foreign run id, an old seq, \|u\| > u_max), each with a distinctive u, then the good one | the bad one is never applied |
-//! | `stop_at` (the first armed, in-time sample from 600 on) … | stops answering | DEADLINE_MISSED reported; the last command held for the budget (`supervision.budget_s`, in periods), SAFE_STOP at `stop_at` + budget + 1 at the latest, with `u_applied` = 0 |
+//! | `stop_at` (the first armed, in-time sample from 600 on with the miss counter at 0) … | stops answering (no horizon sent yet) | DEADLINE_MISSED reported; the last command held for the budget ([`BUDGET`] = 8 periods, the scenario's `supervision.budget_s`): SAFE_STOP exactly at `stop_at` + budget + 1, with `u_applied` = 0 |
 //! | `stop_at` + 20 … | answers again, without ARM_REQUEST (u = 3 N) | stays safe-stopped, `u_applied` = 0 |
 //! | `stop_at` + 70 … | sets ARM_REQUEST | re-armed within 10 samples, echoes again |
-//! | `end_at` | sends STOP | FINISHED announced, exit code 0 within 3 s, `plant.json` with the rejections by reason |
+//! | re-armed + 30 (armed, in time, counter 0): *horizon* | 20 commands, each followed by a horizon of 5 distinctive entries (5 N + 0.5 N·j), then silent for 20 | samples t + 1 … t + 5 (t: the first silent one) carry ON_HORIZON and the entries of the horizon of t − 1; SAFE_STOP exactly at t + 6 (the first period beyond the horizon: the horizon, not the budget, runs out), `u_applied` = 0 |
+//! | 30 later: *budget* | the same with horizons of 16 (2 × budget) | SAFE_STOP exactly at t + budget + 1 (the budget, not the horizon, runs out) |
+//! | 30 later: *leaky counter* | 80 samples with one miss in four (+3 −3: nets 0), then one miss in two | one in four: no SAFE_STOP; one in two: SAFE_STOP where the counter (+3 per miss, −1 per fresh command, limit 32) first exceeds its limit, +2 samples at most, `u_applied` = 0 |
+//! | after the last phase + 100 | sends STOP | FINISHED announced, exit code 0 within 3 s, `plant.json` with the rejections by reason |
 //!
 //! While not in a fault phase the test controller follows the contract itself: after an
 //! unexpected safe stop (a loaded machine) it re-arms like the stack's controller, and the
 //! echo check follows the status bits (a sample with DEADLINE_MISSED holds the previous
-//! input, one with SAFE_STOP carries 0).
+//! input, one with ON_HORIZON carries the entry of the newest horizon sent for its period,
+//! one with SAFE_STOP carries 0). The leaky counter is followed from the status bits the
+//! plant publishes (`supervision::CounterModel`): a phase starts only with it at 0, and a
+//! miss that a loaded machine caused moves the expected trip with it.
 //!
 //! `u_applied` is compared within `--u-tolerance` (N): 0 would do for plant-sim; a drive
 //! applies its force quantised (per-mille of rated), so a bridge reports the quantised
@@ -35,6 +41,10 @@ use smiarc_ipc::{rt, Domain};
 use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Stdio};
+
+mod supervision;
+pub use supervision::BUDGET;
+use supervision::{Obs, SupervisionPhases};
 
 /// How to run the suite.
 #[derive(Debug, Clone)]
@@ -139,7 +149,7 @@ const STOP_FROM: u64 = 600;
 const SILENT: u64 = 20;
 const NO_ARM: u64 = 50;
 const END_AT: u64 = 1000;
-const END_LIMIT: u64 = 1600;
+const END_LIMIT: u64 = 2000;
 
 fn u_test(k: u64) -> f64 {
     (2.0 * (2.0 * std::f64::consts::PI * k as f64 / 250.0).sin() * 1000.0).round() / 1000.0
@@ -164,38 +174,10 @@ pub fn run(sc: &Scenario, opts: &ConformanceOptions, dir: &Path) -> Result<Confo
     let sample_sub = subscriber(&ports.sample, ports.sizing.stream)?;
     let status_sub = subscriber(&ports.status, ports.sizing.status)?;
     let cmd_pub = publisher(&ports.command)?;
+    let hz_pub = publisher(&ports.horizon)?;
     let control_pub = publisher(&ports.control)?;
 
-    let log = dir.join("plant.log");
-    let f = std::fs::File::create(&log).map_err(|e| e.to_string())?;
-    let f2 = f.try_clone().map_err(|e| e.to_string())?;
-    let mut cmd = std::process::Command::new(&program);
-    cmd.args(&words)
-        .args([
-            "--prefix",
-            &opts.prefix,
-            "--run-id",
-            &run_id.to_string(),
-            "--scenario",
-            &scenario_file.display().to_string(),
-            "--mode",
-            "realtime",
-            "--out",
-            &dir.display().to_string(),
-            "--peer-timeout",
-            &opts.peer_timeout.to_string(),
-        ])
-        .stdin(Stdio::null())
-        .stdout(f)
-        .stderr(f2);
-    // SAFETY: prctl is async-signal-safe (between fork and exec).
-    unsafe {
-        cmd.pre_exec(|| {
-            libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
-            Ok(())
-        });
-    }
-    let mut kid = Kid(Some(cmd.spawn().map_err(|e| format!("cannot start `{}`: {e}", opts.plant))?));
+    let (mut kid, log) = spawn_plant(opts, &program, &words, run_id, &scenario_file, dir)?;
     let ctl_core = opts.core.or_else(rt::last_core);
 
     let mut rows = Rows(vec![]);
@@ -283,7 +265,7 @@ pub fn run(sc: &Scenario, opts: &ConformanceOptions, dir: &Path) -> Result<Confo
     let mut stop_at: u64 = u64::MAX;
     let mut resume_at: u64 = u64::MAX;
     let mut arm_at: u64 = u64::MAX;
-    let mut end_at = END_AT;
+    let mut sup = SupervisionPhases::new();
     let deadline = now_ns() + ((END_LIMIT as f64 * h + 10.0) * 1e9) as u64;
     // paced: sleep until shortly before the next sample is due, then spin (with SCHED_FIFO
     // where permitted: a loaded machine does not delay the answers)
@@ -339,6 +321,7 @@ pub fn run(sc: &Scenario, opts: &ConformanceOptions, dir: &Path) -> Result<Confo
         let safe = s.status & sample_status::SAFE_STOP != 0;
         let missed = s.status & sample_status::DEADLINE_MISSED != 0;
         let armed = s.status & sample_status::ARMED != 0;
+        let on_horizon = s.status & sample_status::ON_HORIZON != 0;
         if s.status & sample_status::DRIVE_ENABLED != 0 {
             st.drive_enabled += 1;
         }
@@ -349,6 +332,8 @@ pub fn run(sc: &Scenario, opts: &ConformanceOptions, dir: &Path) -> Result<Confo
         if k >= 1 && consecutive {
             let expect = if safe {
                 Some(0.0)
+            } else if on_horizon {
+                Some(sup.sent.for_period(k - 1).unwrap_or(f64::INFINITY))
             } else if missed {
                 Some(prev_applied)
             } else {
@@ -374,11 +359,11 @@ pub fn run(sc: &Scenario, opts: &ConformanceOptions, dir: &Path) -> Result<Confo
         }
         prev_applied = s.u_applied;
         // -- the fault phases
-        if stop_at == u64::MAX && k >= STOP_FROM && armed && !missed && !safe {
+        sup.feed(&Obs { k, u: s.u_applied, safe, missed, armed, on_horizon }, arm_at.saturating_add(30));
+        if stop_at == u64::MAX && k >= STOP_FROM && armed && !missed && !safe && sup.counter() == 0 {
             stop_at = k;
             resume_at = k + SILENT;
             arm_at = resume_at + NO_ARM;
-            end_at = END_AT.max(arm_at + 100);
         }
         if k >= stop_at {
             if missed {
@@ -400,11 +385,11 @@ pub fn run(sc: &Scenario, opts: &ConformanceOptions, dir: &Path) -> Result<Confo
                 rearm_at = Some(k);
             }
         }
-        if k >= end_at || k >= END_LIMIT || s.status & sample_status::FINAL != 0 {
+        if k >= sup.end().map_or(END_LIMIT, |e| END_AT.max(e + 100)) || s.status & sample_status::FINAL != 0 {
             break;
         }
         // -- answer
-        if (stop_at..resume_at).contains(&k) {
+        if (stop_at..resume_at).contains(&k) || sup.silent(k) {
             continue; // silent
         }
         let u = if (resume_at..arm_at).contains(&k) { 3.0 } else { u_test(k) };
@@ -441,6 +426,9 @@ pub fn run(sc: &Scenario, opts: &ConformanceOptions, dir: &Path) -> Result<Confo
         }
         seq += 1;
         let _ = send(&cmd_pub, mk(seq, run_id, u, status));
+        if let Some(len) = sup.horizon(k) {
+            let _ = send(&hz_pub, sup.sent.make(Header { seq, stamp_ns: now_ns(), run_id }, k, len));
+        }
         if let Some(slot) = sent.get_mut(k as usize) {
             *slot = Some(u);
         }
@@ -519,13 +507,13 @@ pub fn run(sc: &Scenario, opts: &ConformanceOptions, dir: &Path) -> Result<Confo
         if missed_seen { "reported" } else { "no sample carried DEADLINE_MISSED" },
     );
     let limit = stop_at.saturating_add(sc.supervision.budget_periods(h) + 1);
-    let safe_ok = stop_at != u64::MAX && safe_at.is_some_and(|k| k <= limit) && !safe_u_bad;
+    let safe_ok = stop_at != u64::MAX && safe_at == Some(limit) && !safe_u_bad;
     rows.add(
         "SAFE_STOP after the budget (hold only), u_applied = 0",
         safe_ok,
         match safe_at {
             Some(k) => format!(
-                "SAFE_STOP at k = {k} (silent from {stop_at}, limit {limit}){}",
+                "SAFE_STOP at k = {k} (silent from {stop_at}, held for the budget: expected k = {limit}){}",
                 if safe_u_bad { "; but u_applied ≠ 0 while safe-stopped" } else { "" }
             ),
             None if stop_at == u64::MAX => "the plant was never armed from k = 600 on: the phase did not start".into(),
@@ -549,6 +537,7 @@ pub fn run(sc: &Scenario, opts: &ConformanceOptions, dir: &Path) -> Result<Confo
             None => "never re-armed".into(),
         },
     );
+    sup.rows(&mut rows, opts.u_tolerance);
     rows.add(
         "clean shutdown on STOP",
         exited && code == Some(0) && finished,
@@ -578,10 +567,52 @@ pub fn run(sc: &Scenario, opts: &ConformanceOptions, dir: &Path) -> Result<Confo
         }
     };
     rows.add("plant.json reports rejections and safe stops", rep_ok, rep_detail);
-    drop((sample_sub, status_sub, cmd_pub, control_pub, ports));
+    drop((sample_sub, status_sub, cmd_pub, hz_pub, control_pub, ports));
     drop(domain);
     let _ = smiarc_ipc::domain::remove_leftovers(&opts.prefix);
     Ok(report(sc, opts, dir, rows, &st, code))
+}
+
+/// Starts the plant with the contract's arguments, its output into `plant.log`.
+fn spawn_plant(
+    opts: &ConformanceOptions,
+    program: &Path,
+    words: &[String],
+    run_id: u64,
+    scenario_file: &Path,
+    dir: &Path,
+) -> Result<(Kid, PathBuf), String> {
+    let log = dir.join("plant.log");
+    let f = std::fs::File::create(&log).map_err(|e| e.to_string())?;
+    let f2 = f.try_clone().map_err(|e| e.to_string())?;
+    let mut cmd = std::process::Command::new(&program);
+    cmd.args(words)
+        .args([
+            "--prefix",
+            &opts.prefix,
+            "--run-id",
+            &run_id.to_string(),
+            "--scenario",
+            &scenario_file.display().to_string(),
+            "--mode",
+            "realtime",
+            "--out",
+            &dir.display().to_string(),
+            "--peer-timeout",
+            &opts.peer_timeout.to_string(),
+        ])
+        .stdin(Stdio::null())
+        .stdout(f)
+        .stderr(f2);
+    // SAFETY: prctl is async-signal-safe (between fork and exec).
+    unsafe {
+        cmd.pre_exec(|| {
+            libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
+            Ok(())
+        });
+    }
+    let kid = Kid(Some(cmd.spawn().map_err(|e| format!("cannot start `{}`: {e}", opts.plant))?));
+    Ok((kid, log))
 }
 
 #[derive(Default)]
@@ -643,13 +674,10 @@ fn report(
     }
 }
 
-/// The plant's time budget in the suite, periods.
-pub const BUDGET: u64 = 3;
-
 /// The scenario for the suite: its duration covers the phases (and a margin), so the
 /// plant does not end before STOP; the supervision is the suite's (`[supervision]`: a
-/// budget of [`BUDGET`] periods, the counter's limit 4 × that, +3 per miss, −1 per fresh
-/// command), so the checks know what to expect.
+/// budget of [`BUDGET`] periods, the counter's limit [`supervision::LIMIT`] (4 × that), +3
+/// per miss, −1 per fresh command), so the checks know what to expect.
 pub fn prepare_scenario(sc: &mut Scenario) {
     let h = sc.rates.control_period_s;
     let need = (END_LIMIT + 2000) as f64 * h;
@@ -658,9 +686,9 @@ pub fn prepare_scenario(sc: &mut Scenario) {
     }
     let sv = &mut sc.supervision;
     sv.budget_s = BUDGET as f64 * h;
-    sv.miss_increment = 3;
-    sv.miss_decrement = 1;
-    sv.miss_limit = 4 * BUDGET;
+    sv.miss_increment = supervision::INC;
+    sv.miss_decrement = supervision::DEC;
+    sv.miss_limit = supervision::LIMIT;
 }
 
 /// A run folder for the suite.

@@ -34,7 +34,7 @@ fn plant_sim_conforms() {
     let (out, v) = conformance(&plant, "sim");
     assert!(out.status.success(), "plant-sim does not conform:\n{v:#}");
     assert_eq!(v["passed"], true);
-    assert_eq!(v["checks"].as_array().unwrap().len(), 13);
+    assert_eq!(v["checks"].as_array().unwrap().len(), 18);
     assert_eq!(v["samples_drive_enabled"], 0, "plant-sim has no drive");
 }
 
@@ -45,11 +45,27 @@ fn a_plant_that_never_safe_stops_fails_with_a_clear_row() {
     let (out, v) = conformance(&plant, "broken");
     assert!(!out.status.success(), "the broken plant passed:\n{v:#}");
     assert_eq!(v["passed"], false);
-    let r = row(&v, "SAFE_STOP after the budget");
-    assert_eq!(r["pass"], false, "{r}");
-    assert!(r["detail"].as_str().unwrap().contains("no SAFE_STOP"), "{r}");
-    // what does not depend on the safe stop still passes
-    for ok in ["READY handshake", "consecutive k", "bad commands", "clean shutdown"] {
+    // every row that needs the safe stop fails, and says so
+    for stop in [
+        "SAFE_STOP after the budget (hold only)",
+        "SAFE_STOP at the end of the horizon",
+        "SAFE_STOP after the budget (on a longer horizon)",
+        "leaky counter: one miss in two",
+    ] {
+        let r = row(&v, stop);
+        assert_eq!(r["pass"], false, "{r}");
+        assert!(r["detail"].as_str().unwrap().contains("no SAFE_STOP"), "{r}");
+    }
+    // what does not depend on the safe stop still passes: the horizon entries are applied,
+    // one miss in four does not stop a plant
+    for ok in [
+        "READY handshake",
+        "consecutive k",
+        "bad commands",
+        "horizon entries applied",
+        "leaky counter: one miss in four",
+        "clean shutdown",
+    ] {
         assert_eq!(row(&v, ok)["pass"], true, "{ok}: {}", row(&v, ok));
     }
 }
