@@ -155,7 +155,8 @@ impl SilentPhase {
             .filter_map(|o| {
                 let want = entry(t - 1, o.k - t - 1);
                 let ok = o.on_horizon && o.missed && (o.u - want).abs() <= tol;
-                (!ok).then(|| format!("k = {}: u_applied = {}, ON_HORIZON {} (expected {want})", o.k, o.u, o.on_horizon))
+                (!ok)
+                    .then(|| format!("k = {}: u_applied = {}, ON_HORIZON {} (expected {want})", o.k, o.u, o.on_horizon))
             })
             .take(3)
             .collect();
