@@ -585,7 +585,7 @@ fn spawn_plant(
     let log = dir.join("plant.log");
     let f = std::fs::File::create(&log).map_err(|e| e.to_string())?;
     let f2 = f.try_clone().map_err(|e| e.to_string())?;
-    let mut cmd = std::process::Command::new(&program);
+    let mut cmd = std::process::Command::new(program);
     cmd.args(words)
         .args([
             "--prefix",
