@@ -75,7 +75,7 @@ pub struct StackOptions {
 #[derive(Debug)]
 pub struct RunFailure {
     pub error: String,
-    pub summary: Option<Summary>,
+    pub summary: Option<Box<Summary>>,
 }
 
 impl From<String> for RunFailure {
@@ -650,7 +650,7 @@ pub fn run_stack_with_progress(
     let failed = |what: String| {
         Err(RunFailure {
             error: format!("{what}; partial results in {}", dir.display()),
-            summary: Some(summary.clone()),
+            summary: Some(Box::new(summary.clone())),
         })
     };
     if interrupted {

@@ -163,7 +163,9 @@ fn stack_health(st: &serde_json::Value) -> String {
     } else if stops == 0 {
         format!("degraded: {lost} samples lost in transport")
     } else {
-        format!("degraded: {stops} safe stops (a stall longer than the budget, or frequent misses); see `smiarc doctor`")
+        format!(
+            "degraded: {stops} safe stops (a stall longer than the budget, or frequent misses); see `smiarc doctor`"
+        )
     };
     s.push_str(&format!("  verdict: {verdict}\n"));
     s
