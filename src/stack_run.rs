@@ -253,6 +253,13 @@ pub fn run_stack_with_progress(
     let text = toml::to_string(sc).map_err(|e| format!("cannot write the scenario: {e}"))?;
     std::fs::write(&scenario_file, text).map_err(|e| format!("cannot write {}: {e}", scenario_file.display()))?;
 
+    if let Some(pids) = domain::in_use_by(&opts.prefix) {
+        let who = match pids.first() {
+            Some(p) => format!("by PID {p}"),
+            None => "by live processes".into(),
+        };
+        return Err(format!("prefix `{}` is in use {who}: pass --prefix NAME for a second stack", opts.prefix).into());
+    }
     let ctl_core = opts.core.or_else(rt::last_core);
     if let Some(c) = ctl_core {
         rt::restrict_to_cores(&rt::other_cores(c));

@@ -273,3 +273,34 @@ fn bad_messages_are_rejected_and_counted() {
     assert_eq!(s["theta_inside_bounds_always"], true);
     assert_eq!(s["samples_lost"], 0);
 }
+
+#[test]
+fn a_second_run_on_a_prefix_in_use_is_refused_with_its_pid() {
+    let _g = spin_lock();
+    let p = prefix("inuse");
+    let _r = Reaper(p.clone());
+    let d = TempDir::new("inuse");
+    let first_out = d.join("first");
+    let first = spawn(&[
+        "run",
+        "--scenario",
+        "paper-1khz",
+        "--duration",
+        "20",
+        "--prefix",
+        &p,
+        "--out",
+        first_out.to_str().unwrap(),
+    ]);
+    assert!(wait_for_file(&first_out.join("trace.csv"), Duration::from_secs(20)), "the first run did not start");
+    let second = run(
+        &["run", "--duration", "2", "--prefix", &p, "--out", d.join("second").to_str().unwrap()],
+        Duration::from_secs(30),
+    );
+    assert!(!second.status.success());
+    let err = String::from_utf8_lossy(&second.stderr);
+    assert!(err.contains(&format!("prefix `{p}` is in use by PID")) && err.contains("--prefix"), "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "one line: {err}");
+    kill_prefix(&p);
+    let _ = wait_output(first, Duration::from_secs(10), &["run"]);
+}

@@ -94,6 +94,29 @@ pub fn live_nodes(prefix: &str) -> Result<u32, String> {
     Ok(cleanup_dead_nodes(&cfg)?.alive)
 }
 
+/// Whether a live stack uses `prefix`: the pids of the processes started with
+/// `--prefix <prefix>` (from /proc), where the prefix has live iceoryx2 nodes. `None`: free.
+pub fn in_use_by(prefix: &str) -> Option<Vec<u32>> {
+    if live_nodes(prefix).ok()? == 0 {
+        return None;
+    }
+    let me = std::process::id();
+    let mut pids: Vec<u32> = std::fs::read_dir("/proc")
+        .into_iter()
+        .flatten()
+        .flatten()
+        .filter_map(|e| e.file_name().to_str()?.parse::<u32>().ok())
+        .filter(|pid| *pid != me)
+        .filter(|pid| {
+            let cmd = std::fs::read(format!("/proc/{pid}/cmdline")).unwrap_or_default();
+            let words: Vec<&[u8]> = cmd.split(|b| *b == 0).collect();
+            words.windows(2).any(|w| w[0] == b"--prefix" && w[1] == prefix.as_bytes())
+        })
+        .collect();
+    pids.sort_unstable();
+    Some(pids)
+}
+
 /// Removes what a prefix leaves after every process of it has ended cleanly: the global
 /// management segment in /dev/shm and the root folder. Does nothing while a node lives.
 pub fn remove_leftovers(prefix: &str) -> Result<bool, String> {
