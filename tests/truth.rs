@@ -419,3 +419,31 @@ fn every_flag_has_a_description() {
     assert!(help("compare").contains("runs/<id>-compare/"));
     assert!(help("run").contains("wall-clock time in realtime mode"));
 }
+
+/// Item 13: the printed summary of `run` shows the stack's health and a verdict.
+#[test]
+fn the_run_summary_shows_the_stacks_health_and_a_verdict() {
+    let _g = spin_lock();
+    let p = prefix("health");
+    let _r = Reaper(p.clone());
+    let d = TempDir::new("health");
+    let o = run(
+        &[
+            "run",
+            "--scenario",
+            "paper-1khz",
+            "--duration",
+            "1",
+            "--prefix",
+            &p,
+            "--out",
+            d.join("run").to_str().unwrap(),
+        ],
+        Duration::from_secs(60),
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8_lossy(&o.stdout);
+    for want in ["late periods", "on the horizon", "safe stops", "samples lost", "verdict: "] {
+        assert!(text.contains(want), "no `{want}` in the summary:\n{text}");
+    }
+}
