@@ -8,18 +8,6 @@ use std::path::Path;
 use std::process::Child;
 use std::time::Duration;
 
-/// Pids of the prefix's processes running a given subcommand (`identifier`, `controller`, `plant-sim`).
-fn pids_of(prefix: &str, sub: &str) -> Vec<i32> {
-    pids_with_prefix(prefix)
-        .into_iter()
-        .filter(|pid| {
-            std::fs::read(format!("/proc/{pid}/cmdline"))
-                .map(|c| c.split(|b| *b == 0).nth(1).is_some_and(|a| a == sub.as_bytes()))
-                .unwrap_or(false)
-        })
-        .collect()
-}
-
 fn signal(pids: &[i32], sig: i32) {
     assert!(!pids.is_empty(), "nothing to signal");
     for pid in pids {

@@ -11,18 +11,6 @@ mod common;
 use common::*;
 use std::time::{Duration, Instant};
 
-/// Pids of the prefix's processes running a given subcommand.
-fn pids_of(prefix: &str, sub: &str) -> Vec<i32> {
-    pids_with_prefix(prefix)
-        .into_iter()
-        .filter(|pid| {
-            std::fs::read(format!("/proc/{pid}/cmdline"))
-                .map(|c| c.split(|b| *b == 0).nth(1).is_some_and(|a| a == sub.as_bytes()))
-                .unwrap_or(false)
-        })
-        .collect()
-}
-
 fn kill(pids: &[i32], sig: i32) {
     for pid in pids {
         // SAFETY: plain kill(2).

@@ -162,3 +162,16 @@ pub fn wait_for_file(p: &Path, timeout: Duration) -> bool {
     }
     false
 }
+
+/// Pids of the prefix's processes running a given subcommand (`identifier`, `controller`,
+/// `plant-sim`).
+pub fn pids_of(prefix: &str, sub: &str) -> Vec<i32> {
+    pids_with_prefix(prefix)
+        .into_iter()
+        .filter(|pid| {
+            std::fs::read(format!("/proc/{pid}/cmdline"))
+                .map(|c| c.split(|b| *b == 0).nth(1).is_some_and(|a| a == sub.as_bytes()))
+                .unwrap_or(false)
+        })
+        .collect()
+}
