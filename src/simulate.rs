@@ -259,5 +259,10 @@ pub fn simulate_until(
         beta_entries_ignored: ctrl.shrink_counters().ignored_entries,
         bounds_frozen: ctrl.shrink_counters().frozen,
     };
-    rec.finish(&fin, None).map(|s| (s, stopped))
+    let (status, error) = if stopped {
+        (RunStatus::Interrupted, Some("interrupted (SIGINT or SIGTERM)".to_string()))
+    } else {
+        (RunStatus::Ok, None)
+    };
+    rec.finish_as(&fin, None, status, error).map(|s| (s, stopped))
 }

@@ -319,6 +319,8 @@ fn simulate_stops_on_sigint_with_partial_results() {
     assert!(steps > 0 && steps < 50_000_000, "{s:#}");
     let rows = std::fs::read_to_string(&trace).unwrap().lines().count() as u64;
     assert_eq!(rows, s["trace_rows"].as_u64().unwrap() + 1, "the trace holds what the summary says");
+    assert_eq!(s["status"], "interrupted", "{s:#}");
+    assert_eq!(s["partial"], true);
 }
 
 /// Item 12: a leading `smiarc` in `--plant-cmd` is this executable, on PATH or not. (The
