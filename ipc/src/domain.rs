@@ -96,8 +96,18 @@ pub fn live_nodes(prefix: &str) -> Result<u32, String> {
 
 /// Whether a live stack uses `prefix`: the pids of the processes started with
 /// `--prefix <prefix>` (from /proc), where the prefix has live iceoryx2 nodes. `None`: free.
+/// It only looks: dead nodes are left for the run's own cleanup to find and report.
 pub fn in_use_by(prefix: &str) -> Option<Vec<u32>> {
-    if live_nodes(prefix).ok()? == 0 {
+    let cfg = config(prefix).ok()?;
+    let mut alive = 0;
+    Node::<ipc::Service>::list(&cfg, |state| {
+        if let NodeState::Alive(_) = state {
+            alive += 1;
+        }
+        CallbackProgression::Continue
+    })
+    .ok()?;
+    if alive == 0 {
         return None;
     }
     let me = std::process::id();
