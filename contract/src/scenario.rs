@@ -474,6 +474,33 @@ impl Scenario {
         (self.duration_s / self.rates.control_period_s).round() as u64
     }
 
+    /// The command horizon and the plant side's supervision (part of [`Scenario::validate`]).
+    fn validate_horizon(&self) -> Result<(), ConfigError> {
+        let (c, r) = (&self.controller, &self.rates);
+        non_negative("controller.horizon_s", c.horizon_s)?;
+        if self.horizon_len() > crate::messages::MAX_HORIZON {
+            return Err(ConfigError::new(
+                "controller.horizon_s",
+                format!(
+                    "{} s is {} periods, more than a horizon message holds ({} at this rate: {} s)",
+                    c.horizon_s,
+                    self.horizon_len(),
+                    crate::messages::MAX_HORIZON,
+                    crate::messages::MAX_HORIZON as f64 * r.control_period_s
+                ),
+            ));
+        }
+        let sv = &self.supervision;
+        positive("supervision.budget_s", sv.budget_s)?;
+        if sv.budget_s < r.control_period_s * (1.0 - 1e-9) {
+            return Err(ConfigError::new("supervision.budget_s", "must be at least one control period"));
+        }
+        if sv.miss_increment == 0 {
+            return Err(ConfigError::new("supervision.miss_increment", "must be ≥ 1"));
+        }
+        Ok(())
+    }
+
     /// Checks every rule that the types cannot express. The first broken rule is returned.
     pub fn validate(&self) -> Result<(), ConfigError> {
         positive("duration_s", self.duration_s)?;
@@ -590,27 +617,7 @@ impl Scenario {
                 ));
             }
         }
-        non_negative("controller.horizon_s", c.horizon_s)?;
-        if self.horizon_len() > crate::messages::MAX_HORIZON {
-            return Err(ConfigError::new(
-                "controller.horizon_s",
-                format!(
-                    "{} s is {} periods, more than a horizon message holds ({} at this rate: {} s)",
-                    c.horizon_s,
-                    self.horizon_len(),
-                    crate::messages::MAX_HORIZON,
-                    crate::messages::MAX_HORIZON as f64 * r.control_period_s
-                ),
-            ));
-        }
-        let sv = &self.supervision;
-        positive("supervision.budget_s", sv.budget_s)?;
-        if sv.budget_s < r.control_period_s * (1.0 - 1e-9) {
-            return Err(ConfigError::new("supervision.budget_s", "must be at least one control period"));
-        }
-        if sv.miss_increment == 0 {
-            return Err(ConfigError::new("supervision.miss_increment", "must be ≥ 1"));
-        }
+        self.validate_horizon()?;
         non_negative("controller.pid.kp", c.pid.kp)?;
         non_negative("controller.pid.ki", c.pid.ki)?;
         non_negative("controller.pid.kd", c.pid.kd)?;
@@ -692,6 +699,21 @@ mod tests {
     fn theta_hat_outside_bounds_is_rejected() {
         let e = load_scenario("paper", &["controller.theta_hat0=[0.5, 0, 0, 0]".into()]).unwrap_err();
         assert_eq!(e.field, "controller.theta_hat0[0]", "{e}");
+    }
+
+    #[test]
+    fn horizon_and_supervision_are_checked() {
+        let e = load_scenario("paper", &["controller.horizon_s=0.03".into()]).unwrap_err();
+        assert_eq!(e.field, "controller.horizon_s", "{e}");
+        assert!(e.rule.contains("300 periods"), "{e}");
+        let e = load_scenario("paper", &["supervision.budget_s=0.00005".into()]).unwrap_err();
+        assert_eq!(e.field, "supervision.budget_s", "{e}");
+        let e = load_scenario("paper", &["supervision.miss_increment=0".into()]).unwrap_err();
+        assert_eq!(e.field, "supervision.miss_increment", "{e}");
+        let sc = load_scenario("paper-1khz", &[]).unwrap();
+        assert_eq!(sc.horizon_len(), 15);
+        assert_eq!(sc.supervision.budget_periods(sc.rates.control_period_s), 15);
+        assert_eq!(sc.supervision.limit(sc.rates.control_period_s), 60, "auto: 4 × budget");
     }
 
     #[test]
