@@ -542,43 +542,12 @@ pub fn run_stack_with_progress(
     let plant = smiarc_ipc::report::read_report(dir, "plant").unwrap_or_default();
     let ctl = smiarc_ipc::report::read_report(dir, "controller").unwrap_or_default();
     let idr = smiarc_ipc::report::read_report(dir, "identifier").unwrap_or_default();
-    let init_smi = SmiCore::from_scenario(sc);
-    let (bl0, bu0) = init_smi.bounds();
-    let fin = match last_tel {
-        Some(t) => FinalState {
-            theta_hat: t.theta_hat[..p].to_vec(),
-            rho_l: t.rho_l[..p].to_vec(),
-            rho_u: t.rho_u[..p].to_vec(),
-            beta_l: last_bounds.map(|b| b.beta_l[..p].to_vec()).unwrap_or_else(|| bl0.to_vec()),
-            beta_u: last_bounds.map(|b| b.beta_u[..p].to_vec()).unwrap_or_else(|| bu0.to_vec()),
-            smi: last_bounds
-                .map(|b| SmiCounters {
-                    updates: b.updates,
-                    skipped: b.skipped,
-                    divergences: b.divergences,
-                    resets: b.resets,
-                    no_data: 0,
-                })
-                .unwrap_or_default(),
-            beta_entries_ignored: u(&ctl, "beta_entries_ignored"),
-            bounds_frozen: u(&ctl, "bounds_frozen"),
-        },
-        None => FinalState {
-            theta_hat: sc.controller.theta_hat0.clone(),
-            rho_l: sc.controller.rho_lower0.clone(),
-            rho_u: sc.controller.rho_upper0.clone(),
-            beta_l: bl0.to_vec(),
-            beta_u: bu0.to_vec(),
-            smi: SmiCounters::default(),
-            beta_entries_ignored: 0,
-            bounds_frozen: 0,
-        },
-    };
+    let fin = final_state(sc, last_tel.as_ref(), last_bounds.as_ref(), &ctl);
     let samples_published = u(&plant, "samples_published");
     let id_lost = u(&idr, "samples_lost");
     let ctl_lost = u(&ctl, "samples_lost");
     let invalid = u(&plant, "invalid_messages") + u(&ctl, "invalid_messages") + u(&idr, "invalid_messages");
-    let stack = serde_json::json!({
+    let mut stack = serde_json::json!({
         "mode": opts.mode.as_str(),
         "prefix": opts.prefix,
         "run_id": run_id,
@@ -598,19 +567,6 @@ pub fn run_stack_with_progress(
         "deadline_misses": u(&plant, "deadline_misses"),
         "max_consecutive_misses": u(&plant, "max_consecutive_misses"),
         "safe_stops": u(&plant, "safe_stops"),
-        "late_periods": u(&plant, "deadline_misses"),
-        "periods_on_horizon": u(&plant, "periods_on_horizon"),
-        "periods_held": u(&plant, "periods_held"),
-        "longest_open_loop": u(&plant, "longest_open_loop"),
-        "horizon_exhaustions": u(&plant, "horizon_exhaustions"),
-        "budget_exhaustions": u(&plant, "budget_exhaustions"),
-        "counter_trips": u(&plant, "counter_trips"),
-        "miss_counter_max": u(&plant, "miss_counter_max"),
-        "horizons_published": u(&ctl, "horizons_published"),
-        "horizons_received": u(&plant, "horizons_received"),
-        "horizon_periods": sc.horizon_len(),
-        "supervision_budget_periods": sc.supervision.budget_periods(sc.rates.control_period_s),
-        "supervision_miss_limit": sc.supervision.limit(sc.rates.control_period_s),
         "periods_to_safe_stop": plant["periods_to_safe_stop"],
         "rearms": u(&plant, "rearms"),
         "commands_late": u(&plant, "commands_late"),
@@ -647,6 +603,10 @@ pub fn run_stack_with_progress(
         "dead_nodes_cleaned_at_end": after.dead_found,
         "iceoryx2_leftovers_removed": leftovers_removed,
     });
+    if let (Some(all), serde_json::Value::Object(more)) = (stack.as_object_mut(), supervision_fields(sc, &plant, &ctl))
+    {
+        all.extend(more);
+    }
     let (status, error) = match (&failure, interrupted) {
         (_, true) => (RunStatus::Interrupted, Some("interrupted (SIGINT or SIGTERM)".to_string())),
         (Some(f), false) => (RunStatus::Failed, Some(f.clone())),
@@ -667,4 +627,66 @@ pub fn run_stack_with_progress(
         return failed(f);
     }
     Ok(summary)
+}
+
+/// The run's final θ̂, ρ̂ and β: from the last telemetry and bounds, or the initial ones.
+fn final_state(
+    sc: &Scenario,
+    last_tel: Option<&Telemetry>,
+    last_bounds: Option<&Bounds>,
+    ctl: &serde_json::Value,
+) -> FinalState {
+    let p = sc.n_params();
+    let init_smi = SmiCore::from_scenario(sc);
+    let (bl0, bu0) = init_smi.bounds();
+    match last_tel {
+        Some(t) => FinalState {
+            theta_hat: t.theta_hat[..p].to_vec(),
+            rho_l: t.rho_l[..p].to_vec(),
+            rho_u: t.rho_u[..p].to_vec(),
+            beta_l: last_bounds.map(|b| b.beta_l[..p].to_vec()).unwrap_or_else(|| bl0.to_vec()),
+            beta_u: last_bounds.map(|b| b.beta_u[..p].to_vec()).unwrap_or_else(|| bu0.to_vec()),
+            smi: last_bounds
+                .map(|b| SmiCounters {
+                    updates: b.updates,
+                    skipped: b.skipped,
+                    divergences: b.divergences,
+                    resets: b.resets,
+                    no_data: 0,
+                })
+                .unwrap_or_default(),
+            beta_entries_ignored: u(ctl, "beta_entries_ignored"),
+            bounds_frozen: u(ctl, "bounds_frozen"),
+        },
+        None => FinalState {
+            theta_hat: sc.controller.theta_hat0.clone(),
+            rho_l: sc.controller.rho_lower0.clone(),
+            rho_u: sc.controller.rho_upper0.clone(),
+            beta_l: bl0.to_vec(),
+            beta_u: bu0.to_vec(),
+            smi: SmiCounters::default(),
+            beta_entries_ignored: 0,
+            bounds_frozen: 0,
+        },
+    }
+}
+
+/// The command horizon's and the supervision's part of the summary.
+fn supervision_fields(sc: &Scenario, plant: &serde_json::Value, ctl: &serde_json::Value) -> serde_json::Value {
+    let h = sc.rates.control_period_s;
+    serde_json::json!({
+        "late_periods": u(plant, "deadline_misses"),
+        "periods_on_horizon": u(plant, "periods_on_horizon"),
+        "periods_held": u(plant, "periods_held"),
+        "longest_open_loop": u(plant, "longest_open_loop"),
+        "horizon_exhaustions": u(plant, "horizon_exhaustions"),
+        "budget_exhaustions": u(plant, "budget_exhaustions"),
+        "counter_trips": u(plant, "counter_trips"),
+        "miss_counter_max": u(plant, "miss_counter_max"),
+        "horizons_published": u(ctl, "horizons_published"),
+        "horizons_received": u(plant, "horizons_received"),
+        "horizon_periods": sc.horizon_len(),
+        "supervision_budget_periods": sc.supervision.budget_periods(h),
+        "supervision_miss_limit": sc.supervision.limit(h),
+    })
 }
