@@ -215,6 +215,11 @@ fn is_stack_trace(header: &[String], order: usize) -> bool {
         && header[order + 1..order + 4] == ["x_d", "e", "u"]
 }
 
+/// The `u_applied` column of a stack trace (traces before it had only the command `u`).
+fn stack_u_applied(header: &[String]) -> Option<usize> {
+    header.iter().position(|h| h == "u_applied")
+}
+
 /// Central difference of `x` over `t`; one-sided at the ends and at gaps (`gap[i]`: a
 /// sample is missing between i − 1 and i).
 fn central_difference(t: &[f64], x: &[f64], gap: &[bool]) -> Vec<f64> {
@@ -278,8 +283,14 @@ pub fn identify_text(text: &str, name: &str, sc: &Scenario, opts: &IdentifyOptio
             }
             let t: Vec<f64> = csv.rows.iter().map(|r| r[0]).collect();
             let states: Vec<Vec<f64>> = csv.rows.iter().map(|r| r[1..=order].to_vec()).collect();
-            let u: Vec<f64> = csv.rows.iter().map(|r| r[order + 3]).collect();
-            ("stack-trace", t, states, u, UTiming::Forward, "measured", "measured")
+            // the input the plant applied, where the trace has it (it differs from the
+            // command during safe stops and on horizon entries); older traces: the command
+            let (ui, timing) = match stack_u_applied(&csv.header) {
+                Some(i) => (i, UTiming::Held),
+                None => (order + 3, UTiming::Forward),
+            };
+            let u: Vec<f64> = csv.rows.iter().map(|r| r[ui]).collect();
+            ("stack-trace", t, states, u, timing, "measured", "measured")
         }
         Some(map) => {
             if order != 2 {
@@ -419,7 +430,10 @@ pub fn identify_text(text: &str, name: &str, sc: &Scenario, opts: &IdentifyOptio
 /// no columns.
 fn used_columns(csv: &Csv, opts: &IdentifyOptions, order: usize) -> Result<Vec<usize>, String> {
     match &opts.columns {
-        None if is_stack_trace(&csv.header, order) => Ok((0..=order).chain([order + 3]).collect()),
+        None if is_stack_trace(&csv.header, order) => {
+            let u = stack_u_applied(&csv.header).unwrap_or(order + 3);
+            Ok((0..=order).chain([u]).collect())
+        }
         None => Ok(vec![]),
         Some(map) => {
             let mut v = vec![csv.col(&map.t)?, csv.col(&map.u)?];

@@ -423,6 +423,7 @@ pub fn run_stack_with_progress(
                 t: t.t,
                 xbar: &t.xbar[..n],
                 out,
+                u_applied: t.u_applied,
                 theta_hat: &t.theta_hat[..p],
                 rho_l: &t.rho_l[..p],
                 rho_u: &t.rho_u[..p],

@@ -1,7 +1,12 @@
 //! The trace: one CSV row per control period (or every `every`-th), columns
 //!
 //! `t, x, xdot[, x2, …], x_d, e, u, theta_hat_<name>…, rho_l_<name>…, rho_u_<name>…,
-//! beta_l_<name>…, beta_u_<name>…`
+//! beta_l_<name>…, beta_u_<name>…, u_applied`
+//!
+//! `u` is the command computed at t_k (for [t_k, t_{k+1}]); `u_applied` is the input the
+//! plant reports it applied over [t_{k−1}, t_k] (`PlantSample::u_applied`): during safe
+//! stops and on horizon entries the two differ, and the identifier must filter the applied
+//! one (`smiarc identify` does).
 //!
 //! Floats are written in Rust's shortest round-trip form, so a trace read back gives the
 //! exact values, and two identical runs give identical bytes (hence `trace_sha256`).
@@ -19,6 +24,8 @@ pub struct TraceRow<'a> {
     pub x_d: f64,
     pub e: f64,
     pub u: f64,
+    /// The input applied over [t_{k−1}, t_k].
+    pub u_applied: f64,
     pub theta_hat: &'a [f64],
     pub rho_l: &'a [f64],
     pub rho_u: &'a [f64],
@@ -45,6 +52,7 @@ pub fn header(order: usize, names: &[String]) -> String {
     for prefix in ["theta_hat", "rho_l", "rho_u", "beta_l", "beta_u"] {
         cols.extend(names.iter().map(|n| format!("{prefix}_{n}")));
     }
+    cols.push("u_applied".into());
     cols.join(",")
 }
 
@@ -88,6 +96,7 @@ impl<W: Write> TraceWriter<W> {
                 let _ = write!(l, ",{v}");
             }
         }
+        let _ = write!(l, ",{}", r.u_applied);
         l.push('\n');
         self.out.write_all(l.as_bytes())?;
         self.hasher.update(l.as_bytes());

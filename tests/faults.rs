@@ -154,6 +154,27 @@ fn controller_killed_gives_safe_stop_and_rearms_on_handshake() {
     // u = 0 was applied from the safe stop until the re-arm (≈ 1 s at 1 kHz)
     assert!(plant["periods_in_safe_stop"].as_u64().unwrap() >= 500, "{plant}");
     assert!(s["max_abs_u"].as_f64().unwrap() <= 20.0);
+    // the trace records what the plant applied beside the command: they differ around the
+    // stop (horizon entries, then u = 0 while the newcomer re-arms), and `identify` filters
+    // the applied input, as the live identifier does
+    let trace = out.join("trace.csv");
+    let c = trace_columns(&trace, &["t", "u", "u_applied"]);
+    let differ =
+        (1..c[0].len()).filter(|&i| (c[0][i] - c[0][i - 1] - 1e-3).abs() < 1e-9 && c[2][i] != c[1][i - 1]).count();
+    assert!(differ >= 1, "no row where the applied input differs from the previous command");
+    let id = run(&["identify", trace.to_str().unwrap(), "--json"], Duration::from_secs(60));
+    assert!(id.status.success(), "{}", String::from_utf8_lossy(&id.stderr));
+    let r = json(&id);
+    assert_eq!(r["u_timing"], "held", "identify must use u_applied: {}", r["u_timing"]);
+    let (lo, hi) = (r["beta_final"]["lower"].as_array().unwrap(), r["beta_final"]["upper"].as_array().unwrap());
+    for (i, th) in [0.1, 0.1, 0.1, 0.0].iter().enumerate() {
+        let (l, h) = (lo[i].as_f64().unwrap(), hi[i].as_f64().unwrap());
+        assert!(l <= *th && *th <= h, "β[{i}] = [{l}, {h}] excludes the true {th}");
+    }
+    eprintln!(
+        "identify on the trace: {} divergences, applied ≠ previous command in {differ} rows",
+        r["obe_divergences"]
+    );
 }
 
 #[test]
