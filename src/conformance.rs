@@ -168,6 +168,8 @@ pub fn run(sc: &Scenario, opts: &ConformanceOptions, dir: &Path) -> Result<Confo
     let u_max = sc.controller.u_max;
 
     // declared before the domain and the plant: dropped after both, on every exit path
+    let _one_launcher = smiarc_ipc::prefix_lock::PrefixLock::acquire(&opts.prefix)
+        .map_err(|e| format!("prefix `{}` is {e}: pass --prefix NAME", opts.prefix))?;
     let _leftovers = PrefixCleanup(opts.prefix.clone());
     let domain = Domain::open(&opts.prefix, "conformance")?;
     let ports = StackPorts::open(&domain, sc)?;

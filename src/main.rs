@@ -60,8 +60,8 @@ struct StackRunArgs {
     /// smi-arc, fixed-arc, drc or pid.
     #[arg(long, default_value = "smi-arc")]
     controller: String,
-    /// Service-name prefix (isolates stacks from each other).
-    #[arg(long, default_value = "smiarc")]
+    /// Service-name prefix (isolates stacks from each other; one `run` per prefix at a time).
+    #[arg(long, env = "SMIARC_PREFIX", default_value = "smiarc")]
     prefix: String,
     /// How the controller waits for samples: paced (sleep until just before the next
     /// sample is due, then spin: the default, with SCHED_FIFO), spin (busy-poll all the
@@ -513,7 +513,12 @@ fn main() -> ExitCode {
             for p in &r.removed {
                 println!("removed dead prefix {p}");
             }
-            println!("dead prefixes removed: {}; prefixes in use: {}", r.removed.len(), r.in_use.len());
+            let locks = smiarc_ipc::prefix_lock::remove_stale_locks();
+            println!(
+                "dead prefixes removed: {}; prefixes in use: {}; stale launcher locks removed: {locks}",
+                r.removed.len(),
+                r.in_use.len()
+            );
         }),
         Some(Command::PlantSim(a)) => return ExitCode::from(smiarc_plant::process::run(a) as u8),
         Some(Command::Controller(a)) => return ExitCode::from(smiarc_controller::process::run(a) as u8),

@@ -253,6 +253,8 @@ pub fn run_stack_with_progress(
     let text = toml::to_string(sc).map_err(|e| format!("cannot write the scenario: {e}"))?;
     std::fs::write(&scenario_file, text).map_err(|e| format!("cannot write {}: {e}", scenario_file.display()))?;
 
+    let _one_launcher = smiarc_ipc::prefix_lock::PrefixLock::acquire(&opts.prefix)
+        .map_err(|e| format!("prefix `{}` is {e}: pass --prefix NAME for a second stack", opts.prefix))?;
     if let Some(pids) = domain::in_use_by(&opts.prefix) {
         let who = match pids.first() {
             Some(p) => format!("by PID {p}"),

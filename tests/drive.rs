@@ -20,74 +20,8 @@
 
 mod common;
 use common::*;
-use std::io::{BufRead, BufReader};
-use std::process::{Child, Command, Stdio};
-use std::time::{Duration, Instant};
-
-/// A drive emulator child (optionally inside a network namespace); killed on drop.
-struct Emu {
-    child: Child,
-    addr: String,
-}
-
-impl Emu {
-    fn start(netns: Option<&str>, listen: &str, extra: &[&str], report: &std::path::Path) -> Emu {
-        let mut cmd = match netns {
-            Some(ns) => {
-                let mut c = Command::new("ip");
-                c.args(["netns", "exec", ns, smiarc()]);
-                c
-            }
-            None => Command::new(smiarc()),
-        };
-        cmd.args(["drive-emu", "--listen", listen, "--max-runtime", "120", "--report", report.to_str().unwrap()])
-            .args(extra)
-            .stdin(Stdio::null())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::null());
-        let mut child = cmd.spawn().expect("start drive-emu");
-        let out = child.stdout.take().unwrap();
-        let (tx, rx) = std::sync::mpsc::channel();
-        std::thread::spawn(move || {
-            let mut l = String::new();
-            let _ = BufReader::new(out).read_line(&mut l);
-            let _ = tx.send(l);
-        });
-        let line = rx.recv_timeout(Duration::from_secs(10)).unwrap_or_default();
-        let addr = line.trim().strip_prefix("drive-emu: listening on ").unwrap_or("").to_string();
-        if addr.is_empty() {
-            let _ = child.kill();
-            panic!("drive-emu did not start: `{line}`");
-        }
-        Emu { child, addr }
-    }
-
-    /// SIGTERM (the emulator writes its report), bounded wait, then SIGKILL.
-    fn stop(&mut self) {
-        // SAFETY: plain kill(2) of our own child.
-        unsafe {
-            libc::kill(self.child.id() as i32, libc::SIGTERM);
-        }
-        let t = Instant::now();
-        while t.elapsed() < Duration::from_secs(3) {
-            if let Ok(Some(_)) = self.child.try_wait() {
-                return;
-            }
-            std::thread::sleep(Duration::from_millis(10));
-        }
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
-
-impl Drop for Emu {
-    fn drop(&mut self) {
-        if matches!(self.child.try_wait(), Ok(None)) {
-            let _ = self.child.kill();
-            let _ = self.child.wait();
-        }
-    }
-}
+use std::process::{Command, Stdio};
+use std::time::Duration;
 
 /// A network namespace and a veth pair on a private /30; removed on drop (also when the
 /// test fails).
@@ -195,7 +129,7 @@ fn drive_bridge_with_the_emulator_conforms() {
     // repeated (at most twice more), any other failure is final
     for attempt in 1..=3 {
         let dir = TempDir::new(&format!("drive-conf{attempt}"));
-        let mut emu = Emu::start(None, "127.0.0.1:0", &[], &dir.join("emu.json"));
+        let mut emu = DriveEmu::start(None, "127.0.0.1:0", &[], &dir.join("emu.json"));
         let prefix = prefix(&format!("drive_conf{attempt}"));
         let plant = format!("{} drive-bridge --drive {}", smiarc(), emu.addr);
         let out = run(
@@ -286,7 +220,7 @@ fn paper_scenario_through_the_bridge_to_an_emulator_in_a_network_namespace() {
         Some(n) => (format!("{}:0", n.ns_ip), format!("{}:0", n.host_ip)),
         None => ("127.0.0.1:0".to_string(), "127.0.0.1:0".to_string()),
     };
-    let mut emu = Emu::start(netns.as_ref().map(|n| n.ns.as_str()), &listen, &[], &dir.join("emu.json"));
+    let mut emu = DriveEmu::start(netns.as_ref().map(|n| n.ns.as_str()), &listen, &[], &dir.join("emu.json"));
     // the shared test machine stalls for a few periods now and then: the bridge applies the
     // controller's horizon for up to the 15 ms budget before its safe stop, so such a stall
     // is not a safe stop that costs millimetres
@@ -365,7 +299,7 @@ fn fault_run_with(
     bridge_flags: &str,
 ) -> (serde_json::Value, serde_json::Value, serde_json::Value) {
     let dir = TempDir::new(tag);
-    let mut emu = Emu::start(None, "127.0.0.1:0", emu_flags, &dir.join("emu.json"));
+    let mut emu = DriveEmu::start(None, "127.0.0.1:0", emu_flags, &dir.join("emu.json"));
     let (s, p) = run_through_bridge_with(tag, &emu.addr, "127.0.0.1:0", "paper-1khz", "3", &dir, bridge_flags);
     emu.stop();
     let e = read_json(&dir.join("emu.json"));

@@ -304,3 +304,43 @@ fn a_second_run_on_a_prefix_in_use_is_refused_with_its_pid() {
     kill_prefix(&p);
     let _ = wait_output(first, Duration::from_secs(10), &["run"]);
 }
+
+/// Two launchers that start at the same instant on one prefix: both look for live nodes
+/// before either has made one, so only the prefix's lock can tell them apart. Exactly one
+/// runs; the other is refused at once, in one line naming the winner's PID, and never
+/// reaches iceoryx2 (no `ExceedsMaxSupportedPublishers`, no port dump).
+#[test]
+fn two_runs_started_together_on_one_prefix_one_runs_one_is_refused() {
+    let _g = spin_lock();
+    for round in 0..3 {
+        let p = prefix(&format!("race{round}"));
+        let _r = Reaper(p.clone());
+        let d = TempDir::new(&format!("race{round}"));
+        let args = |out: &str| {
+            let o = d.join(out).to_str().unwrap().to_string();
+            vec!["run", "--mode", "lockstep", "--duration", "2", "--prefix", &p, "--out", &o, "--quiet"]
+                .into_iter()
+                .map(String::from)
+                .collect::<Vec<_>>()
+        };
+        let (a, b) = (args("a"), args("b"));
+        let ca = spawn(&a.iter().map(String::as_str).collect::<Vec<_>>());
+        let cb = spawn(&b.iter().map(String::as_str).collect::<Vec<_>>());
+        let (pa, pb) = (ca.id(), cb.id());
+        let oa = wait_output(ca, Duration::from_secs(60), &["run", "a"]);
+        let ob = wait_output(cb, Duration::from_secs(60), &["run", "b"]);
+        let (winner, loser, loser_out) = match (oa.status.success(), ob.status.success()) {
+            (true, false) => (pa, pb, &ob),
+            (false, true) => (pb, pa, &oa),
+            other => panic!(
+                "round {round}: exactly one run must succeed, got {other:?}\na: {}\nb: {}",
+                String::from_utf8_lossy(&oa.stderr),
+                String::from_utf8_lossy(&ob.stderr)
+            ),
+        };
+        let err = String::from_utf8_lossy(&loser_out.stderr);
+        assert!(err.contains(&format!("prefix `{p}` is in use by PID {winner}")), "round {round} ({loser}): {err}");
+        assert_eq!(err.trim().lines().count(), 1, "one line: {err}");
+        assert!(!err.contains("ExceedsMaxSupportedPublishers"), "{err}");
+    }
+}

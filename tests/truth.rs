@@ -58,46 +58,8 @@ fn identify_takes_non_finite_rows_as_gaps() {
     assert!(err.contains("smiarc: warning:") && err.contains("10 rows with a non-finite value"), "{err}");
 }
 
-/// A drive emulator child (`smiarc drive-emu` on loopback); killed on drop.
-struct Emu {
-    child: std::process::Child,
-    addr: String,
-}
-
-impl Emu {
-    fn start() -> Emu {
-        use std::io::BufRead;
-        let mut child = std::process::Command::new(smiarc())
-            .args(["drive-emu", "--listen", "127.0.0.1:0", "--max-runtime", "60"])
-            .stdin(std::process::Stdio::null())
-            .stdout(std::process::Stdio::piped())
-            .stderr(std::process::Stdio::null())
-            .spawn()
-            .expect("start drive-emu");
-        let out = child.stdout.take().unwrap();
-        let (tx, rx) = std::sync::mpsc::channel();
-        std::thread::spawn(move || {
-            let mut l = String::new();
-            let _ = std::io::BufReader::new(out).read_line(&mut l);
-            let _ = tx.send(l);
-        });
-        let line = rx.recv_timeout(Duration::from_secs(10)).unwrap_or_default();
-        let addr = line.trim().strip_prefix("drive-emu: listening on ").unwrap_or("").to_string();
-        let emu = Emu { child, addr };
-        assert!(!emu.addr.is_empty(), "drive-emu did not start: `{line}`");
-        emu
-    }
-}
-
-impl Drop for Emu {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
-
 /// `smiarc run` through the drive bridge to `emu` (realtime, `duration` s, no trace).
-fn run_through_bridge(emu: &Emu, scenario: &str, tag: &str, dir: &std::path::Path) -> std::process::Output {
+fn run_through_bridge(emu: &DriveEmu, scenario: &str, tag: &str, dir: &std::path::Path) -> std::process::Output {
     let prefix = prefix(tag);
     let _reaper = Reaper(prefix.clone());
     let plant = format!("smiarc drive-bridge --drive {} --bind 127.0.0.1:0", emu.addr);
@@ -126,7 +88,7 @@ fn run_through_bridge(emu: &Emu, scenario: &str, tag: &str, dir: &std::path::Pat
 fn the_drive_bridge_refuses_a_drive_with_another_cycle_time() {
     let _g = spin_lock();
     let d = TempDir::new("truth-cycle");
-    let emu = Emu::start();
+    let emu = DriveEmu::start(None, "127.0.0.1:0", &[], &d.join("emu.json"));
     let out = run_through_bridge(&emu, "paper", "truth_cycle", &d.join("run"));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success(), "a 10 kHz stack ran against a 1 kHz drive: {err}");
@@ -140,7 +102,7 @@ fn the_drive_bridge_refuses_a_drive_with_another_cycle_time() {
 fn the_drive_emulator_serves_a_second_session() {
     let _g = spin_lock();
     let d = TempDir::new("truth-sessions");
-    let emu = Emu::start();
+    let emu = DriveEmu::start(None, "127.0.0.1:0", &[], &d.join("emu.json"));
     for i in 1..=2 {
         let dir = d.join(&format!("run{i}"));
         let out = run_through_bridge(&emu, "paper-1khz", &format!("truth_sess{i}"), &dir);

@@ -16,6 +16,7 @@ pub mod latency;
 pub mod lifecycle;
 pub mod plant_side;
 pub mod ports;
+pub mod prefix_lock;
 pub mod report;
 pub mod rt;
 pub mod signals;

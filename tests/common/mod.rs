@@ -175,3 +175,71 @@ pub fn pids_of(prefix: &str, sub: &str) -> Vec<i32> {
         })
         .collect()
 }
+
+/// A drive emulator child (optionally inside a network namespace); killed on drop.
+pub struct DriveEmu {
+    pub child: Child,
+    /// The UDP address it listens on.
+    pub addr: String,
+}
+
+impl DriveEmu {
+    /// Starts `smiarc drive-emu --listen LISTEN EXTRA…` (in `netns` if given), writing its
+    /// report to `report`; waits (bounded) for its address.
+    pub fn start(netns: Option<&str>, listen: &str, extra: &[&str], report: &std::path::Path) -> DriveEmu {
+        let mut cmd = match netns {
+            Some(ns) => {
+                let mut c = Command::new("ip");
+                c.args(["netns", "exec", ns, smiarc()]);
+                c
+            }
+            None => Command::new(smiarc()),
+        };
+        cmd.args(["drive-emu", "--listen", listen, "--max-runtime", "120", "--report", report.to_str().unwrap()])
+            .args(extra)
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null());
+        let mut child = cmd.spawn().expect("start drive-emu");
+        let out = child.stdout.take().unwrap();
+        let (tx, rx) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            let mut l = String::new();
+            let _ = std::io::BufRead::read_line(&mut std::io::BufReader::new(out), &mut l);
+            let _ = tx.send(l);
+        });
+        let line = rx.recv_timeout(Duration::from_secs(10)).unwrap_or_default();
+        let addr = line.trim().strip_prefix("drive-emu: listening on ").unwrap_or("").to_string();
+        if addr.is_empty() {
+            let _ = child.kill();
+            panic!("drive-emu did not start: `{line}`");
+        }
+        DriveEmu { child, addr }
+    }
+
+    /// SIGTERM (the emulator writes its report), bounded wait, then SIGKILL.
+    pub fn stop(&mut self) {
+        // SAFETY: plain kill(2) of our own child.
+        unsafe {
+            libc::kill(self.child.id() as i32, libc::SIGTERM);
+        }
+        let t = Instant::now();
+        while t.elapsed() < Duration::from_secs(3) {
+            if let Ok(Some(_)) = self.child.try_wait() {
+                return;
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+impl Drop for DriveEmu {
+    fn drop(&mut self) {
+        if matches!(self.child.try_wait(), Ok(None)) {
+            let _ = self.child.kill();
+            let _ = self.child.wait();
+        }
+    }
+}

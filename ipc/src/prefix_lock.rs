@@ -1,0 +1,173 @@
+//! One launcher per prefix: an advisory lock (`flock`) on `/tmp/smiarc-locks/<prefix>.lock`,
+//! taken by `smiarc run` and `smiarc conformance` before they open the prefix's domain.
+//!
+//! Looking for live nodes alone ([`crate::domain::in_use_by`]) cannot tell two launchers
+//! that start at the same instant apart: both look before either has a node. The lock can:
+//! the kernel gives it to one of them, and releases it when its holder ends, also on
+//! SIGKILL, so a stale file never blocks a later run. The holder writes its PID into the
+//! file, and the refused launcher names it.
+//!
+//! The file is removed when the lock is dropped. A launcher that took the lock on a file
+//! that another one removed in between (open, then unlink by the old holder, then lock)
+//! checks that the path still names the inode it locked, and tries again if not.
+
+use std::fs::{File, OpenOptions};
+use std::io::{Read, Seek, SeekFrom, Write};
+use std::os::unix::fs::MetadataExt;
+use std::os::unix::io::AsRawFd;
+use std::path::PathBuf;
+
+/// The folder of the lock files.
+pub const LOCK_DIR: &str = "/tmp/smiarc-locks";
+
+/// The lock file of a prefix.
+pub fn lock_path(prefix: &str) -> PathBuf {
+    PathBuf::from(LOCK_DIR).join(format!("{prefix}.lock"))
+}
+
+/// Why the lock was not taken.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum LockError {
+    /// Another live process holds it (its PID, if it has written it yet).
+    Held { pid: Option<u32> },
+    /// The lock file could not be made or locked.
+    Io(String),
+}
+
+impl std::fmt::Display for LockError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            LockError::Held { pid: Some(p) } => write!(f, "in use by PID {p}"),
+            LockError::Held { pid: None } => write!(f, "in use by another launcher"),
+            LockError::Io(e) => write!(f, "{e}"),
+        }
+    }
+}
+
+/// The held lock of a prefix; released (and its file removed) on drop.
+#[derive(Debug)]
+pub struct PrefixLock {
+    file: File,
+    path: PathBuf,
+}
+
+impl PrefixLock {
+    /// Takes the prefix's lock without waiting.
+    pub fn acquire(prefix: &str) -> Result<PrefixLock, LockError> {
+        let io = |what: &str, e: std::io::Error| LockError::Io(format!("{what} {}: {e}", lock_path(prefix).display()));
+        std::fs::create_dir_all(LOCK_DIR).map_err(|e| io("cannot make the folder of", e))?;
+        let path = lock_path(prefix);
+        for _ in 0..8 {
+            let mut file = OpenOptions::new()
+                .read(true)
+                .write(true)
+                .create(true)
+                .truncate(false)
+                .open(&path)
+                .map_err(|e| io("cannot open", e))?;
+            if !try_flock(&file) {
+                if !same_inode(&file, &path) {
+                    continue; // a sweep removed it after we opened it
+                }
+                return Err(LockError::Held { pid: holder_pid(&mut file) });
+            }
+            if same_inode(&file, &path) {
+                write_pid(&mut file).map_err(|e| io("cannot write", e))?;
+                return Ok(PrefixLock { file, path });
+            }
+            // the old holder removed the file after we opened it: take the new one
+        }
+        Err(LockError::Io(format!("{}: the lock file keeps changing", path.display())))
+    }
+}
+
+impl Drop for PrefixLock {
+    fn drop(&mut self) {
+        // unlink while still holding the lock, so no one locks a file about to vanish
+        let _ = std::fs::remove_file(&self.path);
+        let _ = self.file.set_len(0);
+    }
+}
+
+/// Removes the lock files no live process holds (what SIGKILLed launchers left); returns
+/// how many.
+pub fn remove_stale_locks() -> usize {
+    let Ok(dir) = std::fs::read_dir(LOCK_DIR) else { return 0 };
+    let mut removed = 0;
+    for entry in dir.flatten() {
+        let path = entry.path();
+        let Ok(file) = OpenOptions::new().read(true).write(true).open(&path) else { continue };
+        if try_flock(&file) && same_inode(&file, &path) && std::fs::remove_file(&path).is_ok() {
+            removed += 1;
+        }
+    }
+    removed
+}
+
+fn try_flock(file: &File) -> bool {
+    // SAFETY: flock on a valid, open descriptor; no memory is passed.
+    unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) == 0 }
+}
+
+fn same_inode(file: &File, path: &std::path::Path) -> bool {
+    match (file.metadata(), std::fs::metadata(path)) {
+        (Ok(a), Ok(b)) => a.ino() == b.ino() && a.dev() == b.dev(),
+        _ => false,
+    }
+}
+
+fn write_pid(file: &mut File) -> std::io::Result<()> {
+    file.set_len(0)?;
+    file.seek(SeekFrom::Start(0))?;
+    write!(file, "{}", std::process::id())?;
+    file.flush()
+}
+
+/// The holder's PID: it writes it just after taking the lock, so a launcher that lost a
+/// race by microseconds waits for it a little (at most 200 ms).
+fn holder_pid(file: &mut File) -> Option<u32> {
+    for _ in 0..100 {
+        if let Some(p) = read_pid(file) {
+            return Some(p);
+        }
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
+    None
+}
+
+fn read_pid(file: &mut File) -> Option<u32> {
+    let mut s = String::new();
+    file.seek(SeekFrom::Start(0)).ok()?;
+    file.read_to_string(&mut s).ok()?;
+    s.trim().parse().ok()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_second_lock_on_a_prefix_is_refused_with_the_holders_pid() {
+        let p = format!("locktest{}", std::process::id());
+        let held = PrefixLock::acquire(&p).expect("first");
+        // a second open file description of the same file: flock conflicts within one
+        // process too
+        assert_eq!(PrefixLock::acquire(&p).unwrap_err(), LockError::Held { pid: Some(std::process::id()) });
+        drop(held);
+        assert!(!lock_path(&p).exists(), "the file goes with the lock");
+        let again = PrefixLock::acquire(&p).expect("free again after drop");
+        drop(again);
+    }
+
+    #[test]
+    fn a_stale_lock_file_is_taken_and_swept() {
+        let p = format!("lockstale{}", std::process::id());
+        std::fs::create_dir_all(LOCK_DIR).unwrap();
+        std::fs::write(lock_path(&p), "999999999").unwrap();
+        let held = PrefixLock::acquire(&p).expect("a file no one locks is free");
+        drop(held);
+        std::fs::write(lock_path(&p), "1").unwrap();
+        assert!(remove_stale_locks() >= 1);
+        assert!(!lock_path(&p).exists());
+    }
+}
