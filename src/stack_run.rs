@@ -137,10 +137,20 @@ impl Children {
         let f2 = f.try_clone().map_err(|e| e.to_string())?;
         let mut cmd = Command::new(prog);
         cmd.args(pre).args(args).stdin(Stdio::null()).stdout(f).stderr(f2);
-        // SAFETY: prctl is async-signal-safe; it runs in the child between fork and exec.
+        // SAFETY: prctl, setsid, sysconf and sched_setaffinity are async-signal-safe; they
+        // run in the child between fork and exec.
         unsafe {
             cmd.pre_exec(|| {
                 libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
+                // A session of its own: with the kernel's autogroup scheduling (on by default
+                // on desktop kernels) a session is one scheduling group, sharing one fair
+                // share of the CPU. In one group, a controller that spins (lock-step; spin
+                // mode) spends its peers' share, and each hand-off of a period then waits
+                // behind other sessions' load: lock-step ran 50-75× slower (0.41 s → 31 s
+                // for 2 s) beside a build started from another terminal. Ctrl-C reaches the
+                // launcher, which stops the children (STOP, then SIGTERM); PDEATHSIG still
+                // ends them with the launcher.
+                libc::setsid();
                 // children start with every core allowed; each then picks its own
                 let mut set: libc::cpu_set_t = std::mem::zeroed();
                 let n = libc::sysconf(libc::_SC_NPROCESSORS_ONLN).max(1) as usize;

@@ -347,6 +347,7 @@ fn the_readme_bench_command_names_the_latency_binary() {
 /// row, cell by cell; the invalid-field example prints exactly the README's error line.
 #[test]
 fn the_readme_simulate_commands_give_the_results_table() {
+    let _g = spin_lock(); // not spinning, but the run tests beside it are: keep them alone
     let place = Place::new("simulate");
     let table = results_table();
     assert_eq!(table.len(), 6, "{table:?}");
@@ -384,6 +385,7 @@ fn expected_output(cmd: &str) -> Option<String> {
 /// one folder per controller into `runs/<id>-compare/`.
 #[test]
 fn the_readme_compare_commands_give_the_table_and_the_folders() {
+    let _g = spin_lock();
     let place = Place::new("compare");
     let table = results_table();
     let cmds = commands_of(Kind::Compare);
@@ -461,7 +463,9 @@ fn the_readme_run_commands_do_what_they_say() {
     let cmds = commands_of(Kind::Run);
     assert!(cmds.len() >= 5, "{cmds:?}");
     for cmd in cmds {
-        let out = place.run(&smiarc_args(&cmd), &subst, Duration::from_secs(180));
+        // lock-step hands each period between four processes: on a loaded 2-core host it
+        // can take minutes in a debug build (tens of seconds in release); bounded anyway
+        let out = place.run(&smiarc_args(&cmd), &subst, Duration::from_secs(600));
         ok(&out, &cmd);
         let dir = place.newest_run();
         let s = summary_of(&dir);
