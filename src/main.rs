@@ -191,6 +191,23 @@ enum Command {
         #[arg(long)]
         prefix: Option<String>,
     },
+    /// A live terminal monitor of a running stack: processes, late periods, safe stops and
+    /// horizon use, round-trip percentiles, each parameter's ρ̂ and β, |e| and u. It reads
+    /// only the launcher's health message (~10 Hz), so watching does not change the loop.
+    Top {
+        /// The stack's prefix (default: the one running stack, or a list to pick from).
+        #[arg(long)]
+        prefix: Option<String>,
+        /// Print one snapshot and exit.
+        #[arg(long)]
+        once: bool,
+        /// With --once: the snapshot as one JSON object.
+        #[arg(long)]
+        json: bool,
+        /// With --once: how long to wait for the stack's health message, s.
+        #[arg(long, default_value_t = 5.0)]
+        wait: f64,
+    },
     /// Test tool: publish deliberately bad messages into a running stack.
     Inject {
         /// The running stack's service-name prefix.
@@ -508,6 +525,9 @@ fn main() -> ExitCode {
                 println!("dead nodes cleaned: {}; live nodes: {}; leftovers removed: {removed}", c.dead_found, c.alive);
                 Ok(())
             })
+        }
+        Some(Command::Top { prefix, once, json, wait }) => {
+            smiarc::top::run(&smiarc::top::TopOptions { prefix, once, json, wait_s: wait })
         }
         Some(Command::Cleanup { prefix: None }) => smiarc_ipc::domain::remove_dead_prefixes().map(|r| {
             for p in &r.removed {

@@ -283,6 +283,7 @@ pub fn run_stack_with_progress(
     let tel_sub = subscriber(&ports.telemetry, ports.sizing.stream)?;
     let bounds_sub = subscriber(&ports.bounds, ports.sizing.bounds)?;
     let control_pub = publisher(&ports.control)?;
+    let mut health = crate::monitor::HealthMonitor::new(&domain, sc, opts.mode, run_id)?;
 
     let common = |extra: &[String]| -> Vec<String> {
         let mut v = vec![
@@ -431,6 +432,7 @@ pub fn run_stack_with_progress(
                 h: t.h,
                 saturated: t.flags & telemetry_flags::SATURATED != 0,
             };
+            health.telemetry(&t);
             rec.step(&StepRecord {
                 t: t.t,
                 xbar: &t.xbar[..n],
@@ -451,6 +453,7 @@ pub fn run_stack_with_progress(
             }
             bounds_check.accept(&b.header);
             rec.smi_residual(b.residual_true);
+            health.bounds(&b);
             last_bounds = Some(b);
             any = true;
         }
@@ -458,6 +461,7 @@ pub fn run_stack_with_progress(
             if st.header.run_id != run_id {
                 continue;
             }
+            health.status(&st, now_ns());
             if st.role == role::PLANT && st.state == process_state::FINISHED {
                 plant_done_at.get_or_insert(now_ns());
             }
@@ -470,6 +474,7 @@ pub fn run_stack_with_progress(
             }
         }
         let now = now_ns();
+        health.tick(now, telemetry_lost);
         if any {
             last_progress = now;
             if expected_k >= next_progress {

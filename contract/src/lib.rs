@@ -10,6 +10,7 @@
 //! Nothing here knows about clocks, threads or IPC; it is plain data and pure functions
 //! (the messages only derive iceoryx2's `ZeroCopySend` marker trait).
 
+pub mod health;
 pub mod messages;
 pub mod model;
 pub mod scenario;

@@ -203,6 +203,10 @@ pub struct Telemetry {
     pub u_applied: f64,
     /// Time from sample receipt to command published, ns.
     pub compute_ns: u64,
+    /// The sample's publication stamp (its header's), CLOCK_MONOTONIC ns: with this
+    /// message's own stamp (the command's publication) a monitor has the loop's round trip
+    /// (sample published → command published) without touching the loop's services.
+    pub sample_stamp_ns: u64,
     pub order: u32,
     pub p: u32,
     /// [`telemetry_flags`].

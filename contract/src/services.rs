@@ -10,6 +10,7 @@
 //! | `<prefix>/identifier/bounds` | pub/sub | [`Bounds`] | identifier → controller, launcher |
 //! | `<prefix>/status` | pub/sub | [`ProcessStatus`] | every process → launcher |
 //! | `<prefix>/control` | pub/sub | [`RunControl`] | launcher → every process |
+//! | `<prefix>/launcher/health` | pub/sub, history 1 | [`StackHealth`] | launcher → monitors (`smiarc top`), ~10 Hz |
 //!
 //! [`PlantSample`]: crate::messages::PlantSample
 //! [`Command`]: crate::messages::Command
@@ -18,6 +19,7 @@
 //! [`Bounds`]: crate::messages::Bounds
 //! [`ProcessStatus`]: crate::messages::ProcessStatus
 //! [`RunControl`]: crate::messages::RunControl
+//! [`StackHealth`]: crate::health::StackHealth
 
 /// The service names of one stack.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -31,6 +33,7 @@ pub struct ServiceNames {
     pub bounds: String,
     pub status: String,
     pub control: String,
+    pub health: String,
 }
 
 /// Checks a prefix: 1–48 characters of `[A-Za-z0-9_-]` (it also names files in /dev/shm).
@@ -57,6 +60,7 @@ impl ServiceNames {
             bounds: s("identifier/bounds"),
             status: s("status"),
             control: s("control"),
+            health: s("launcher/health"),
         }
     }
 }

@@ -465,6 +465,7 @@ impl ControlLoop {
             u_unsat: out.u_unsat,
             h: out.h,
             compute_ns: a.t_cmd - a.t_recv,
+            sample_stamp_ns: s.header.stamp_ns,
             order: self.cfg.n as u32,
             p: self.cfg.p as u32,
             flags,

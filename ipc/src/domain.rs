@@ -6,6 +6,7 @@
 //! iceoryx2's own dead-node cleanup ([`Domain::cleanup_dead_nodes`], which every process
 //! runs when it starts), never by deleting files by hand (which breaks the services).
 
+use iceoryx2::node::NodeView;
 use iceoryx2::prelude::*;
 use smiarc_contract::services::{check_prefix, ServiceNames};
 
@@ -94,15 +95,20 @@ pub fn live_nodes(prefix: &str) -> Result<u32, String> {
     Ok(cleanup_dead_nodes(&cfg)?.alive)
 }
 
+/// The node name of monitors, which only watch a stack (see [`in_use_by`]).
+pub const MONITOR_NODE: &str = "monitor";
+
 /// Whether a live stack uses `prefix`: the pids of the processes started with
 /// `--prefix <prefix>` (from /proc), where the prefix has live iceoryx2 nodes. `None`: free.
 /// It only looks: dead nodes are left for the run's own cleanup to find and report.
+/// Monitors (`smiarc top`) do not count: watching a prefix does not occupy it.
 pub fn in_use_by(prefix: &str) -> Option<Vec<u32>> {
     let cfg = config(prefix).ok()?;
     let mut alive = 0;
     Node::<ipc::Service>::list(&cfg, |state| {
-        if let NodeState::Alive(_) = state {
-            alive += 1;
+        if let NodeState::Alive(view) = state {
+            let monitor = view.details().as_ref().is_some_and(|d| d.name().as_str() == MONITOR_NODE);
+            alive += u32::from(!monitor);
         }
         CallbackProgression::Continue
     })
@@ -120,7 +126,8 @@ pub fn in_use_by(prefix: &str) -> Option<Vec<u32>> {
         .filter(|pid| {
             let cmd = std::fs::read(format!("/proc/{pid}/cmdline")).unwrap_or_default();
             let words: Vec<&[u8]> = cmd.split(|b| *b == 0).collect();
-            words.windows(2).any(|w| w[0] == b"--prefix" && w[1] == prefix.as_bytes())
+            let monitor = words.get(1) == Some(&&b"top"[..]);
+            !monitor && words.windows(2).any(|w| w[0] == b"--prefix" && w[1] == prefix.as_bytes())
         })
         .collect();
     pids.sort_unstable();

@@ -20,6 +20,7 @@ use iceoryx2::service::builder::publish_subscribe::{
 };
 use iceoryx2::service::port_factory::event::PortFactory as EventFactory;
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory;
+use smiarc_contract::health::StackHealth;
 use smiarc_contract::messages::{Bounds, Command, Horizon, PlantSample, ProcessStatus, RunControl, Telemetry};
 use smiarc_contract::Scenario;
 use std::fmt::Debug;
@@ -190,6 +191,12 @@ impl StackPorts {
             sample_ready: open_event(d, &n.sample_ready)?,
         })
     }
+}
+
+/// The launcher's health service (history 1: a monitor that attaches gets the latest at
+/// once). Opened by the launcher and by monitors only, never by the loop's processes.
+pub fn open_health(d: &Domain) -> Result<Factory<StackHealth>, String> {
+    open_pubsub(d, &d.names.health, 2, 1)
 }
 
 /// A publisher for a factory.

@@ -1,0 +1,177 @@
+//! `smiarc top`: a live terminal monitor of running stacks (ratatui).
+//!
+//! It attaches to a stack by its prefix and reads only the launcher's health message
+//! ([`smiarc_contract::health`], ~10 Hz): the control loop's services get no extra
+//! subscriber, so watching changes nothing in the loop's timing. Without `--prefix` it
+//! attaches to the one running stack, or lists them to pick from. `--once --json` prints
+//! one snapshot and exits.
+
+pub mod attach;
+pub mod history;
+pub mod snapshot;
+pub mod view;
+
+use attach::{stacks, Attached};
+use history::History;
+use ratatui::crossterm::event::{self, Event, KeyCode, KeyEventKind, KeyModifiers};
+use ratatui::widgets::{Block, Borders, List, ListState};
+use std::time::{Duration, Instant};
+
+/// What `smiarc top` was asked.
+#[derive(Debug, Clone)]
+pub struct TopOptions {
+    pub prefix: Option<String>,
+    /// Print one snapshot and exit.
+    pub once: bool,
+    /// With `once`: the snapshot as JSON.
+    pub json: bool,
+    /// How long `once` waits for a health message, s.
+    pub wait_s: f64,
+}
+
+pub fn run(o: &TopOptions) -> Result<(), String> {
+    if o.once {
+        return once(o);
+    }
+    let mut terminal = ratatui::init();
+    let r = interactive(&mut terminal, o.prefix.clone());
+    ratatui::restore();
+    r
+}
+
+/// The prefix to watch: the given one, the only running stack, or an error listing them.
+fn pick(prefix: &Option<String>) -> Result<String, String> {
+    if let Some(p) = prefix {
+        return Ok(p.clone());
+    }
+    match stacks().as_slice() {
+        [one] => Ok(one.clone()),
+        [] => Err("no running stack found (start one with `smiarc run`, or pass --prefix)".into()),
+        many => Err(format!("several stacks run: {}; pass --prefix NAME", many.join(", "))),
+    }
+}
+
+fn once(o: &TopOptions) -> Result<(), String> {
+    let prefix = pick(&o.prefix)?;
+    let mut a = Attached::open(&prefix)?;
+    let until = Instant::now() + Duration::from_secs_f64(o.wait_s);
+    loop {
+        if let Some(h) = a.latest() {
+            let j = snapshot::to_json(&prefix, &h);
+            if o.json {
+                println!("{j}");
+            } else {
+                println!("{}", serde_json::to_string_pretty(&j).unwrap_or_default());
+            }
+            return Ok(());
+        }
+        if Instant::now() > until {
+            return Err(format!("no health message from stack `{prefix}` within {} s", o.wait_s));
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+enum Next {
+    Quit,
+    List,
+}
+
+fn interactive(term: &mut ratatui::DefaultTerminal, prefix: Option<String>) -> Result<(), String> {
+    let mut prefix = prefix;
+    loop {
+        let p = match &prefix {
+            Some(p) => p.clone(),
+            None => match choose(term)? {
+                Some(p) => p,
+                None => return Ok(()),
+            },
+        };
+        match watch(term, &p)? {
+            Next::Quit => return Ok(()),
+            Next::List => prefix = None,
+        }
+    }
+}
+
+/// A key press: q/Esc/Ctrl-C quit, l lists, arrows and Enter move in the list.
+fn key(timeout: Duration) -> Result<Option<(KeyCode, KeyModifiers)>, String> {
+    if !event::poll(timeout).map_err(|e| e.to_string())? {
+        return Ok(None);
+    }
+    match event::read().map_err(|e| e.to_string())? {
+        Event::Key(k) if k.kind == KeyEventKind::Press => Ok(Some((k.code, k.modifiers))),
+        _ => Ok(None),
+    }
+}
+
+fn quits(k: &(KeyCode, KeyModifiers)) -> bool {
+    matches!(k.0, KeyCode::Char('q') | KeyCode::Esc)
+        || (k.0 == KeyCode::Char('c') && k.1.contains(KeyModifiers::CONTROL))
+}
+
+fn watch(term: &mut ratatui::DefaultTerminal, prefix: &str) -> Result<Next, String> {
+    let mut a = Attached::open(prefix)?;
+    let mut hist = History::default();
+    let mut last = None;
+    let mut last_at: Option<Instant> = None;
+    loop {
+        if let Some(h) = a.latest() {
+            hist.push(&h);
+            last = Some(h);
+            last_at = Some(Instant::now());
+        }
+        let scene = view::Scene {
+            prefix,
+            health: last.as_ref(),
+            history: &hist,
+            silent_s: last_at.map(|t| t.elapsed().as_secs_f64()),
+        };
+        term.draw(|f| view::draw(f, &scene)).map_err(|e| e.to_string())?;
+        if let Some(k) = key(Duration::from_millis(100))? {
+            if quits(&k) {
+                return Ok(Next::Quit);
+            }
+            if k.0 == KeyCode::Char('l') {
+                return Ok(Next::List);
+            }
+        }
+    }
+}
+
+/// The list of running stacks; Enter picks one (None: quit).
+fn choose(term: &mut ratatui::DefaultTerminal) -> Result<Option<String>, String> {
+    let mut state = ListState::default().with_selected(Some(0));
+    let mut found: Vec<String> = vec![];
+    let mut refreshed = Instant::now() - Duration::from_secs(10);
+    loop {
+        if refreshed.elapsed() > Duration::from_secs(1) {
+            found = stacks();
+            refreshed = Instant::now();
+        }
+        let title = if found.is_empty() {
+            " no running stack yet (q quits) "
+        } else {
+            " running stacks: ↑ ↓ Enter (q quits) "
+        };
+        let items: Vec<String> = found.clone();
+        term.draw(|f| {
+            let list =
+                List::new(items).block(Block::default().borders(Borders::ALL).title(title)).highlight_symbol("▶ ");
+            f.render_stateful_widget(list, f.area(), &mut state);
+        })
+        .map_err(|e| e.to_string())?;
+        let Some(k) = key(Duration::from_millis(200))? else { continue };
+        match k.0 {
+            _ if quits(&k) => return Ok(None),
+            KeyCode::Down => state.select_next(),
+            KeyCode::Up => state.select_previous(),
+            KeyCode::Enter => {
+                if let Some(p) = state.selected().and_then(|i| found.get(i)) {
+                    return Ok(Some(p.clone()));
+                }
+            }
+            _ => {}
+        }
+    }
+}
