@@ -196,7 +196,7 @@ enum Command {
     /// only the launcher's health message (~10 Hz), so watching does not change the loop.
     Top {
         /// The stack's prefix (default: the one running stack, or a list to pick from).
-        #[arg(long)]
+        #[arg(long, env = "SMIARC_PREFIX")]
         prefix: Option<String>,
         /// Print one snapshot and exit.
         #[arg(long)]

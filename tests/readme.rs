@@ -39,6 +39,7 @@ enum Kind {
     Cleanup,
     Conformance,
     Doctor,
+    Top,
 }
 
 /// Every command the README shows, in order, as written, each once.
@@ -134,6 +135,7 @@ fn kind(cmd: &str) -> Option<Kind> {
         "cleanup" => Kind::Cleanup,
         "conformance" => Kind::Conformance,
         "doctor" => Kind::Doctor,
+        "top" => Kind::Top,
         _ => return None,
     })
 }
@@ -164,12 +166,18 @@ impl Place {
 
     /// Runs `smiarc ARGS` here (bounded), the placeholders filled in.
     fn run(&self, args: &[String], subst: &[(&str, String)], timeout: Duration) -> Output {
+        let child = self.spawn(args, subst);
+        self.finish(child, args, timeout)
+    }
+
+    /// Starts `smiarc ARGS` here, the placeholders filled in.
+    fn spawn(&self, args: &[String], subst: &[(&str, String)]) -> std::process::Child {
         let args: Vec<String> = args
             .iter()
             .map(|a| subst.iter().fold(a.clone(), |a, (from, to)| a.replace(from, to)))
             .map(|a| self.fill_run_id(&a))
             .collect();
-        let child = Command::new(smiarc())
+        Command::new(smiarc())
             .args(&args)
             .current_dir(self.dir.path())
             .env("SMIARC_PREFIX", &self.prefix)
@@ -177,7 +185,11 @@ impl Place {
             .stdout(Stdio::piped())
             .stderr(Stdio::piped())
             .spawn()
-            .expect("start smiarc");
+            .expect("start smiarc")
+    }
+
+    /// Waits (bounded) for a command started by [`Place::spawn`]; notes its run folder.
+    fn finish(&self, child: std::process::Child, args: &[String], timeout: Duration) -> Output {
         let what: Vec<&str> = args.iter().map(String::as_str).collect();
         let out = wait_output(child, timeout, &what);
         let mut made = self.made.borrow_mut();
@@ -423,7 +435,9 @@ fn the_readme_main_job_and_what_reads_its_folder() {
     let _g = spin_lock();
     let place = Place::new("main");
     let _r = Reaper(place.prefix.clone());
-    ok(&place.run(&[], &[], Duration::from_secs(120)), "cargo run --release");
+    let main_job = place.spawn(&[], &[]);
+    watch_with_top(&place);
+    ok(&place.finish(main_job, &[], Duration::from_secs(120)), "cargo run --release");
     let dir = place.newest_run();
     let s = summary_of(&dir);
     assert_eq!(
@@ -448,6 +462,28 @@ fn the_readme_main_job_and_what_reads_its_folder() {
         }
         ok(&place.run(&smiarc_args(&cmd), &[], Duration::from_secs(120)), &cmd);
         assert!(dir.join("fig1.png").exists() && dir.join("fig2.png").exists(), "`{cmd}` drew no figures");
+    }
+}
+
+/// The README's `top` commands, run under tmux beside the main job: the screen shows its
+/// processes, a rate and the bounds.
+fn watch_with_top(place: &Place) {
+    let up = run(&["top", "--prefix", &place.prefix, "--once", "--json", "--wait", "30"], Duration::from_secs(40));
+    assert!(up.status.success(), "the main job did not come up: {}", String::from_utf8_lossy(&up.stderr));
+    let cmds = commands_of(Kind::Top);
+    assert!(!cmds.is_empty());
+    for cmd in cmds {
+        let args = smiarc_args(&cmd).join(" ");
+        let line = format!("cd {} && SMIARC_PREFIX={} {} {args}", place.dir.path().display(), place.prefix, smiarc());
+        let screen = tmux_screen(
+            &line,
+            |t| t.contains("identifier") && t.contains("running") && t.contains("d_bar") && t.contains("rate "),
+            Duration::from_secs(20),
+        );
+        assert!(
+            screen.contains("plant") && screen.contains("controller") && screen.contains("round trip"),
+            "`{cmd}`:\n{screen}"
+        );
     }
 }
 

@@ -5,7 +5,6 @@
 
 mod common;
 use common::*;
-use std::process::Command;
 use std::time::{Duration, Instant};
 
 /// A 1 kHz real-time stack for `secs` s on its own prefix.
@@ -91,49 +90,25 @@ fn top_once_json_reports_the_running_stack_field_by_field() {
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
 }
 
-fn tmux(args: &[&str]) -> std::process::Output {
-    Command::new("tmux").args(args).output().expect("tmux (the test needs it: apt-get install tmux)")
-}
-
 #[test]
 fn top_shows_the_processes_a_rate_and_the_bounds_under_tmux() {
     let _g = spin_lock();
     let (p, child, _d) = stack("top_tmux", "8");
     let _r = Reaper(p.clone());
     let _ = snapshot(&p); // the stack is up
-    let session = format!("smiarc-top-{}", std::process::id());
     let cmd = format!("{} top --prefix {p}", smiarc());
-    let st = tmux(&["new-session", "-d", "-s", &session, "-x", "140", "-y", "40", &cmd]);
-    assert!(st.status.success(), "{}", String::from_utf8_lossy(&st.stderr));
-    let until = Instant::now() + Duration::from_secs(15);
-    let screen = loop {
-        let cap = tmux(&["capture-pane", "-t", &session, "-p"]);
-        let text = String::from_utf8_lossy(&cap.stdout).to_string();
-        let rate =
-            text.split("rate ").nth(1).and_then(|r| r.split_whitespace().next()).and_then(|r| r.parse::<f64>().ok());
-        if rate.is_some_and(|r| r > 0.0) && text.contains("identifier") && text.contains("d_bar") {
-            break text;
-        }
-        if Instant::now() > until {
-            let _ = tmux(&["kill-session", "-t", &session]);
-            panic!("top never showed a running stack:\n{text}");
-        }
-        std::thread::sleep(Duration::from_millis(200));
-    };
+    let screen = tmux_screen(&cmd, showing_a_running_stack, Duration::from_secs(15));
     for want in
         ["plant", "controller", "identifier", "running", "round trip", "M ", "B ", "A_f", "d_bar", "θ̂", "ρ̂ [", "β ["]
     {
         assert!(screen.contains(want), "`{want}` not on the screen:\n{screen}");
     }
-    let _ = tmux(&["send-keys", "-t", &session, "q"]);
-    let gone = Instant::now() + Duration::from_secs(5);
-    while tmux(&["has-session", "-t", &session]).status.success() {
-        if Instant::now() > gone {
-            let _ = tmux(&["kill-session", "-t", &session]);
-            panic!("q did not quit top");
-        }
-        std::thread::sleep(Duration::from_millis(100));
-    }
     let out = wait_output(child, Duration::from_secs(60), &["run"]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+}
+
+/// The screen shows a non-zero rate, the identifier and the last parameter.
+pub fn showing_a_running_stack(text: &str) -> bool {
+    let rate = text.split("rate ").nth(1).and_then(|r| r.split_whitespace().next()).and_then(|r| r.parse::<f64>().ok());
+    rate.is_some_and(|r| r > 0.0) && text.contains("identifier") && text.contains("d_bar")
 }

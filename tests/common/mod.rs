@@ -243,3 +243,34 @@ impl Drop for DriveEmu {
         }
     }
 }
+
+/// Runs `cmd` in a detached tmux session of 140×40 and returns the screen once `ready`
+/// says so (bounded by `timeout`), then quits it with `q` and checks that it exits.
+pub fn tmux_screen(cmd: &str, ready: impl Fn(&str) -> bool, timeout: Duration) -> String {
+    let tmux = |args: &[&str]| Command::new("tmux").args(args).output().expect("tmux (apt-get install tmux)");
+    let session = format!("smiarc-test-{}-{}", std::process::id(), Instant::now().elapsed().as_nanos());
+    let st = tmux(&["new-session", "-d", "-s", &session, "-x", "140", "-y", "40", cmd]);
+    assert!(st.status.success(), "tmux: {}", String::from_utf8_lossy(&st.stderr));
+    let until = Instant::now() + timeout;
+    let screen = loop {
+        let text = String::from_utf8_lossy(&tmux(&["capture-pane", "-t", &session, "-p"]).stdout).to_string();
+        if ready(&text) {
+            break text;
+        }
+        if Instant::now() > until {
+            let _ = tmux(&["kill-session", "-t", &session]);
+            panic!("`{cmd}` never showed what was waited for:\n{text}");
+        }
+        std::thread::sleep(Duration::from_millis(200));
+    };
+    let _ = tmux(&["send-keys", "-t", &session, "q"]);
+    let gone = Instant::now() + Duration::from_secs(5);
+    while tmux(&["has-session", "-t", &session]).status.success() {
+        if Instant::now() > gone {
+            let _ = tmux(&["kill-session", "-t", &session]);
+            panic!("q did not end `{cmd}`");
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    screen
+}
