@@ -144,6 +144,18 @@ pub mod bounds_status {
     pub const INITIAL: u32 = 5;
 }
 
+/// Evidence bits carried by [`Bounds::evidence`].
+pub mod bounds_evidence {
+    /// This β comes from a consistent SMI step: the update was committed or skipped (status
+    /// [`UPDATED`](super::bounds_status::UPDATED) or [`SKIPPED`](super::bounds_status::SKIPPED)),
+    /// and no divergence, reset, missing datum or measurement outlier happened within the
+    /// scenario's `identifier.evidence_holdoff_s` before it. The `follow_smi` bounds rule
+    /// acts only on such β (docs/unknown-bounds.md).
+    pub const CONSISTENT: u32 = 1 << 0;
+    /// All bits defined so far.
+    pub const ALL: u32 = CONSISTENT;
+}
+
 /// identifier → controller: the SMI bound matrix β at SMI step k.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
@@ -158,6 +170,9 @@ pub struct Bounds {
     pub p: u32,
     /// [`bounds_status`].
     pub status: u32,
+    /// [`bounds_evidence`] bits.
+    pub evidence: u32,
+    pub _reserved: u32,
     pub beta_l: [f64; MAX_PARAMS],
     pub beta_u: [f64; MAX_PARAMS],
     /// OBE centre θc and diag P.
@@ -180,6 +195,9 @@ pub mod telemetry_flags {
     pub const SATURATED: u32 = 1 << 0;
     pub const BOUNDS_APPLIED: u32 = 1 << 1;
     pub const BOUNDS_STALE: u32 = 1 << 2;
+    /// The last β handed to the controller came from a consistent SMI step
+    /// ([`super::bounds_evidence::CONSISTENT`]).
+    pub const BOUNDS_CONSISTENT: u32 = 1 << 3;
 }
 
 /// controller → launcher (recorder): what one control step did.

@@ -15,6 +15,7 @@ pub const EMBEDDED: &[(&str, &str)] = &[
     ("paper-1khz", include_str!("../../scenarios/paper-1khz.toml")),
     ("small-epsilon", include_str!("../../scenarios/small-epsilon.toml")),
     ("outliers", include_str!("../../scenarios/outliers.toml")),
+    ("outside-bounds", include_str!("../../scenarios/outside-bounds.toml")),
 ];
 
 /// A configuration error: the offending field (dotted path) and the rule it breaks.
@@ -133,6 +134,33 @@ pub enum ShrinkProfile {
     Smooth,
 }
 
+/// How ρ̂ follows the SMI bounds β (docs/unknown-bounds.md).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BoundsRule {
+    /// The paper's bound shrinking (28)–(29): ρ̂ only ever tightens inside ρ̂(0); a β that
+    /// would cross ρ̂ freezes that parameter. A ρ̂(0) that misses θ stays wrong.
+    #[default]
+    Shrink,
+    /// `shrink` while the identifier's evidence is consistent with ρ̂; when a β from a
+    /// consistent SMI update (the identifier's `consistent` flag: no divergence, reset or
+    /// outlier within `identifier.evidence_holdoff_s`) shows that θ is not in ρ̂ (the
+    /// running intersection of the consistent β's is disjoint from ρ̂ on a coordinate),
+    /// ρ̂(0) is refuted: all of ρ̂ moves, once, to that intersection, and from then on
+    /// tightens with every consistent β only. With θ inside ρ̂(0) it never fires and gives
+    /// the same run as `shrink`, bit for bit.
+    FollowSmi,
+}
+
+impl BoundsRule {
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            BoundsRule::Shrink => "shrink",
+            BoundsRule::FollowSmi => "follow_smi",
+        }
+    }
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ControllerParams {
@@ -147,6 +175,10 @@ pub struct ControllerParams {
     pub rho_upper0: Vec<f64>,
     pub norm: Norm,
     pub shrink_profile: ShrinkProfile,
+    /// How ρ̂ follows β: `shrink` (the paper's (28)–(29), the default) or `follow_smi`
+    /// (relocates a ρ̂(0) that the identifier's consistent evidence refutes).
+    #[serde(default)]
+    pub bounds_rule: BoundsRule,
     pub pid: PidParams,
     /// Command horizon, s: with each command the controller publishes its predicted inputs
     /// for the next `horizon_s / control_period_s` periods (at most
@@ -254,6 +286,19 @@ pub struct IdentifierParams {
     /// exact). Empty: no gate.
     #[serde(default)]
     pub max_rate: Vec<f64>,
+    /// An SMI step's β is flagged *consistent* (the only ones `follow_smi` acts on) when
+    /// its update was committed or skipped (not diverged, reset or without data) and no
+    /// such inconsistency, nor a measurement-gate outlier, happened within this many
+    /// seconds before it (the filters' memory of a spike: a few 1/w). s, ≥ 0.
+    #[serde(default = "default_evidence_holdoff_s")]
+    pub evidence_holdoff_s: f64,
+}
+
+/// The default `identifier.evidence_holdoff_s`: 0.1 s = 5/w at w = 50 rad/s.
+pub const DEFAULT_EVIDENCE_HOLDOFF_S: f64 = 0.1;
+
+fn default_evidence_holdoff_s() -> f64 {
+    DEFAULT_EVIDENCE_HOLDOFF_S
 }
 
 /// Finds an embedded scenario by name.
@@ -627,6 +672,7 @@ impl Scenario {
         finite_vec("identifier.theta_c0", &id.theta_c0, p)?;
         non_negative("identifier.delta_inflation", id.delta_inflation)?;
         non_negative("identifier.min_gain", id.min_gain)?;
+        non_negative("identifier.evidence_holdoff_s", id.evidence_holdoff_s)?;
         if !id.max_rate.is_empty() {
             if id.max_rate.len() != m.order {
                 return Err(ConfigError::new(
@@ -735,6 +781,18 @@ mod tests {
         assert!(e.rule.contains("out of range"));
         let e = load_scenario("nonexistent-scenario", &[]).unwrap_err();
         assert!(e.rule.contains("neither an embedded scenario"));
+    }
+
+    #[test]
+    fn bounds_rule_defaults_to_shrink_and_names_its_field() {
+        assert_eq!(paper().controller.bounds_rule, BoundsRule::Shrink);
+        let s = load_scenario("paper", &["controller.bounds_rule=follow_smi".into()]).unwrap();
+        assert_eq!(s.controller.bounds_rule, BoundsRule::FollowSmi);
+        let e = load_scenario("paper", &["controller.bounds_rule=grow".into()]).unwrap_err();
+        assert_eq!(e.field, "controller.bounds_rule", "{e}");
+        let e = load_scenario("paper", &["identifier.evidence_holdoff_s=-1".into()]).unwrap_err();
+        assert_eq!(e.field, "identifier.evidence_holdoff_s", "{e}");
+        assert_eq!(paper().identifier.evidence_holdoff_s, DEFAULT_EVIDENCE_HOLDOFF_S);
     }
 
     #[test]

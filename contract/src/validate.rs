@@ -2,7 +2,9 @@
 //! id, finite values, plausible magnitudes, strictly increasing sequence numbers, sane
 //! shape. A rejected message is counted by reason and never applied.
 
-use crate::messages::{Bounds, Command, Header, Horizon, PlantSample, MAX_HORIZON, MAX_ORDER, MAX_PARAMS};
+use crate::messages::{
+    bounds_evidence, bounds_status, Bounds, Command, Header, Horizon, PlantSample, MAX_HORIZON, MAX_ORDER, MAX_PARAMS,
+};
 
 /// Why a message was rejected.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -154,7 +156,8 @@ pub fn check_horizon(h: &Horizon, seq: &SeqCheck, lim: &Limits) -> Result<(), Re
     Ok(())
 }
 
-/// Validates SMI bounds: shape, finiteness of the used entries, β_l ≤ β_u, magnitude.
+/// Validates SMI bounds: shape, finiteness of the used entries, β_l ≤ β_u, magnitude, and
+/// the evidence bits (only defined ones; `CONSISTENT` only with status UPDATED or SKIPPED).
 /// (Bounds that would *widen* ρ̂ are valid messages; the shrink rule ignores them.)
 #[inline]
 pub fn check_bounds(b: &Bounds, seq: &SeqCheck, p: usize, lim: &Limits) -> Result<(), Reject> {
@@ -170,6 +173,13 @@ pub fn check_bounds(b: &Bounds, seq: &SeqCheck, p: usize, lim: &Limits) -> Resul
         return Err(Reject::Absurd);
     }
     if l.iter().zip(u).any(|(a, b)| a > b) {
+        return Err(Reject::BadShape);
+    }
+    if b.evidence & !bounds_evidence::ALL != 0 {
+        return Err(Reject::BadShape);
+    }
+    let committed = b.status == bounds_status::UPDATED || b.status == bounds_status::SKIPPED;
+    if b.evidence & bounds_evidence::CONSISTENT != 0 && !committed {
         return Err(Reject::BadShape);
     }
     Ok(())
@@ -218,6 +228,15 @@ mod tests {
         assert_eq!(check_bounds(&b, &seq, 4, &lim()), Err(Reject::BadShape));
         b.beta_u[0] = 2.0;
         assert_eq!(check_bounds(&b, &seq, 4, &lim()), Ok(()));
+        b.evidence = bounds_evidence::CONSISTENT;
+        assert_eq!(check_bounds(&b, &seq, 4, &lim()), Ok(()), "UPDATED and consistent");
+        b.status = bounds_status::DIVERGED;
+        assert_eq!(check_bounds(&b, &seq, 4, &lim()), Err(Reject::BadShape), "consistent needs a committed step");
+        b.evidence = 0;
+        assert_eq!(check_bounds(&b, &seq, 4, &lim()), Ok(()));
+        b.evidence = 1 << 5;
+        assert_eq!(check_bounds(&b, &seq, 4, &lim()), Err(Reject::BadShape), "undefined evidence bit");
+        b.evidence = 0;
         b.beta_u[3] = f64::NAN;
         assert_eq!(check_bounds(&b, &seq, 4, &lim()), Err(Reject::NonFinite));
     }
