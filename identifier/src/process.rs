@@ -14,7 +14,9 @@ use crate::smi::SmiStatus;
 use crate::SmiCore;
 use clap::Parser;
 use serde::Serialize;
-use smiarc_contract::messages::{bounds_status, process_state, role, sample_status, Bounds, Header, MAX_PARAMS};
+use smiarc_contract::messages::{
+    bounds_evidence, bounds_status, process_state, role, sample_status, Bounds, Header, MAX_PARAMS,
+};
 use smiarc_contract::validate::{check_sample, Limits, Reject, RejectCounts, SeqCheck};
 use smiarc_ipc::clock::{nap, now_ns};
 use smiarc_ipc::lifecycle::{Lifecycle, StartOutcome};
@@ -196,6 +198,8 @@ fn run_inner(args: IdentifierArgs) -> Result<i32, String> {
                     sample_k: s.k,
                     p: p as u32,
                     status,
+                    evidence: if step.consistent { bounds_evidence::CONSISTENT } else { 0 },
+                    _reserved: 0,
                     beta_l: pad(bl),
                     beta_u: pad(bu),
                     theta_c: pad(theta_c.as_slice()),

@@ -33,6 +33,12 @@ pub struct SmiStep {
     /// SMI step index k (time kT).
     pub k: u64,
     pub status: SmiStatus,
+    /// The identifier's evidence is consistent at this step: the update was committed or
+    /// skipped, and no divergence, reset, missing datum or measurement-gate outlier
+    /// happened within `identifier.evidence_holdoff_s` before it (the filters still
+    /// remember a spike for a few 1/w). Only such β may move ρ̂ beyond the paper's rule
+    /// (`controller.bounds_rule = follow_smi`, docs/unknown-bounds.md).
+    pub consistent: bool,
 }
 
 /// Counters of what the identifier did.
@@ -62,6 +68,10 @@ pub struct SmiCore {
     have_good: bool,
     outliers: u64,
     restarts: u64,
+    /// SMI steps after an inconsistency during which β is not flagged consistent.
+    holdoff_steps: u64,
+    /// The SMI step of the last inconsistency (divergence, reset, no data, outlier).
+    last_bad_k: Option<u64>,
     neg_phi: Vec<f64>,
     phi_n: DVector<f64>,
     y_n: f64,
@@ -90,6 +100,8 @@ impl SmiCore {
             have_good: false,
             outliers: 0,
             restarts: 0,
+            holdoff_steps: (id.evidence_holdoff_s / sc.rates.smi_period_s).ceil() as u64,
+            last_bad_k: None,
             neg_phi: vec![0.0; p - 1],
             phi_n: DVector::zeros(p),
             y_n: 0.0,
@@ -124,9 +136,10 @@ impl SmiCore {
             // An SMI instant still reports (β unchanged), so a lock-step controller that
             // waits for this instant's bounds gets them.
             self.outliers += 1;
+            self.last_bad_k = Some(index.div_ceil(self.ratio));
             if index > 0 && index.is_multiple_of(self.ratio) {
                 self.counters.no_data += 1;
-                return Some(SmiStep { k: index / self.ratio, status: SmiStatus::NoData });
+                return Some(SmiStep { k: index / self.ratio, status: SmiStatus::NoData, consistent: false });
             }
             return None;
         }
@@ -174,7 +187,12 @@ impl SmiCore {
             }
         };
         self.refresh_bounds();
-        Some(SmiStep { k, status })
+        let committed = matches!(status, SmiStatus::Updated | SmiStatus::Skipped);
+        if !committed {
+            self.last_bad_k = Some(k);
+        }
+        let consistent = committed && self.last_bad_k.is_none_or(|b| k > b + self.holdoff_steps);
+        Some(SmiStep { k, status, consistent })
     }
 
     /// β_l, β_u of the current ellipsoid.
