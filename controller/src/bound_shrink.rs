@@ -74,16 +74,7 @@ impl BoundShrink {
     /// A new β at time `t` (28)–(29).
     pub fn apply_beta(&mut self, t: f64, beta_l: &[f64], beta_u: &[f64]) {
         self.counters.received += 1;
-        // The ramp restarts from where ρ̂ is now.
-        let (f, _) = self.progress(t);
-        for i in 0..self.start_l.len() {
-            self.start_l[i] += f * (self.target_l[i] - self.start_l[i]);
-            self.start_u[i] += f * (self.target_u[i] - self.start_u[i]);
-            if f >= 1.0 {
-                self.start_l[i] = self.target_l[i];
-                self.start_u[i] = self.target_u[i];
-            }
-        }
+        self.restart_ramp(t);
         for i in 0..self.start_l.len() {
             if self.frozen[i] {
                 // a frozen parameter stays where it froze
@@ -113,6 +104,47 @@ impl BoundShrink {
             self.target_u[i] = tu;
         }
         self.t0 = t;
+    }
+
+    /// The ramp restarts from where ρ̂ is at `t`.
+    fn restart_ramp(&mut self, t: f64) {
+        let (f, _) = self.progress(t);
+        for i in 0..self.start_l.len() {
+            self.start_l[i] += f * (self.target_l[i] - self.start_l[i]);
+            self.start_u[i] += f * (self.target_u[i] - self.start_u[i]);
+            if f >= 1.0 {
+                self.start_l[i] = self.target_l[i];
+                self.start_u[i] = self.target_u[i];
+            }
+        }
+    }
+
+    /// Moves every parameter's target to [`lower`, `upper`] at time `t`, whatever the
+    /// targets were, ramping there from where ρ̂ is now along f over one period T, as after
+    /// a β (this is *not* (28)–(29): the `follow_smi` rule uses it once ρ̂ follows the
+    /// identifier's evidence, which only tightens; docs/unknown-bounds.md). Frozen
+    /// parameters thaw. Entries with lower > upper or non-finite ones keep their target.
+    pub fn retarget(&mut self, t: f64, lower: &[f64], upper: &[f64]) {
+        self.restart_ramp(t);
+        for i in 0..self.start_l.len() {
+            let (l, u) = (lower[i], upper[i]);
+            if l.is_finite() && u.is_finite() && l <= u {
+                self.target_l[i] = l;
+                self.target_u[i] = u;
+                self.frozen[i] = false;
+            }
+        }
+        self.t0 = t;
+    }
+
+    /// Puts ρ̂ at [`lower`, `upper`] from time `t` on, at once (no ramp: the relocation of
+    /// `follow_smi` moves ρ̂ onto the evidence in one step, so that θ is inside ρ̂ from the
+    /// relocation on; the controller clamps θ̂ into the new ρ̂ at its next step, P1).
+    /// Entries with lower > upper or non-finite ones stay where they are.
+    pub fn relocate(&mut self, t: f64, lower: &[f64], upper: &[f64]) {
+        self.retarget(t, lower, upper);
+        self.start_l.copy_from_slice(&self.target_l);
+        self.start_u.copy_from_slice(&self.target_u);
     }
 
     /// ρ̂_l(t), ρ̂_u(t) and their rates ρ̂̇_l, ρ̂̇_u (the slope of the current segment).
@@ -190,6 +222,23 @@ mod tests {
         b.apply_beta(0.06, &[0.45], &[0.46]);
         let (l, u, _, _) = eval(&b, 1.0);
         assert_eq!((l[0], u[0]), (0.4, 0.5));
+    }
+
+    #[test]
+    fn relocate_jumps_retarget_ramps_and_both_thaw() {
+        let mut b = BoundShrink::new(&[0.0], &[0.2], 0.02, ShrinkProfile::Linear);
+        b.apply_beta(0.02, &[0.15], &[0.3]);
+        b.apply_beta(0.04, &[0.21], &[0.23]); // crosses: frozen at [0.15, 0.2]
+        assert!(b.frozen()[0]);
+        b.relocate(0.06, &[0.21], &[0.23]);
+        assert!(!b.frozen()[0]);
+        assert_eq!(eval(&b, 0.06), (vec![0.21], vec![0.23], vec![0.0], vec![0.0]), "at once");
+        b.retarget(0.08, &[0.215], &[0.22]);
+        let (l, u, dl, du) = eval(&b, 0.09);
+        assert!((l[0] - 0.2125).abs() < 1e-12 && (u[0] - 0.225).abs() < 1e-12, "{l:?} {u:?}");
+        assert!((dl[0] - 0.25).abs() < 1e-9 && (du[0] + 0.5).abs() < 1e-9);
+        let (l, u, _, _) = eval(&b, 0.1);
+        assert_eq!((l[0], u[0]), (0.215, 0.22));
     }
 
     #[test]

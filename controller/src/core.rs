@@ -2,7 +2,7 @@
 //!
 //! | kind | adaptation (24) | bounds ρ̂ | robust term |
 //! |---|---|---|---|
-//! | `smi-arc` | DPVB, Γ | shrunk from SMI β (28)–(29) | h from ρ̂(t) |
+//! | `smi-arc` | DPVB, Γ | from SMI β: `controller.bounds_rule` (28)–(29) or `follow_smi` | h from ρ̂(t) |
 //! | `fixed-arc` | DPVB, Γ | ρ̂(0) for ever | h from ρ̂(0) |
 //! | `drc` | none (Γ = 0, θ̂ = θ̂(0)) | ρ̂(0) for ever | h from ρ̂(0) |
 //! | `pid` | — | — | — |
@@ -12,12 +12,13 @@
 //! with θ̂_k and ρ̂(t_k), and advances θ̂ to θ̂_{k+1} (DPVB, clamped into ρ̂(t_{k+1})).
 
 use crate::arc_law::{adaptation_function, arc_input, robust_gain_h, saturate};
+use crate::bound_relocate::{FollowSmi, RelocationCounters};
 use crate::bound_shrink::{BoundShrink, ShrinkCounters};
 use crate::dpvb::dpvb_step;
 use crate::error_dynamics::{lambda_bar, s_and_phi_c};
 use crate::pid::Pid;
 use crate::trajectory::DesiredTrajectory;
-use smiarc_contract::scenario::{Norm, Scenario};
+use smiarc_contract::scenario::{BoundsRule, Norm, Scenario};
 use smiarc_contract::ModelStructure;
 use std::fmt;
 use std::str::FromStr;
@@ -102,9 +103,12 @@ pub struct ControllerCore {
     /// θ̂ for the next step (θ̂_{k+1}).
     theta_next: Vec<f64>,
     shrink: BoundShrink,
+    rule: BoundsRule,
+    follow: FollowSmi,
     pid: Pid,
     beta_l: Vec<f64>,
     beta_u: Vec<f64>,
+    beta_consistent: bool,
     /// u_s = u_s1 + u_s2 of the last step (35), without sign(θ_xn).
     u_s: f64,
     // work space
@@ -145,9 +149,12 @@ impl ControllerCore {
             theta_hat: c.theta_hat0.clone(),
             theta_next: c.theta_hat0.clone(),
             shrink: BoundShrink::new(&c.rho_lower0, &c.rho_upper0, sc.rates.smi_period_s, c.shrink_profile),
+            rule: c.bounds_rule,
+            follow: FollowSmi::new(p),
             pid: Pid::new(c.pid.kp, c.pid.ki, c.pid.kd, c.u_max, sc.rates.control_period_s),
             beta_l: vec![f64::NAN; p],
             beta_u: vec![f64::NAN; p],
+            beta_consistent: false,
             u_s: 0.0,
             xd: vec![0.0; n + 1],
             e_bar: vec![0.0; n],
@@ -170,13 +177,19 @@ impl ControllerCore {
         self.kind
     }
 
-    /// Hands over SMI bounds β that arrived at time `t` (before the step at `t`). They are
-    /// recorded for every variant but only shrink ρ̂ for `smi-arc`.
-    pub fn apply_bounds(&mut self, t: f64, beta_l: &[f64], beta_u: &[f64]) {
+    /// Hands over SMI bounds β that arrived at time `t` (before the step at `t`), with the
+    /// identifier's `consistent` flag. They are recorded for every variant but only move ρ̂
+    /// for `smi-arc`, by the scenario's `controller.bounds_rule`.
+    pub fn apply_bounds(&mut self, t: f64, beta_l: &[f64], beta_u: &[f64], consistent: bool) {
         self.beta_l.copy_from_slice(beta_l);
         self.beta_u.copy_from_slice(beta_u);
-        if self.kind.uses_smi() {
-            self.shrink.apply_beta(t, beta_l, beta_u);
+        self.beta_consistent = consistent;
+        if !self.kind.uses_smi() {
+            return;
+        }
+        match self.rule {
+            BoundsRule::Shrink => self.shrink.apply_beta(t, beta_l, beta_u),
+            BoundsRule::FollowSmi => self.follow.apply(&mut self.shrink, t, beta_l, beta_u, consistent),
         }
     }
 
@@ -258,6 +271,21 @@ impl ControllerCore {
     }
     pub fn shrink(&self) -> &BoundShrink {
         &self.shrink
+    }
+    /// What the `follow_smi` rule did (all zero under `shrink`).
+    pub fn relocation_counters(&self) -> RelocationCounters {
+        self.follow.counters()
+    }
+    /// The `follow_smi` evidence E (the ∩ of the consistent β's).
+    pub fn evidence(&self) -> (&[f64], &[f64]) {
+        self.follow.evidence()
+    }
+    /// Whether the last β handed over was flagged consistent.
+    pub fn beta_consistent(&self) -> bool {
+        self.beta_consistent
+    }
+    pub fn bounds_rule(&self) -> BoundsRule {
+        self.rule
     }
     pub fn period(&self) -> f64 {
         self.period

@@ -3,6 +3,8 @@
 //! * [`trajectory`]: the desired trajectory x_d and its derivatives.
 //! * [`error_dynamics`]: s (30)–(31) and φ_c (32) for any order n.
 //! * [`bound_shrink`]: ρ̂(t) from the SMI bounds β (28)–(29).
+//! * [`bound_relocate`]: the `follow_smi` rule: ρ̂(0) relocated when the evidence refutes it.
+//! * [`feasibility`]: the input the desired trajectory needs for a box of parameters.
 //! * [`dpvb`]: discontinuous projection with varying boundaries (24)–(25), discretised.
 //! * [`arc_law`]: the ARC law (33)–(35) with τ of (41) and input saturation.
 //! * [`pid`]: the PID baseline.
@@ -15,10 +17,12 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod arc_law;
+pub mod bound_relocate;
 pub mod bound_shrink;
 pub mod core;
 pub mod dpvb;
 pub mod error_dynamics;
+pub mod feasibility;
 pub mod horizon;
 pub mod pid;
 pub mod trajectory;

@@ -103,6 +103,12 @@ pub struct ControllerReport {
     pub beta_entries_ignored: u64,
     pub beta_entries_looser: u64,
     pub bounds_frozen: u64,
+    /// `follow_smi` (docs/unknown-bounds.md): consistent β's, relocations of ρ̂, when, and
+    /// consistent β entries that contradicted the evidence.
+    pub consistent_beta: u64,
+    pub relocations: u64,
+    pub first_relocation_s: Option<f64>,
+    pub evidence_conflicts: u64,
     pub arm_requests: u64,
     pub compute: Percentiles,
     pub sample_to_command: Percentiles,
@@ -224,6 +230,11 @@ fn finish(out: &std::path::Path, lp: &mut ControlLoop, life: &mut Lifecycle, sta
     rep.beta_entries_ignored = sc.ignored_entries;
     rep.bounds_frozen = sc.frozen;
     rep.beta_entries_looser = sc.looser_entries;
+    let rc = core.relocation_counters();
+    rep.consistent_beta = rc.consistent_beta;
+    rep.relocations = rc.relocations;
+    rep.first_relocation_s = rc.first_relocation_t;
+    rep.evidence_conflicts = rc.evidence_conflicts;
     for h in [&lp.compute, &lp.s2c, &lp.predict] {
         let _ = h.save(out);
     }

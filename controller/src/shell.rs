@@ -17,8 +17,8 @@
 use crate::process::{ControllerArgs, ControllerReport};
 use crate::{ControlOutput, ControllerCore, HorizonPlanner};
 use smiarc_contract::messages::{
-    command_status, horizon_predictor, sample_status, telemetry_flags, Bounds, Command, Header, Horizon, PlantSample,
-    Telemetry, MAX_PARAMS,
+    bounds_evidence, command_status, horizon_predictor, sample_status, telemetry_flags, Bounds, Command, Header,
+    Horizon, PlantSample, Telemetry, MAX_PARAMS,
 };
 use smiarc_contract::scenario::HorizonPredictor;
 use smiarc_contract::validate::{check_bounds, check_sample, Limits, Reject, RejectCounts, SeqCheck};
@@ -394,7 +394,8 @@ impl ControlLoop {
 
     fn apply(&mut self, t: f64, b: &Bounds) {
         let p = self.cfg.p;
-        self.core.apply_bounds(t, &b.beta_l[..p], &b.beta_u[..p]);
+        let consistent = b.evidence & bounds_evidence::CONSISTENT != 0;
+        self.core.apply_bounds(t, &b.beta_l[..p], &b.beta_u[..p], consistent);
         self.rep.bounds_applied += 1;
     }
 
@@ -445,6 +446,9 @@ impl ControlLoop {
         let mut flags = a.flags;
         if a.out.saturated {
             flags |= telemetry_flags::SATURATED;
+        }
+        if self.core.beta_consistent() {
+            flags |= telemetry_flags::BOUNDS_CONSISTENT;
         }
         if self.bounds_lost {
             flags |= telemetry_flags::BOUNDS_STALE;

@@ -395,7 +395,7 @@ fn run_core(events: &[Event], contain: bool, seed: u64) -> Result<(), TestCaseEr
                 let th = if contain { Some(theta[i]) } else { None };
                 (bl[i], bu[i]) = make_beta(&events[ev].entries[i], tl[i], tu[i], th);
             }
-            core.apply_bounds(t, &bl, &bu);
+            core.apply_bounds(t, &bl, &bu, true);
             ev += 1;
         }
         // a wandering state, now and then a jump
