@@ -5,7 +5,10 @@
 //! (c) θc ± √diag(P) equals the paper's recursion (18)–(23);
 //! (d) β contains the exact coordinate bounds of the feasible set (ball ∩ slabs), computed
 //!     with an SOCP solver (clarabel);
-//! (e) `SmiCore` reports its first SMI step at sample `ratio`, with k = 1.
+//! (e) `SmiCore` reports its first SMI step at sample `ratio`, with k = 1;
+//! (f) the controller's `follow_smi` rule, fed the β of consistent OBE updates, relocates a
+//!     ρ̂(0) that misses θ onto a ρ̂ that contains the exact feasible set (as (d)) and lies
+//!     inside every β it used (docs/unknown-bounds.md).
 //!
 //! Every property runs with a fixed seed (ChaCha) and no failure persistence, so runs are
 //! reproducible.
@@ -19,6 +22,10 @@ use proptest::test_runner::{Config as ProptestConfig, RngAlgorithm, RngSeed, Tes
 use smiarc_identifier::ellipsoid_bounds::{coordinate_bounds, PaperRecursion};
 use smiarc_identifier::obe::{optimal_weight, DivergencePolicy, Obe, ObeOutcome};
 use smiarc_identifier::SmiCore;
+
+#[path = "support/exact.rs"]
+mod exact;
+use exact::exact_bound;
 
 fn config(cases: u32, seed: u64) -> ProptestConfig {
     ProptestConfig {
@@ -387,55 +394,6 @@ proptest! {
 // (d) β contains the exact coordinate bounds of ball ∩ slabs (SOCP, clarabel)
 // ---------------------------------------------------------------------------------------
 
-/// Minimises (`sign` = 1) or maximises (`sign` = −1) θ_i over
-/// {‖θ − θc0‖² ≤ p0} ∩ {|y_j − φ_jᵀθ| ≤ 1}. Returns θ_i at the optimum if solved.
-fn exact_bound(theta_c0: &[f64], p0: f64, data: &[(Vec<f64>, f64)], i: usize, sign: f64) -> Option<f64> {
-    use clarabel::algebra::CscMatrix;
-    use clarabel::solver::{
-        DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SecondOrderConeT, SolverStatus,
-    };
-    let p = theta_c0.len();
-    let n = data.len();
-    // A θ + s = b, s ∈ K
-    let (mut ri, mut ci, mut vals) = (Vec::new(), Vec::new(), Vec::new());
-    let mut b = Vec::with_capacity(2 * n + p + 1);
-    for (j, (phi, y)) in data.iter().enumerate() {
-        for (k, &v) in phi.iter().enumerate() {
-            // φᵀθ ≤ y + 1
-            ri.push(2 * j);
-            ci.push(k);
-            vals.push(v);
-            // −φᵀθ ≤ 1 − y
-            ri.push(2 * j + 1);
-            ci.push(k);
-            vals.push(-v);
-        }
-        b.push(y + 1.0);
-        b.push(1.0 - y);
-    }
-    // (√p0, θ − θc0) ∈ SOC: s_0 = √p0, s_{1+k} = θ_k − θc0_k = −θc0_k − (−θ_k)
-    b.push(p0.sqrt());
-    for (k, &c) in theta_c0.iter().enumerate() {
-        ri.push(2 * n + 1 + k);
-        ci.push(k);
-        vals.push(-1.0);
-        b.push(-c);
-    }
-    let a = CscMatrix::new_from_triplets(2 * n + p + 1, p, ri, ci, vals);
-    let pz = CscMatrix::<f64>::zeros((p, p));
-    let mut q = vec![0.0; p];
-    q[i] = sign;
-    let cones = [NonnegativeConeT(2 * n), SecondOrderConeT(p + 1)];
-    let settings = DefaultSettings { verbose: false, ..DefaultSettings::default() };
-    let mut solver = DefaultSolver::new(&pz, &q, &a, &b, &cones, settings).ok()?;
-    solver.solve();
-    if solver.solution.status == SolverStatus::Solved {
-        Some(solver.solution.x[i])
-    } else {
-        None
-    }
-}
-
 #[derive(Debug, Clone)]
 struct FeasibleCase {
     theta: Vec<f64>,
@@ -552,4 +510,129 @@ fn e_smi_core_first_step_is_at_sample_ratio_with_k_one() {
             "ratio {ratio}: SMI steps (sample index, k)"
         );
     }
+}
+
+// ---------------------------------------------------------------------------------------
+// (f) follow_smi: the relocated ρ̂ contains every θ consistent with all data so far
+// ---------------------------------------------------------------------------------------
+
+#[derive(Debug, Clone)]
+struct RelocCase {
+    theta: Vec<f64>,
+    theta_c0: Vec<f64>,
+    p0: f64,
+    rho_l0: Vec<f64>,
+    rho_u0: Vec<f64>,
+    data: Vec<(Vec<f64>, f64)>,
+}
+
+/// A random θ, a ρ̂(0) that misses it on at least one coordinate (by a gap), a prior ball
+/// that contains it, and 12–40 data with |Δ'| ≤ 1.
+fn reloc_case() -> impl Strategy<Value = RelocCase> {
+    (2usize..=4)
+        .prop_flat_map(|p| {
+            (
+                vec(-2.0f64..2.0, p),
+                vec(-1.5f64..1.5, p),
+                vec((-1.5f64..1.5, 0.05f64..1.0), p),
+                (any::<prop::sample::Index>(), 0.1f64..1.5, any::<bool>()),
+                0.005f64..1.5,
+                vec((vec(-20.0f64..20.0, p), noise()), 12..=40),
+            )
+        })
+        .prop_map(|(theta, off, boxes, (miss, gap, above), log_factor, raw)| {
+            let p = theta.len();
+            let j = miss.index(p);
+            let (mut rho_l0, mut rho_u0) = (vec![0.0; p], vec![0.0; p]);
+            for i in 0..p {
+                let (c_off, w) = boxes[i];
+                // coordinate j misses θ_j by `gap`; the others may or may not contain it
+                let c = if i == j { theta[i] + if above { w + gap } else { -(w + gap) } } else { theta[i] + c_off };
+                rho_l0[i] = c - w;
+                rho_u0[i] = c + w;
+            }
+            let theta_c0: Vec<f64> = theta.iter().zip(&off).map(|(t, o)| t + o).collect();
+            let d2: f64 = off.iter().map(|o| o * o).sum();
+            let p0 = d2.max(0.05) * 10f64.powf(log_factor);
+            let data = raw
+                .into_iter()
+                .map(|(phi, nz)| {
+                    let y = phi.iter().zip(&theta).map(|(a, b)| a * b).sum::<f64>() + nz;
+                    (phi, y)
+                })
+                .collect();
+            RelocCase { theta, theta_c0, p0, rho_l0, rho_u0, data }
+        })
+}
+
+#[test]
+fn f_follow_smi_relocation_contains_the_exact_feasible_set() {
+    use smiarc_contract::scenario::ShrinkProfile;
+    use smiarc_controller::bound_relocate::FollowSmi;
+    use smiarc_controller::BoundShrink;
+    const T: f64 = 0.02;
+    let relocated = Cell::new(0usize);
+    let checked = Cell::new(0usize);
+    let mut runner = TestRunner::new(config(200, 0x5A1A_0006));
+    let result = runner.run(&reloc_case(), |case| {
+        let p = case.theta.len();
+        let mut obe = Obe::new(dv(&case.theta_c0), case.p0, DivergencePolicy::Freeze, 1e-12);
+        let mut shrink = BoundShrink::new(&case.rho_l0, &case.rho_u0, T, ShrinkProfile::Linear);
+        let mut rule = FollowSmi::new(p);
+        let (mut bl, mut bu) = (vec![0.0; p], vec![0.0; p]);
+        let (mut lo, mut up, mut dl, mut du) = (vec![0.0; p], vec![0.0; p], vec![0.0; p], vec![0.0; p]);
+        // the consistent β's so far, to check "never beyond the evidence"
+        let mut used: Vec<(Vec<f64>, Vec<f64>)> = Vec::new();
+        let mut checks = 0;
+        for (k, (phi, y)) in case.data.iter().enumerate() {
+            let out = obe.update(&dv(phi), *y);
+            prop_assert!(!matches!(out, ObeOutcome::Diverged(_)), "update {k}: {out:?}");
+            coordinate_bounds(obe.center(), obe.shape(), &mut bl, &mut bu);
+            let t = T * (k + 1) as f64;
+            rule.apply(&mut shrink, t, &bl, &bu, true);
+            used.push((bl.clone(), bu.clone()));
+            if !rule.following() {
+                continue;
+            }
+            // at the relocation, then every 4th datum, and at the end
+            let first = rule.counters().first_relocation_t == Some(t);
+            if !(first || k % 4 == 0 || k + 1 == case.data.len()) {
+                continue;
+            }
+            checks += 1;
+            let (tl, tu) = shrink.targets();
+            shrink.evaluate(t, &mut lo, &mut up, &mut dl, &mut du);
+            for i in 0..p {
+                // θ inside ρ̂ now (P4's premise), and ρ̂ inside every β the rule used
+                prop_assert!(lo[i] <= case.theta[i] && case.theta[i] <= up[i], "datum {k}: θ_{i} outside ρ̂");
+                for (j, (ul, uu)) in used.iter().enumerate() {
+                    prop_assert!(tl[i] >= ul[i] && tu[i] <= uu[i], "datum {k}: ρ̂_{i} beyond β of datum {j}");
+                }
+                for (sign, target) in [(1.0, tl[i]), (-1.0, tu[i])] {
+                    let Some(ext) = exact_bound(&case.theta_c0, case.p0, &case.data[..=k], i, sign) else {
+                        continue;
+                    };
+                    let tol = 1e-6 * (1.0 + ext.abs());
+                    if sign > 0.0 {
+                        prop_assert!(target <= ext + tol, "datum {k}, θ_{i}: ρ̂_l = {target} > exact min {ext}");
+                    } else {
+                        prop_assert!(target >= ext - tol, "datum {k}, θ_{i}: ρ̂_u = {target} < exact max {ext}");
+                    }
+                }
+            }
+        }
+        if rule.following() {
+            relocated.set(relocated.get() + 1);
+            checked.set(checked.get() + checks);
+            prop_assert_eq!(rule.counters().relocations, 1);
+        }
+        Ok(())
+    });
+    if let Err(e) = result {
+        panic!("{e}");
+    }
+    // ρ̂(0) misses θ in every case: the rule must have noticed in most of them
+    let (r, c) = (relocated.get(), checked.get());
+    assert!(r >= 150, "only {r} of 200 cases relocated");
+    assert!(c >= 2 * r, "{c} checks");
 }
