@@ -1,11 +1,16 @@
 //! `smiarc compare`: the four controllers (smi-arc, fixed-arc, drc, pid) on one scenario
 //! with `simulate`, each in its own sub-folder of the comparison folder (with its figures),
 //! then a markdown table (`compare.md`, also printed) and the |e|(t) overlay (`overlay.png`).
+//!
+//! The `smi-arc` row uses the paper's bounds rule (`shrink`). A scenario that asks for
+//! `controller.bounds_rule = "follow_smi"` gets a fifth row, `smi-arc follow_smi`
+//! (folder `smi-arc-follow_smi/`), so that both rules are side by side.
 
 use crate::progress::Progress;
 use crate::simulate::simulate_with_progress;
 use crate::summary::Summary;
 use crate::{figures, run_dir};
+use smiarc_contract::scenario::BoundsRule;
 use smiarc_contract::Scenario;
 use smiarc_controller::ControllerKind;
 use std::path::{Path, PathBuf};
@@ -16,9 +21,33 @@ pub const TABLE_FILE: &str = "compare.md";
 /// One run of a comparison.
 #[derive(Debug, Clone)]
 pub struct CompareRun {
+    /// The row's name (the controller, and the bounds rule where it is not the paper's).
+    pub label: String,
     pub kind: ControllerKind,
     pub dir: PathBuf,
     pub summary: Summary,
+}
+
+/// The label of the fifth row (and its folder name: `smi-arc-follow_smi`).
+pub const FOLLOW_SMI_LABEL: &str = "smi-arc follow_smi";
+
+/// The runs of a comparison of `sc`: (label, folder name, controller, scenario). The four
+/// controllers, smi-arc with the paper's `shrink`; a fifth, smi-arc with `follow_smi`, when
+/// the scenario asks for that rule.
+pub fn plan(sc: &Scenario) -> Vec<(String, String, ControllerKind, Scenario)> {
+    let mut paper = sc.clone();
+    paper.controller.bounds_rule = BoundsRule::Shrink;
+    let mut out: Vec<_> =
+        ControllerKind::ALL.into_iter().map(|k| (k.to_string(), k.as_str().to_string(), k, paper.clone())).collect();
+    if sc.controller.bounds_rule == BoundsRule::FollowSmi {
+        out.push((
+            FOLLOW_SMI_LABEL.to_string(),
+            FOLLOW_SMI_LABEL.replace(' ', "-"),
+            ControllerKind::SmiArc,
+            sc.clone(),
+        ));
+    }
+    out
 }
 
 /// The comparison folder: `out`, or `runs/<UTC date>-<time>-<scenario>-<pid>-compare/`.
@@ -33,19 +62,21 @@ pub fn folder(out: Option<&Path>, scenario: &str) -> std::io::Result<PathBuf> {
     Ok(dir)
 }
 
-/// Runs the four controllers on `sc` into `dir/<controller>/` and draws each run's figures.
+/// Runs the comparison's runs ([`plan`]) on `sc` into `dir/<folder>/` and draws each run's
+/// figures.
 pub fn run_all(sc: &Scenario, dir: &Path, trace_every: u64, bar: &mut Progress) -> Result<Vec<CompareRun>, String> {
     let steps = sc.steps();
-    let mut runs = Vec::with_capacity(ControllerKind::ALL.len());
-    for (i, kind) in ControllerKind::ALL.into_iter().enumerate() {
-        let d = dir.join(kind.as_str());
+    let plan = plan(sc);
+    let mut runs = Vec::with_capacity(plan.len());
+    for (i, (label, folder, kind, run_sc)) in plan.into_iter().enumerate() {
+        let d = dir.join(&folder);
         std::fs::create_dir_all(&d).map_err(|e| format!("cannot create {}: {e}", d.display()))?;
-        bar.stage(kind.as_str(), i as u64 * steps);
-        tracing::info!(controller = kind.as_str(), dir = %d.display(), "compare: simulating");
-        let summary = simulate_with_progress(sc, kind, &d, trace_every, &mut |k, _| bar.update(k))
-            .map_err(|e| format!("simulate ({kind}) failed: {e}"))?;
-        figures::after_run(&d, sc);
-        runs.push(CompareRun { kind, dir: d, summary });
+        bar.stage(&label, i as u64 * steps);
+        tracing::info!(controller = label.as_str(), dir = %d.display(), "compare: simulating");
+        let summary = simulate_with_progress(&run_sc, kind, &d, trace_every, &mut |k, _| bar.update(k))
+            .map_err(|e| format!("simulate ({label}) failed: {e}"))?;
+        figures::after_run(&d, &run_sc);
+        runs.push(CompareRun { label, kind, dir: d, summary });
     }
     bar.finish();
     Ok(runs)
@@ -85,7 +116,7 @@ pub fn table(runs: &[CompareRun]) -> String {
         };
         s.push_str(&format!(
             "| {} | {:.1e} m | {:.1e} m | {} | {:.2} % | {} | {} |\n",
-            r.kind,
+            r.label,
             m.max_abs_error_last2s.unwrap_or(f64::NAN),
             m.rms_error_last2s.unwrap_or(f64::NAN),
             sig(m.max_abs_u.unwrap_or(f64::NAN), 3),
@@ -119,14 +150,17 @@ pub fn write(dir: &Path, sc: &Scenario, sets: &[String], runs: &[CompareRun]) ->
     let text = format!("{}\n\n{}", heading(sc, sets), table(runs));
     let md = format!(
         "# {}\n\n{}\nEach controller's run folder is beside this file ({}), with `trace.csv`, \
-         `summary.json`, `fig1.png` and `fig2.png`; `overlay.png` shows |e|(t) of all four.\n",
+         `summary.json`, `fig1.png` and `fig2.png`; `overlay.png` shows |e|(t) of all of them.\n",
         heading(sc, sets),
         table(runs),
-        runs.iter().map(|r| format!("`{}/`", r.kind)).collect::<Vec<_>>().join(", ")
+        runs.iter()
+            .map(|r| format!("`{}/`", r.dir.file_name().unwrap_or_default().to_string_lossy()))
+            .collect::<Vec<_>>()
+            .join(", ")
     );
     let f = dir.join(TABLE_FILE);
     std::fs::write(&f, md).map_err(|e| format!("cannot write {}: {e}", f.display()))?;
-    let labelled: Vec<(String, PathBuf)> = runs.iter().map(|r| (r.kind.to_string(), r.dir.clone())).collect();
+    let labelled: Vec<(String, PathBuf)> = runs.iter().map(|r| (r.label.clone(), r.dir.clone())).collect();
     if runs.iter().any(|r| r.summary.trace_rows == 0) {
         // --trace-every 0: no trace, so no overlay (as a run gets no figures)
         tracing::info!(dir = %dir.display(), "no trace rows: no overlay");
@@ -172,7 +206,23 @@ pub fn overlay_title(dir: &Path) -> String {
 
 #[cfg(test)]
 mod tests {
-    use super::sig;
+    use super::{plan, sig, FOLLOW_SMI_LABEL};
+    use smiarc_contract::scenario::BoundsRule;
+
+    #[test]
+    fn a_fifth_row_when_the_scenario_asks_for_follow_smi() {
+        let sc = smiarc_contract::load_scenario("paper", &[]).unwrap();
+        let rows = plan(&sc);
+        assert_eq!(rows.len(), 4);
+        let sc = smiarc_contract::load_scenario("outside-bounds", &[]).unwrap();
+        let rows = plan(&sc);
+        let labels: Vec<&str> = rows.iter().map(|r| r.0.as_str()).collect();
+        assert_eq!(labels, ["smi-arc", "fixed-arc", "drc", "pid", FOLLOW_SMI_LABEL]);
+        assert_eq!(rows[0].3.controller.bounds_rule, BoundsRule::Shrink, "the smi-arc row is the paper's rule");
+        assert_eq!(rows[4].3.controller.bounds_rule, BoundsRule::FollowSmi);
+        assert_eq!(rows[4].1, "smi-arc-follow_smi");
+        assert_eq!(rows[4].3.plant, sc.plant, "same plant");
+    }
 
     #[test]
     fn significant_digits() {

@@ -336,7 +336,7 @@ fn cmd_compare(run: &RunArgs) -> Result<(), String> {
             run.out.as_deref().unwrap_or(std::path::Path::new("runs")).display()
         )
     })?;
-    let n = smiarc_controller::ControllerKind::ALL.len() as u64;
+    let n = compare::plan(&sc).len() as u64;
     let mut bar = Progress::new("compare", n * sc.steps(), progress::wanted(run.json, run.quiet));
     let runs = compare::run_all(&sc, &dir, run.trace_every, &mut bar)?;
     let text = compare::write(&dir, &sc, &sets_of(run)?, &runs)?;

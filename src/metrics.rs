@@ -21,6 +21,7 @@ pub struct RunMetrics {
     max_abs_e: f64,
     theta_inside_always: bool,
     first_outside_t: Option<f64>,
+    last_outside_t: Option<f64>,
     max_residual_true: f64,
     residual_samples: u64,
 }
@@ -49,6 +50,7 @@ impl RunMetrics {
             max_abs_e: 0.0,
             theta_inside_always: true,
             first_outside_t: None,
+            last_outside_t: None,
             max_residual_true: 0.0,
             residual_samples: 0,
         }
@@ -70,12 +72,13 @@ impl RunMetrics {
             self.head = (self.head + 1) % self.window.len();
         }
         self.last_t = Some(t);
-        if self.theta_inside_always {
-            let inside = self.theta_true.iter().zip(rho_l.iter().zip(rho_u)).all(|(th, (l, u))| *l <= *th && *th <= *u);
-            if !inside {
+        let inside = self.theta_true.iter().zip(rho_l.iter().zip(rho_u)).all(|(th, (l, u))| *l <= *th && *th <= *u);
+        if !inside {
+            if self.theta_inside_always {
                 self.theta_inside_always = false;
                 self.first_outside_t = Some(t);
             }
+            self.last_outside_t = Some(t);
         }
     }
 
@@ -124,6 +127,10 @@ impl RunMetrics {
     }
     pub fn first_time_outside(&self) -> Option<f64> {
         self.first_outside_t
+    }
+    /// The last control period at which θ was outside ρ̂.
+    pub fn last_time_outside(&self) -> Option<f64> {
+        self.last_outside_t
     }
     pub fn max_normalized_residual_true_theta(&self) -> f64 {
         self.max_residual_true

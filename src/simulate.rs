@@ -11,9 +11,11 @@
 //! 5. the plant integrates [t_k, t_{k+1}] with u_k held.
 
 use crate::metrics::RunMetrics;
-use crate::summary::{Bounds, RunStatus, Summary};
+use crate::summary::{Bounds, InputNeed, RunStatus, Summary};
 use crate::trace::{TraceRow, TraceWriter};
 use smiarc_contract::Scenario;
+use smiarc_controller::bound_relocate::RelocationCounters;
+use smiarc_controller::feasibility::Feasibility;
 use smiarc_controller::{ControlOutput, ControllerCore, ControllerKind};
 use smiarc_identifier::smi::SmiCounters;
 use smiarc_identifier::SmiCore;
@@ -36,6 +38,8 @@ pub struct StepRecord<'a> {
     pub rho_u: &'a [f64],
     pub beta_l: &'a [f64],
     pub beta_u: &'a [f64],
+    /// β came from a consistent SMI step (the identifier's flag).
+    pub beta_consistent: bool,
 }
 
 /// Trace + metrics of a run, fed step by step; builds the summary at the end.
@@ -46,6 +50,11 @@ pub struct Recorder {
     trace: TraceWriter<BufWriter<File>>,
     metrics: RunMetrics,
     started: Instant,
+    feasibility: Feasibility,
+    /// The last β checked for feasibility ([β_l, β_u]).
+    checked_beta: Vec<f64>,
+    infeasible: Option<InputNeed>,
+    required: Option<InputNeed>,
 }
 
 /// What the run's components report at the end.
@@ -59,6 +68,8 @@ pub struct FinalState {
     pub smi: SmiCounters,
     pub beta_entries_ignored: u64,
     pub bounds_frozen: u64,
+    /// What the `follow_smi` rule did.
+    pub relocation: RelocationCounters,
 }
 
 impl Recorder {
@@ -74,11 +85,38 @@ impl Recorder {
             trace: TraceWriter::new(f, sc.model.order, &sc.model.parameter_names, trace_every)?,
             metrics: RunMetrics::new(sc.rates.control_period_s, &sc.plant.theta),
             started: Instant::now(),
+            feasibility: Feasibility::from_scenario(sc),
+            checked_beta: Vec::with_capacity(2 * sc.n_params()),
+            infeasible: None,
+            required: None,
         })
+    }
+
+    /// Item 2 of docs/unknown-bounds.md: with every new consistent β, the input the task
+    /// needs for the identified parameters; the first time it exceeds u_max, a warning.
+    fn check_feasibility(&mut self, t: f64, beta_l: &[f64], beta_u: &[f64]) {
+        let same = self.checked_beta.len() == beta_l.len() + beta_u.len()
+            && self.checked_beta.iter().eq(beta_l.iter().chain(beta_u));
+        if same || !beta_l.iter().chain(beta_u).all(|v| v.is_finite()) {
+            return;
+        }
+        self.checked_beta.clear();
+        self.checked_beta.extend(beta_l.iter().chain(beta_u));
+        let req = self.feasibility.requirement(beta_l, beta_u);
+        let u_max = self.scenario.controller.u_max;
+        let need = InputNeed { t_s: t, at_least_n: req.at_least, at_center_n: req.at_center, u_max_n: u_max };
+        self.required = Some(need);
+        if req.at_least > u_max && self.infeasible.is_none() {
+            self.infeasible = Some(need);
+            eprintln!("smiarc: warning: {}", need.infeasible_line());
+        }
     }
 
     #[inline]
     pub fn step(&mut self, r: &StepRecord<'_>) -> std::io::Result<()> {
+        if r.beta_consistent {
+            self.check_feasibility(r.t, r.beta_l, r.beta_u);
+        }
         self.metrics.control_step(r.t, r.out.e, r.out.u, r.out.saturated, r.rho_l, r.rho_u);
         self.trace.row(&TraceRow {
             t: r.t,
@@ -150,6 +188,17 @@ impl Recorder {
             beta_final: Bounds::new(&fin.beta_l, &fin.beta_u),
             theta_inside_bounds_always: m.theta_inside_bounds_always(),
             first_time_theta_outside_s: m.first_time_outside(),
+            bounds_rule: c.bounds_rule.as_str().to_string(),
+            relocations: fin.relocation.relocations,
+            first_relocation_s: fin.relocation.first_relocation_t,
+            theta_inside_bounds_since_relocation: fin
+                .relocation
+                .first_relocation_t
+                .map(|tr| m.last_time_outside().is_none_or(|lo| lo < tr)),
+            consistent_beta: fin.relocation.consistent_beta,
+            evidence_conflicts: fin.relocation.evidence_conflicts,
+            infeasible: self.infeasible,
+            required_input: self.required,
             obe_updates: fin.smi.updates,
             obe_skipped: fin.smi.skipped,
             obe_divergences: fin.smi.divergences,
@@ -226,10 +275,10 @@ pub fn simulate_until(
         }
         let t = k as f64 * h;
         outliers.measure(k, plant.state(), &mut xbar);
-        if smi.push_sample(&xbar, u_held, t).is_some() {
+        if let Some(step) = smi.push_sample(&xbar, u_held, t) {
             rec.smi_residual(smi.residual(&sc.plant.theta));
             let (bl, bu) = smi.bounds();
-            ctrl.apply_bounds(t, bl, bu);
+            ctrl.apply_bounds(t, bl, bu, step.consistent);
         }
         let out = ctrl.step(t, &xbar);
         let (rl, ru) = ctrl.rho();
@@ -244,6 +293,7 @@ pub fn simulate_until(
             rho_u: ru,
             beta_l: bl,
             beta_u: bu,
+            beta_consistent: ctrl.beta_consistent(),
         })?;
         plant.step(out.u);
         u_held = out.u;
@@ -262,6 +312,7 @@ pub fn simulate_until(
         smi: smi.counters(),
         beta_entries_ignored: ctrl.shrink_counters().ignored_entries,
         bounds_frozen: ctrl.shrink_counters().frozen,
+        relocation: ctrl.relocation_counters(),
     };
     let (status, error) = if stopped {
         (RunStatus::Interrupted, Some("interrupted (SIGINT or SIGTERM)".to_string()))

@@ -22,6 +22,7 @@ use smiarc_contract::messages::{
 };
 use smiarc_contract::validate::SeqCheck;
 use smiarc_contract::Scenario;
+use smiarc_controller::bound_relocate::RelocationCounters;
 use smiarc_controller::{ControlOutput, ControllerKind};
 use smiarc_identifier::smi::SmiCounters;
 use smiarc_identifier::SmiCore;
@@ -429,6 +430,7 @@ pub fn run_stack_with_progress(
                 rho_u: &t.rho_u[..p],
                 beta_l: &t.beta_l[..p],
                 beta_u: &t.beta_u[..p],
+                beta_consistent: t.flags & telemetry_flags::BOUNDS_CONSISTENT != 0,
             })
             .map_err(|e| format!("cannot write the trace: {e}"))?;
             last_tel = Some(t);
@@ -658,6 +660,12 @@ fn final_state(
                 .unwrap_or_default(),
             beta_entries_ignored: u(ctl, "beta_entries_ignored"),
             bounds_frozen: u(ctl, "bounds_frozen"),
+            relocation: RelocationCounters {
+                consistent_beta: u(ctl, "consistent_beta"),
+                relocations: u(ctl, "relocations"),
+                first_relocation_t: ctl["first_relocation_s"].as_f64(),
+                evidence_conflicts: u(ctl, "evidence_conflicts"),
+            },
         },
         None => FinalState {
             theta_hat: sc.controller.theta_hat0.clone(),
@@ -668,6 +676,7 @@ fn final_state(
             smi: SmiCounters::default(),
             beta_entries_ignored: 0,
             bounds_frozen: 0,
+            relocation: RelocationCounters::default(),
         },
     }
 }

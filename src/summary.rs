@@ -18,6 +18,30 @@ impl Bounds {
     }
 }
 
+/// The input the desired trajectory needs for the identified bounds β (from a consistent
+/// SMI step), against u_max (controller/src/feasibility.rs).
+#[derive(Debug, Clone, Copy, Serialize, PartialEq)]
+pub struct InputNeed {
+    /// When β showed it, s.
+    pub t_s: f64,
+    /// Needed at least, for every θ inside β, N.
+    pub at_least_n: f64,
+    /// Needed at β's centre θc, N.
+    pub at_center_n: f64,
+    pub u_max_n: f64,
+}
+
+impl InputNeed {
+    /// The one-line warning of an infeasible task.
+    pub fn infeasible_line(&self) -> String {
+        format!(
+            "infeasible task: from t = {:.2} s the identified bounds show that the trajectory needs at least \
+             {:.1} N (about {:.1} N at the estimate θc) against u_max = {} N",
+            self.t_s, self.at_least_n, self.at_center_n, self.u_max_n
+        )
+    }
+}
+
 /// How a run ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -62,6 +86,21 @@ pub struct Summary {
     pub beta_final: Bounds,
     pub theta_inside_bounds_always: bool,
     pub first_time_theta_outside_s: Option<f64>,
+    /// `controller.bounds_rule`: shrink or follow_smi.
+    pub bounds_rule: String,
+    /// Relocations of ρ̂ by `follow_smi` (0 or 1).
+    pub relocations: u64,
+    pub first_relocation_s: Option<f64>,
+    /// θ inside ρ̂ at every period from the relocation on (null: no relocation).
+    pub theta_inside_bounds_since_relocation: Option<bool>,
+    /// β's the identifier flagged consistent (counted by `follow_smi` only).
+    pub consistent_beta: u64,
+    /// Consistent β entries that contradicted the earlier evidence (`follow_smi`).
+    pub evidence_conflicts: u64,
+    /// The first time the identified bounds showed that the task needs more than u_max.
+    pub infeasible: Option<InputNeed>,
+    /// The input the task needs for the last consistent β.
+    pub required_input: Option<InputNeed>,
     pub obe_updates: u64,
     pub obe_skipped: u64,
     pub obe_divergences: u64,
@@ -109,6 +148,22 @@ impl Summary {
             self.saturated_fraction.map(|f| format!("{:.2} %", 100.0 * f)).unwrap_or_else(|| "—".into())
         ));
         s.push_str(&format!("  θ inside ρ̂ always  {}\n", self.theta_inside_bounds_always));
+        if let Some(tr) = self.first_relocation_s {
+            s.push_str(&format!(
+                "  bounds rule {}: ρ̂ relocated at t = {:.2} s; θ inside ρ̂ since {}\n",
+                self.bounds_rule,
+                tr,
+                self.theta_inside_bounds_since_relocation.unwrap_or(false)
+            ));
+        }
+        if let Some(need) = &self.infeasible {
+            s.push_str(&format!("  WARNING {}\n", need.infeasible_line()));
+        } else if let Some(need) = &self.required_input {
+            s.push_str(&format!(
+                "  required input     ≥ {:.1} N (≈ {:.1} N at θc) of u_max = {} N\n",
+                need.at_least_n, need.at_center_n, need.u_max_n
+            ));
+        }
         s.push_str(&format!(
             "  OBE updates {} skipped {} divergences {}   max true residual {:.3}\n",
             self.obe_updates, self.obe_skipped, self.obe_divergences, self.max_normalized_residual_true_theta
