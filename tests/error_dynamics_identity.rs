@@ -291,7 +291,7 @@ fn core_at_the_bounds() -> ControllerCore {
     let sc = paper();
     let h = sc.rates.control_period_s;
     let mut core = ControllerCore::from_scenario(&sc, ControllerKind::SmiArc);
-    core.apply_bounds(0.0, &[0.09, 0.08, 0.08, -0.01], &[0.11, 0.12, 0.12, 0.01]);
+    core.apply_bounds(0.0, &[0.09, 0.08, 0.08, -0.01], &[0.11, 0.12, 0.12, 0.01], true);
     // ẋ = 1 far below the trajectory: s < 0, and Γτ drives every θ̂_i hard onto a bound
     let ratio = sc.smi_ratio() as usize;
     for k in 0..ratio + 10 {
