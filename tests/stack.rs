@@ -50,6 +50,36 @@ fn lockstep_trace_is_bit_identical_to_simulate() {
     assert!(wait_no_processes(&p, Duration::from_secs(2)).is_some(), "processes left behind");
 }
 
+/// The live controller uses the same bounds rule as `simulate`: on `outside-bounds`
+/// (θ outside ρ̂(0), `follow_smi`) the relocation fires, at the same step, in both.
+#[test]
+fn lockstep_follows_the_same_relocation_as_simulate() {
+    let _g = spin_lock();
+    let p = prefix("lockreloc");
+    let _r = Reaper(p.clone());
+    let d = TempDir::new("lockreloc");
+    let common = ["--scenario", "outside-bounds", "--duration", "1", "--json"];
+    let sim_out = d.join("sim");
+    let mut sim_args = vec!["simulate", "--out", sim_out.to_str().unwrap()];
+    sim_args.extend(common);
+    let sim = run(&sim_args, Duration::from_secs(60));
+    assert!(sim.status.success(), "{}", String::from_utf8_lossy(&sim.stderr));
+    let ls_out = d.join("ls");
+    let mut ls_args = vec!["run", "--mode", "lockstep", "--prefix", &p, "--out", ls_out.to_str().unwrap()];
+    ls_args.extend(common);
+    let ls = run(&ls_args, Duration::from_secs(120));
+    assert!(ls.status.success(), "{}", String::from_utf8_lossy(&ls.stderr));
+    let (a, b) = (json(&sim), json(&ls));
+    assert_eq!(a["bounds_rule"], "follow_smi");
+    assert_eq!(a["relocations"], 1, "simulate did not relocate");
+    assert_eq!(b["relocations"], 1, "the stack did not relocate");
+    assert_eq!(a["first_relocation_s"], b["first_relocation_s"]);
+    assert_eq!(a["theta_inside_bounds_since_relocation"], true);
+    assert_eq!(a["trace_sha256"], b["trace_sha256"], "lock-step trace differs from simulate's");
+    assert_eq!(b["invalid_messages"], 0);
+    assert!(wait_no_processes(&p, Duration::from_secs(2)).is_some(), "processes left behind");
+}
+
 #[test]
 fn realtime_1khz_loses_no_sample_and_tracks_like_lockstep() {
     let _g = spin_lock();
