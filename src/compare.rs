@@ -111,7 +111,11 @@ pub fn table(runs: &[CompareRun]) -> String {
         } else {
             (
                 m.width_ratio_final.iter().map(|w| sig(*w, 2)).collect::<Vec<_>>().join(" / "),
-                if m.theta_inside_bounds_always { "yes".to_string() } else { "**no**".to_string() },
+                match (m.theta_inside_bounds_always, m.first_relocation_s, m.theta_inside_bounds_since_relocation) {
+                    (true, _, _) => "yes".to_string(),
+                    (false, Some(tr), Some(true)) => format!("from the relocation at {tr:.2} s"),
+                    _ => "**no**".to_string(),
+                },
             )
         };
         s.push_str(&format!(
