@@ -7,8 +7,8 @@
 //!   from the relocation on, ρ̂ never beyond the evidence;
 //! * random plants outside ρ̂(0): the relocated ρ̂ contains the exact set of θ consistent
 //!   with all SMI data so far (ball ∩ slabs, clarabel);
-//! * outliers: no relocation caused by the spikes (and without the identifier's evidence
-//!   flag the same spikes would relocate ρ̂);
+//! * outliers: no relocation caused by the spikes, even by spikes that corrupt what the
+//!   paper's rule shrinks to;
 //! * an infeasible task is reported with its figure.
 
 #[path = "../identifier/tests/support/exact.rs"]
@@ -48,20 +48,10 @@ fn list(v: &[f64]) -> String {
     format!("[{}]", v.iter().map(|x| format!("{x:?}")).collect::<Vec<_>>().join(","))
 }
 
-/// Whose word makes a β consistent.
-#[derive(Clone, Copy, PartialEq)]
-enum Guard {
-    /// The identifier's flag (as `simulate` and the stack do).
-    Identifier,
-    /// Every β counts as consistent (no outlier protection): the negative control.
-    Off,
-}
-
 /// `simulate`'s loop (src/simulate.rs, same order), with the run's metrics and two hooks:
 /// `on_smi` after an SMI step's β was handed over, `on_step` after each control step.
 fn drive(
     sc: &Scenario,
-    guard: Guard,
     on_smi: &mut dyn FnMut(f64, &SmiStep, &SmiCore, &ControllerCore),
     on_step: &mut dyn FnMut(f64, &ControllerCore),
 ) -> RunMetrics {
@@ -78,7 +68,7 @@ fn drive(
         outliers.measure(k, plant.state(), &mut xbar);
         if let Some(step) = smi.push_sample(&xbar, u_held, t) {
             let (bl, bu) = smi.bounds();
-            ctrl.apply_bounds(t, bl, bu, step.consistent || guard == Guard::Off);
+            ctrl.apply_bounds(t, bl, bu, step.consistent);
             on_smi(t, &step, &smi, &ctrl);
         }
         let out = ctrl.step(t, &xbar);
@@ -235,12 +225,9 @@ fn sweep_case(theta: &[f64], with_shrink: bool) -> SweepRow {
         within: true,
         relocated: false,
     });
-    let m = drive(
-        &follow_sc,
-        Guard::Identifier,
-        &mut |_, step, smi, ctrl| st.borrow_mut().smi_step(step, smi, ctrl),
-        &mut |_, ctrl| st.borrow_mut().control_step(theta, ctrl),
-    );
+    let m = drive(&follow_sc, &mut |_, step, smi, ctrl| st.borrow_mut().smi_step(step, smi, ctrl), &mut |_, ctrl| {
+        st.borrow_mut().control_step(theta, ctrl)
+    });
     let Checks { inside_since, within, relocated, .. } = st.into_inner();
     let follow = m.max_abs_error_last2s().unwrap();
     let fol_sum = sim(&follow_sc, ControllerKind::SmiArc, 0, &format!("{tag}-follow"));
@@ -397,7 +384,6 @@ fn relocated_bounds_contain_every_theta_consistent_with_the_data_for_random_plan
         let mut failures: Vec<String> = Vec::new();
         drive(
             &sc,
-            Guard::Identifier,
             &mut |t, step, smi, ctrl| {
                 if matches!(step.status, SmiStatus::Updated | SmiStatus::Skipped) {
                     let (phi, y) = smi.last_datum();
@@ -455,7 +441,6 @@ fn outliers_with_follow_smi_relocate_nothing() {
     let mut reloc = 0;
     let m = drive(
         &sc,
-        Guard::Identifier,
         &mut |t, s, _, ctrl| {
             flagged += s.consistent as u64;
             diverged += matches!(s.status, SmiStatus::Diverged(_)) as u64;
@@ -485,12 +470,7 @@ fn outliers_with_follow_smi_relocate_nothing() {
         scenario("outliers", &sets.map(String::from))
     };
     let mut reloc = 0;
-    let m = drive(
-        &edge("follow_smi"),
-        Guard::Identifier,
-        &mut |_, _, _, c| reloc = c.relocation_counters().relocations,
-        &mut |_, _| {},
-    );
+    let m = drive(&edge("follow_smi"), &mut |_, _, _, c| reloc = c.relocation_counters().relocations, &mut |_, _| {});
     assert_eq!(reloc, 0, "the large spikes relocated ρ̂");
     let paper = sim(&edge("shrink"), ControllerKind::SmiArc, 0, "edge-shrink");
     assert!(
@@ -512,7 +492,6 @@ fn outliers_with_theta_outside_relocate_on_clean_evidence_only() {
     let theta = sc.plant.theta.clone();
     drive(
         &sc,
-        Guard::Identifier,
         &mut |t, _, _, ctrl| {
             if reloc.is_none() && ctrl.relocation_counters().relocations > 0 {
                 reloc = Some(t);
