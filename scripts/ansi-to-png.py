@@ -7,6 +7,7 @@ cell by cell in DejaVu Sans Mono: the README's screenshot of `smiarc top`.
 
 import re
 import sys
+import unicodedata
 
 from PIL import Image, ImageDraw, ImageFont
 
@@ -54,13 +55,22 @@ def apply(codes, fg, bold):
     return fg, bold
 
 
+def add(out, text, fg, bold):
+    for ch in text:
+        if unicodedata.combining(ch) and out:
+            c, f, b = out[-1]
+            out[-1] = (c + ch, f, b)  # a combining mark shares its base's cell (θ̂, ρ̂)
+        else:
+            out.append((ch, fg, bold))
+
+
 def cells(line):
     fg, bold, out, pos = FG, False, [], 0
     for m in SGR.finditer(line):
-        out += [(ch, fg, bold) for ch in line[pos:m.start()]]
+        add(out, line[pos:m.start()], fg, bold)
         fg, bold = apply([int(x) for x in m.group(1).split(";") if x], fg, bold)
         pos = m.end()
-    out += [(ch, fg, bold) for ch in line[pos:]]
+    add(out, line[pos:], fg, bold)
     return out
 
 

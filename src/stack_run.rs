@@ -279,7 +279,7 @@ pub fn run_stack_with_progress(
     }
     let domain = Domain::open(&opts.prefix, "launcher")?;
     let cleaned = domain.cleaned_at_open;
-    let ports = StackPorts::open(&domain, sc)?;
+    let ports = StackPorts::open_for(&domain, sc, opts.mode == Mode::Lockstep)?;
     let status_sub = subscriber(&ports.status, ports.sizing.status)?;
     let tel_sub = subscriber(&ports.telemetry, ports.sizing.stream)?;
     let bounds_sub = subscriber(&ports.bounds, ports.sizing.bounds)?;
@@ -422,6 +422,11 @@ pub fn run_stack_with_progress(
             any = true;
             if t.sample_k > expected_k {
                 telemetry_lost += t.sample_k - expected_k;
+                if opts.mode == Mode::Lockstep && failure.is_none() {
+                    // cannot happen (lock-step telemetry is lossless): say so if it does
+                    failure =
+                        Some(format!("lock-step lost telemetry before sample {}: the trace is incomplete", t.sample_k));
+                }
             }
             expected_k = t.sample_k + 1;
             let out = ControlOutput {

@@ -168,7 +168,7 @@ fn run_inner(args: ControllerArgs) -> Result<i32, String> {
     };
     schedule(&args, &mut rep);
     let domain = Domain::open(&sa.prefix, "controller")?;
-    let ports = StackPorts::open(&domain, &sc)?;
+    let ports = StackPorts::open_for(&domain, &sc, sa.mode == smiarc_ipc::args::Mode::Lockstep)?;
     let core = ControllerCore::from_scenario(&sc, kind);
     let mut lp = ControlLoop::new(&args, &sc, &ports, core, rep)?;
     let mut life = Lifecycle::new(&ports, role::CONTROLLER, sa.effective_run_id())?;

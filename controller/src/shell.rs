@@ -26,7 +26,7 @@ use smiarc_contract::Scenario;
 use smiarc_ipc::clock::now_ns;
 use smiarc_ipc::latency::Latency;
 use smiarc_ipc::lifecycle::Lifecycle;
-use smiarc_ipc::ports::{publisher, recv, send, subscriber, Listener, Pub, StackPorts, Sub};
+use smiarc_ipc::ports::{publisher, publisher_lossless, recv, send, subscriber, Listener, Pub, StackPorts, Sub};
 use smiarc_ipc::{Mode, WaitMode};
 use std::time::Duration;
 
@@ -149,7 +149,7 @@ impl ControlLoop {
             bounds: subscriber(&ports.bounds, ports.sizing.bounds)?,
             command: publisher(&ports.command)?,
             horizon: publisher(&ports.horizon)?,
-            telemetry: publisher(&ports.telemetry)?,
+            telemetry: if cfg.lockstep { publisher_lossless(&ports.telemetry)? } else { publisher(&ports.telemetry)? },
             listener,
         };
         // lock-step never misses a deadline: no horizon there

@@ -100,7 +100,7 @@ fn run_inner(args: IdentifierArgs) -> Result<i32, String> {
         libc::setpriority(libc::PRIO_PROCESS, 0, 5);
     }
     let domain = Domain::open(&sa.prefix, "identifier")?;
-    let ports = StackPorts::open(&domain, &sc)?;
+    let ports = StackPorts::open_for(&domain, &sc, sa.mode == smiarc_ipc::args::Mode::Lockstep)?;
     let sample_sub = subscriber(&ports.sample, ports.sizing.stream)?;
     let bounds_pub = publisher(&ports.bounds)?;
     let mut life = Lifecycle::new(&ports, role::IDENTIFIER, run_id)?;

@@ -12,6 +12,7 @@
 //! * up to 4 publishers per service (the real one, a fault injector, spares), 8 subscribers.
 
 use crate::domain::Domain;
+use iceoryx2::port::backpressure_strategy::BackpressureStrategy;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
@@ -73,11 +74,27 @@ fn retryable(e: &PublishSubscribeOpenOrCreateError) -> bool {
 }
 
 /// Opens (or creates) a publish/subscribe service, retrying transient states for up to 3 s.
+/// A full subscriber buffer overwrites its oldest entry (safe overflow): nothing waits.
 pub fn open_pubsub<T: Debug + ZeroCopySend + 'static>(
     d: &Domain,
     name: &str,
     buffer: usize,
     history: usize,
+) -> Result<Factory<T>, String> {
+    open_pubsub_with(d, name, buffer, history, true)
+}
+
+/// [`open_pubsub`] with the overflow behaviour given: `safe_overflow = false` makes a
+/// full subscriber buffer refuse new data, so a publisher with
+/// [`BackpressureStrategy::RetryUntilDelivered`] waits for the subscriber (lock-step's
+/// telemetry: the recording must lose nothing). Every process that opens the service must
+/// ask the same.
+pub fn open_pubsub_with<T: Debug + ZeroCopySend + 'static>(
+    d: &Domain,
+    name: &str,
+    buffer: usize,
+    history: usize,
+    safe_overflow: bool,
 ) -> Result<Factory<T>, String> {
     let sname = ServiceName::new(name).map_err(|e| format!("service name `{name}`: {e:?}"))?;
     let until = Instant::now() + Duration::from_secs(3);
@@ -89,7 +106,7 @@ pub fn open_pubsub<T: Debug + ZeroCopySend + 'static>(
             .history_size(history)
             .subscriber_max_buffer_size(buffer.max(history).max(1))
             .subscriber_max_borrowed_samples(4)
-            .enable_safe_overflow(true)
+            .enable_safe_overflow(safe_overflow)
             .max_publishers(MAX_PUBLISHERS)
             .max_subscribers(MAX_SUBSCRIBERS)
             .max_nodes(MAX_NODES)
@@ -176,7 +193,17 @@ pub struct StackPorts {
 }
 
 impl StackPorts {
+    /// The services of a real-time stack (every stream overwrites its oldest entry when a
+    /// reader falls behind: the loop never waits for a reader).
     pub fn open(d: &Domain, sc: &Scenario) -> Result<Self, String> {
+        Self::open_for(d, sc, false)
+    }
+
+    /// The services of a stack; `lockstep`: the telemetry stream is lossless (the
+    /// controller waits for a recorder that fell a buffer behind, so the trace is the
+    /// same as `simulate`'s whatever the host's load). Every process of a stack passes
+    /// the same.
+    pub fn open_for(d: &Domain, sc: &Scenario, lockstep: bool) -> Result<Self, String> {
         let s = Sizing::for_scenario(sc);
         let n = &d.names;
         Ok(StackPorts {
@@ -184,7 +211,7 @@ impl StackPorts {
             sample: open_pubsub(d, &n.sample, s.stream, 0)?,
             command: open_pubsub(d, &n.command, s.command, 0)?,
             horizon: open_pubsub(d, &n.horizon, s.horizon, 0)?,
-            telemetry: open_pubsub(d, &n.telemetry, s.stream, 0)?,
+            telemetry: open_pubsub_with(d, &n.telemetry, s.stream, 0, !lockstep)?,
             bounds: open_pubsub(d, &n.bounds, s.bounds, 1)?,
             status: open_pubsub(d, &n.status, s.status, 0)?,
             control: open_pubsub(d, &n.control, s.control, 1)?,
@@ -202,6 +229,16 @@ pub fn open_health(d: &Domain) -> Result<Factory<StackHealth>, String> {
 /// A publisher for a factory.
 pub fn publisher<T: Debug + ZeroCopySend + 'static>(f: &Factory<T>) -> Result<Pub<T>, String> {
     f.publisher_builder().max_loaned_samples(2).create().map_err(|e| format!("cannot create publisher: {e:?}"))
+}
+
+/// A publisher that waits for a subscriber whose buffer is full (on a service opened
+/// without safe overflow; see [`open_pubsub_with`]).
+pub fn publisher_lossless<T: Debug + ZeroCopySend + 'static>(f: &Factory<T>) -> Result<Pub<T>, String> {
+    f.publisher_builder()
+        .max_loaned_samples(2)
+        .backpressure_strategy(BackpressureStrategy::RetryUntilDelivered)
+        .create()
+        .map_err(|e| format!("cannot create publisher: {e:?}"))
 }
 
 /// A subscriber with the service's full buffer.

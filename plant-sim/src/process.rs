@@ -144,7 +144,7 @@ fn run_inner(args: PlantArgs) -> Result<i32, String> {
         rt::realtime(args.rt_priority);
     }
     let domain = Domain::open(&sa.prefix, "plant")?;
-    let ports = StackPorts::open(&domain, &sc)?;
+    let ports = StackPorts::open_for(&domain, &sc, sa.mode == smiarc_ipc::args::Mode::Lockstep)?;
     let sample_pub = publisher(&ports.sample)?;
     let cmd_sub = subscriber(&ports.command, ports.sizing.command)?;
     let horizon_sub = subscriber(&ports.horizon, ports.sizing.horizon)?;
