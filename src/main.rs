@@ -546,31 +546,12 @@ fn main() -> ExitCode {
         Some(Command::DriveBridge(a)) => return ExitCode::from(smiarc_drive::bridge::run(a) as u8),
         Some(Command::DriveEmu(a)) => return ExitCode::from(smiarc_drive::emu_process::run(a) as u8),
         None => {
-            // no arguments: the paper scenario on the three-process stack, in real time
-            let run = RunArgs {
-                scenario: "paper".into(),
-                set: vec![],
-                duration: None,
-                out: None,
-                force: false,
-                json: false,
-                trace_every: 1,
-                quiet: false,
-            };
-            let stack = StackRunArgs {
-                mode: Mode::Realtime,
-                controller: "smi-arc".into(),
-                prefix: "smiarc".into(),
-                wait: WaitMode::Paced,
-                core: None,
-                rt_priority: 70,
-                peer_timeout: 10.0,
-                run_id: None,
-                keep_going: false,
-                stop_on_identifier_loss: false,
-                plant_cmd: None,
-            };
-            cmd_run(&run, &stack)
+            // no arguments: `smiarc run` with its defaults (the paper scenario on the
+            // three-process stack, in real time; SMIARC_PREFIX as for `run`)
+            match Cli::parse_from(["smiarc", "run"]).command {
+                Some(Command::Run { run, stack }) => cmd_run(&run, &stack),
+                _ => unreachable!("`smiarc run` parses as Run"),
+            }
         }
     };
     match result {

@@ -407,6 +407,10 @@ fn the_readme_compare_commands_give_the_table_and_the_folders() {
         let dir = place.newest_run();
         assert!(dir.to_string_lossy().ends_with("-compare"), "{}", dir.display());
         assert!(dir.join("compare.md").exists() && dir.join("overlay.png").exists(), "{}", dir.display());
+        if cmd.contains("outside-bounds") {
+            check_follow_smi_row(&cmd, &stdout, &dir);
+            continue;
+        }
         let eps = if cmd.contains("small-epsilon") { 5.0 } else { 20.0 };
         let mut matched = 0;
         for c in ["smi-arc", "fixed-arc", "drc", "pid"] {
@@ -424,6 +428,22 @@ fn the_readme_compare_commands_give_the_table_and_the_folders() {
         }
         assert!(matched >= 2, "`{cmd}`: no README row to compare");
     }
+}
+
+/// The max |e| last 2 s cell of a printed compare row.
+fn printed_error(stdout: &str, label: &str) -> f64 {
+    let line =
+        stdout.lines().find(|l| l.starts_with(&format!("| {label} |"))).unwrap_or_else(|| panic!("no `{label}` row"));
+    cell_value(line.trim_matches('|').split(" | ").nth(1).unwrap()).unwrap().0
+}
+
+/// `compare --scenario outside-bounds`: the README promises a fifth row, follow_smi, that
+/// moves ρ̂ onto the evidence: it beats the paper's rule and fixed bounds there.
+fn check_follow_smi_row(cmd: &str, stdout: &str, dir: &Path) {
+    assert!(dir.join("smi-arc-follow_smi").join("summary.json").exists(), "`{cmd}`: no follow_smi run");
+    let follow = printed_error(stdout, "smi-arc follow_smi");
+    let (shrink, fixed) = (printed_error(stdout, "smi-arc"), printed_error(stdout, "fixed-arc"));
+    assert!(follow < shrink && follow <= fixed, "`{cmd}`: follow_smi {follow}, shrink {shrink}, fixed-arc {fixed}");
 }
 
 /// `cargo run --release`, then the commands that use its run folder: identify, plot.
