@@ -1,6 +1,6 @@
 //! `smiarc conformance` (issue 7, item 4): plant-sim, the reference implementation, passes;
-//! a deliberately broken plant (plant-sim with the hidden `--never-safe-stop`) fails with a
-//! clear row. drive-bridge + drive-emu: tests/drive.rs.
+//! a deliberately broken plant (`broken-plant`, src/bin/broken-plant.rs: a plant of its own
+//! on the role runtime that undoes every safe stop) fails with a clear row. drive-bridge + drive-emu: tests/drive.rs.
 
 mod common;
 use common::*;
@@ -16,6 +16,11 @@ fn conformance(plant: &str, tag: &str) -> (std::process::Output, serde_json::Val
     kill_prefix(&prefix);
     let v = json(&out);
     (out, v)
+}
+
+/// The conformance suite's deliberately broken plant.
+fn broken_plant() -> String {
+    env!("CARGO_BIN_EXE_broken-plant").to_string()
 }
 
 fn row<'a>(v: &'a serde_json::Value, name: &str) -> &'a serde_json::Value {
@@ -41,7 +46,7 @@ fn plant_sim_conforms() {
 #[test]
 fn a_plant_that_never_safe_stops_fails_with_a_clear_row() {
     let _g = spin_lock();
-    let plant = format!("{} plant-sim --never-safe-stop", smiarc());
+    let plant = broken_plant();
     let (out, v) = conformance(&plant, "broken");
     assert!(!out.status.success(), "the broken plant passed:\n{v:#}");
     assert_eq!(v["passed"], false);
@@ -75,7 +80,7 @@ fn the_human_table_names_each_check_and_the_verdict() {
     let _g = spin_lock();
     let dir = TempDir::new("conf-table");
     let prefix = prefix("conf_table");
-    let plant = format!("{} plant-sim --never-safe-stop", smiarc());
+    let plant = broken_plant();
     let out = run(
         &["conformance", "--plant", &plant, "--prefix", &prefix, "--out", dir.path().to_str().unwrap()],
         Duration::from_secs(60),

@@ -5,16 +5,20 @@
 //! * [`model`]: the known structure of the paper's system class (1): order n, basis
 //!   functions φ(x̄, t), the bound δ of the lumped uncertainty (2).
 //! * [`messages`], [`services`], [`validate`]: the messages between the processes, their
-//!   service names (all from one prefix) and their validation on receipt.
+//!   service names (all from one prefix) and their validation on receipt;
+//! * [`exit`]: the processes' exit codes.
 //!
 //! Nothing here knows about clocks, threads or IPC; it is plain data and pure functions
 //! (the messages only derive iceoryx2's `ZeroCopySend` marker trait).
 
+pub mod exit;
 pub mod messages;
 pub mod model;
 pub mod scenario;
 pub mod services;
 pub mod validate;
 
+pub use exit::ExitCode;
+pub use messages::{ProcessState, Role};
 pub use model::{Basis, ModelStructure};
 pub use scenario::{load_scenario, ConfigError, Scenario};

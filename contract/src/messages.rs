@@ -216,24 +216,42 @@ pub struct Telemetry {
     pub beta_u: [f64; MAX_PARAMS],
 }
 
-/// Roles of the processes.
+/// Roles of the processes: the wire values of [`ProcessStatus::role`]. Code takes and
+/// returns a [`Role`]; the constants are its values.
 pub mod role {
     pub const PLANT: u32 = 1;
     pub const CONTROLLER: u32 = 2;
     pub const IDENTIFIER: u32 = 3;
     pub const LAUNCHER: u32 = 4;
     pub fn name(r: u32) -> &'static str {
-        match r {
-            PLANT => "plant",
-            CONTROLLER => "controller",
-            IDENTIFIER => "identifier",
-            LAUNCHER => "launcher",
+        super::Role(r).name()
+    }
+}
+
+/// A process's role ([`ProcessStatus::role`] on the wire, a `u32`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct Role(pub u32);
+
+impl Role {
+    pub const PLANT: Role = Role(role::PLANT);
+    pub const CONTROLLER: Role = Role(role::CONTROLLER);
+    pub const IDENTIFIER: Role = Role(role::IDENTIFIER);
+    pub const LAUNCHER: Role = Role(role::LAUNCHER);
+
+    /// The role's name: its report is `<name>.json`, its log `<name>.log`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Role::PLANT => "plant",
+            Role::CONTROLLER => "controller",
+            Role::IDENTIFIER => "identifier",
+            Role::LAUNCHER => "launcher",
             _ => "unknown",
         }
     }
 }
 
-/// Process states reported in [`ProcessStatus`].
+/// Process states reported in [`ProcessStatus`]: the wire values of
+/// [`ProcessStatus::state`]. Code takes and returns a [`ProcessState`].
 pub mod process_state {
     /// Ports created, waiting for Start.
     pub const READY: u32 = 1;
@@ -244,6 +262,22 @@ pub mod process_state {
     pub const FAILED: u32 = 4;
     /// Plant only: safe-stopped, waiting for a re-arm.
     pub const SAFE_STOPPED: u32 = 5;
+}
+
+/// A process's life-cycle state ([`ProcessStatus::state`] on the wire, a `u32`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct ProcessState(pub u32);
+
+impl ProcessState {
+    /// Ports created, waiting for START.
+    pub const READY: ProcessState = ProcessState(process_state::READY);
+    pub const RUNNING: ProcessState = ProcessState(process_state::RUNNING);
+    /// Finished its run normally (its report is written).
+    pub const FINISHED: ProcessState = ProcessState(process_state::FINISHED);
+    /// Gave up (detail says why; see the process log).
+    pub const FAILED: ProcessState = ProcessState(process_state::FAILED);
+    /// Plant only: safe-stopped, waiting for a re-arm.
+    pub const SAFE_STOPPED: ProcessState = ProcessState(process_state::SAFE_STOPPED);
 }
 
 /// Reasons in [`ProcessStatus::detail`] when FAILED.
@@ -266,6 +300,18 @@ pub struct ProcessStatus {
     pub detail: u64,
     /// OS process id.
     pub pid: u64,
+}
+
+impl ProcessStatus {
+    /// The sender's role.
+    pub fn role(&self) -> Role {
+        Role(self.role)
+    }
+
+    /// The sender's state.
+    pub fn state(&self) -> ProcessState {
+        ProcessState(self.state)
+    }
 }
 
 /// Commands in [`RunControl`].

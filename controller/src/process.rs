@@ -22,13 +22,12 @@
 use crate::shell::{ControlLoop, LoopEnd};
 use crate::{ControllerCore, ControllerKind};
 use clap::Parser;
-use serde::Serialize;
-use smiarc_contract::messages::{fail_reason, process_state, role};
-use smiarc_contract::validate::Reject;
-use smiarc_ipc::latency::Percentiles;
-use smiarc_ipc::lifecycle::{Lifecycle, StartOutcome};
-use smiarc_ipc::ports::StackPorts;
-use smiarc_ipc::{rt, Domain, StackArgs, WaitMode};
+use serde::{Deserialize, Serialize};
+use smiarc_contract::Role;
+use smiarc_ipc::latency::{Latency, Percentiles};
+use smiarc_ipc::lifecycle::Lifecycle;
+use smiarc_ipc::shell::{self, by_reason, Context, Failure, Flow, Outcome, RoleStep, ShellError};
+use smiarc_ipc::{rt, StackArgs, WaitMode};
 
 #[derive(Debug, Parser)]
 #[command(name = "controller", about = "SMI-ARC controller process of the smiarc stack")]
@@ -76,9 +75,10 @@ pub struct ControllerArgs {
     pub rearm_after: u64,
 }
 
-#[derive(Debug, Clone, Serialize, Default)]
+/// What the controller reports at the end (`controller.json`).
+#[derive(Debug, Clone, Serialize, Deserialize, Default)]
 pub struct ControllerReport {
-    pub role: &'static str,
+    pub role: String,
     pub controller: String,
     pub mode: String,
     pub wait: String,
@@ -115,16 +115,6 @@ pub struct ControllerReport {
     pub failure: Option<String>,
 }
 
-pub fn run(args: ControllerArgs) -> i32 {
-    match run_inner(args) {
-        Ok(c) => c,
-        Err(e) => {
-            eprintln!("controller: error: {e}");
-            2
-        }
-    }
-}
-
 /// Pins the process and sets its scheduling (where permitted; warns once otherwise).
 fn schedule(args: &ControllerArgs, rep: &mut ControllerReport) {
     if let Some(c) = rep.core {
@@ -147,102 +137,83 @@ fn schedule(args: &ControllerArgs, rep: &mut ControllerReport) {
     }
 }
 
-fn run_inner(args: ControllerArgs) -> Result<i32, String> {
-    let sa = &args.stack;
-    let sc = sa.scenario()?;
-    let kind: ControllerKind = args.controller.parse()?;
-    let out = sa.out_dir();
+impl RoleStep for ControlLoop {
+    type Report = ControllerReport;
+
+    fn started(&mut self, _start_ns: u64) {
+        self.started_now();
+    }
+
+    fn step(&mut self, life: &mut Lifecycle) -> Flow {
+        match self.run_once(life) {
+            Ok(()) => Flow::Continue,
+            Err(LoopEnd::Done) if self.rep.completed => Flow::Completed,
+            Err(LoopEnd::Done) => Flow::Stopped,
+            Err(LoopEnd::NoBounds) => Flow::Failed(Failure::no_peer(self.rep.failure.clone().unwrap_or_default())),
+            Err(LoopEnd::PlantStale) => Flow::Failed(Failure::stale(self.rep.failure.clone().unwrap_or_default())),
+        }
+    }
+
+    fn report(&mut self, outcome: &Outcome) -> ControllerReport {
+        let core = &self.core;
+        let rep = &mut self.rep;
+        if rep.failure.is_none() {
+            rep.failure = outcome.failure.clone();
+        }
+        rep.invalid_messages = self.rejects.total() + outcome.control_rejected;
+        rep.invalid_by_reason = by_reason(&[&self.rejects]);
+        rep.compute = self.compute.percentiles();
+        rep.sample_to_command = self.s2c.percentiles();
+        rep.predict = self.predict.percentiles();
+        rep.theta_hat_final = core.theta_hat().to_vec();
+        let (l, u) = core.rho();
+        rep.rho_lower_final = l.to_vec();
+        rep.rho_upper_final = u.to_vec();
+        let sc = core.shrink_counters();
+        rep.beta_entries_ignored = sc.ignored_entries;
+        rep.bounds_frozen = sc.frozen;
+        rep.beta_entries_looser = sc.looser_entries;
+        rep.clone()
+    }
+
+    fn histograms(&self) -> Vec<&Latency> {
+        vec![&self.compute, &self.s2c, &self.predict]
+    }
+
+    fn log_lines(&self, rep: &ControllerReport) -> Vec<String> {
+        let mut lines: Vec<String> = self.histograms().iter().map(|h| h.line()).collect();
+        lines.push(format!(
+            "{} samples, {} superseded, {} lost, {} commands, {} horizons, {} bounds applied, {} invalid{}",
+            rep.samples_received,
+            rep.samples_superseded,
+            rep.samples_lost,
+            rep.commands_published,
+            rep.horizons_published,
+            rep.bounds_applied,
+            rep.invalid_messages,
+            rep.failure.as_ref().map(|f| format!("; {f}")).unwrap_or_default()
+        ));
+        lines
+    }
+}
+
+/// Runs the controller process; returns the process exit code.
+pub fn run(args: ControllerArgs) -> i32 {
+    shell::run("controller", Role::CONTROLLER, &args.stack, |ctx| build(&args, ctx))
+}
+
+/// The controller's step on the opened ports, pinned and scheduled.
+fn build(args: &ControllerArgs, ctx: &Context) -> Result<ControlLoop, ShellError> {
+    let kind: ControllerKind = args.controller.parse().map_err(ShellError::Config)?;
     let mut rep = ControllerReport {
-        role: "controller",
+        role: "controller".into(),
         controller: kind.to_string(),
-        mode: sa.mode.as_str().into(),
+        mode: ctx.args.mode.as_str().into(),
         wait: format!("{:?}", args.wait).to_lowercase(),
         core: args.core.or_else(rt::last_core),
         ..Default::default()
     };
-    schedule(&args, &mut rep);
-    let domain = Domain::open(&sa.prefix, "controller")?;
-    let ports = StackPorts::open(&domain, &sc)?;
-    let core = ControllerCore::from_scenario(&sc, kind);
-    let mut lp = ControlLoop::new(&args, &sc, &ports, core, rep)?;
-    let mut life = Lifecycle::new(&ports, role::CONTROLLER, sa.effective_run_id())?;
-    match life.ready_and_wait_for_start(sa.peer_timeout) {
-        StartOutcome::Start(_) => {}
-        StartOutcome::Stopped => {
-            finish(&out, &mut lp, &mut life, process_state::FINISHED);
-            return Ok(0);
-        }
-        StartOutcome::TimedOut => {
-            lp.rep.failure = Some("no START within --peer-timeout".into());
-            finish(&out, &mut lp, &mut life, process_state::FAILED);
-            return Ok(3);
-        }
-    }
-    life.announce(process_state::RUNNING, 0);
-    lp.started();
-    let end = loop {
-        if let Err(end) = lp.run_once(&mut life) {
-            break end;
-        }
-    };
-    let exit_code = match end {
-        LoopEnd::Done => {
-            if lp.rep.completed {
-                // keep the ports (and the last telemetry) until the launcher has read them
-                life.wait_for_stop(2.0);
-            }
-            0
-        }
-        LoopEnd::NoBounds => 3,
-        LoopEnd::PlantStale => {
-            life.announce(process_state::FAILED, fail_reason::PEER_STALE);
-            4
-        }
-    };
-    let state = if exit_code == 0 { process_state::FINISHED } else { process_state::FAILED };
-    finish(&out, &mut lp, &mut life, state);
-    Ok(exit_code)
-}
-
-fn finish(out: &std::path::Path, lp: &mut ControlLoop, life: &mut Lifecycle, state: u32) {
-    let core = &lp.core;
-    let rep = &mut lp.rep;
-    rep.invalid_messages = lp.rejects.total() + life.rejected;
-    for r in Reject::ALL {
-        if lp.rejects.get(r) > 0 {
-            rep.invalid_by_reason.insert(r.as_str().into(), lp.rejects.get(r));
-        }
-    }
-    rep.compute = lp.compute.percentiles();
-    rep.sample_to_command = lp.s2c.percentiles();
-    rep.predict = lp.predict.percentiles();
-    rep.theta_hat_final = core.theta_hat().to_vec();
-    let (l, u) = core.rho();
-    rep.rho_lower_final = l.to_vec();
-    rep.rho_upper_final = u.to_vec();
-    let sc = core.shrink_counters();
-    rep.beta_entries_ignored = sc.ignored_entries;
-    rep.bounds_frozen = sc.frozen;
-    rep.beta_entries_looser = sc.looser_entries;
-    for h in [&lp.compute, &lp.s2c, &lp.predict] {
-        let _ = h.save(out);
-    }
-    if let Err(e) = smiarc_ipc::report::write_report(out, "controller", rep) {
-        eprintln!("controller: cannot write controller.json: {e}");
-    }
-    eprintln!("controller: {}", lp.compute.line());
-    eprintln!("controller: {}", lp.s2c.line());
-    eprintln!("controller: {}", lp.predict.line());
-    eprintln!(
-        "controller: {} samples, {} superseded, {} lost, {} commands, {} horizons, {} bounds applied, {} invalid{}",
-        rep.samples_received,
-        rep.samples_superseded,
-        rep.samples_lost,
-        rep.commands_published,
-        rep.horizons_published,
-        rep.bounds_applied,
-        rep.invalid_messages,
-        rep.failure.as_ref().map(|f| format!("; {f}")).unwrap_or_default()
-    );
-    life.announce(state, 0);
+    schedule(args, &mut rep);
+    let core = ControllerCore::from_scenario(&ctx.sc, kind);
+    ControlLoop::new(args, ctx, core, rep)
 }

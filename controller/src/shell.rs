@@ -22,11 +22,11 @@ use smiarc_contract::messages::{
 };
 use smiarc_contract::scenario::HorizonPredictor;
 use smiarc_contract::validate::{check_bounds, check_sample, Limits, Reject, RejectCounts, SeqCheck};
-use smiarc_contract::Scenario;
 use smiarc_ipc::clock::now_ns;
 use smiarc_ipc::latency::Latency;
 use smiarc_ipc::lifecycle::Lifecycle;
-use smiarc_ipc::ports::{publisher, recv, send, subscriber, Listener, Pub, StackPorts, Sub};
+use smiarc_ipc::ports::{publisher, recv, send, subscriber, Listener, Pub, Sub};
+use smiarc_ipc::shell::{Context, ShellError};
 use smiarc_ipc::{Mode, WaitMode};
 use std::time::Duration;
 
@@ -114,12 +114,11 @@ fn pad(v: &[f64]) -> [f64; MAX_PARAMS] {
 impl ControlLoop {
     pub fn new(
         args: &ControllerArgs,
-        sc: &Scenario,
-        ports: &StackPorts,
+        ctx: &Context,
         core: ControllerCore,
         rep: ControllerReport,
-    ) -> Result<Self, String> {
-        let sa = &args.stack;
+    ) -> Result<Self, ShellError> {
+        let (sa, sc, ports) = (ctx.args, &ctx.sc, &ctx.ports);
         let h_ns = (sc.rates.control_period_s * 1e9).round() as u64;
         let lockstep = sa.mode == Mode::Lockstep;
         let cfg = Settings {
@@ -127,7 +126,7 @@ impl ControlLoop {
             p: sc.n_params(),
             ratio: sc.smi_ratio(),
             lim: Limits { state: 1e6, input: sc.controller.u_max * (1.0 + 1e-9), bound: 1e9 },
-            run_id: sa.effective_run_id(),
+            run_id: ctx.run_id,
             h_ns,
             stale_ns: ((args.stale_ms * 1e6) as u64).max(h_ns),
             bounds_stale_ns: (args.bounds_stale_s * 1e9) as u64,
@@ -140,16 +139,16 @@ impl ControlLoop {
         };
         let listener = if args.wait == WaitMode::Event {
             let l = ports.sample_ready.listener_builder().create();
-            Some(l.map_err(|e| format!("cannot create listener: {e:?}"))?)
+            Some(l.map_err(|e| ShellError::Ports(format!("cannot create listener: {e:?}")))?)
         } else {
             None
         };
         let ports = Ports {
-            sample: subscriber(&ports.sample, ports.sizing.stream)?,
-            bounds: subscriber(&ports.bounds, ports.sizing.bounds)?,
-            command: publisher(&ports.command)?,
-            horizon: publisher(&ports.horizon)?,
-            telemetry: publisher(&ports.telemetry)?,
+            sample: subscriber(&ports.sample, ports.sizing.stream).map_err(ShellError::Ports)?,
+            bounds: subscriber(&ports.bounds, ports.sizing.bounds).map_err(ShellError::Ports)?,
+            command: publisher(&ports.command).map_err(ShellError::Ports)?,
+            horizon: publisher(&ports.horizon).map_err(ShellError::Ports)?,
+            telemetry: publisher(&ports.telemetry).map_err(ShellError::Ports)?,
             listener,
         };
         // lock-step never misses a deadline: no horizon there
@@ -184,7 +183,7 @@ impl ControlLoop {
     }
 
     /// Marks the start of the run (the stale clocks count from here).
-    pub fn started(&mut self) {
+    pub fn started_now(&mut self) {
         self.last_sample_ns = now_ns();
         self.last_bounds_ns = now_ns();
     }

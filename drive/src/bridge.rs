@@ -36,30 +36,29 @@ use crate::cycle_time::CycleTime;
 use crate::image::{RxImage, TxImage};
 use crate::units::Units;
 use clap::Parser;
-use serde::Serialize;
-use smiarc_contract::messages::{process_state, role, sample_status, Header, PlantSample, MAX_ORDER};
-use smiarc_contract::validate::Limits;
+use serde::{Deserialize, Serialize};
+use smiarc_contract::messages::{sample_status, MAX_ORDER};
+use smiarc_contract::Role;
 use smiarc_ipc::clock::{now_ns, sleep_until};
 use smiarc_ipc::latency::{Latency, Percentiles};
 use smiarc_ipc::lifecycle::Lifecycle;
-use smiarc_ipc::plant_side::{CommandIntake, SafeStopRule};
-use smiarc_ipc::ports::{publisher, send, subscriber, StackPorts};
-use smiarc_ipc::{rt, Domain, Mode};
-use smiarc_plant::process::{PlantArgs, PlantReport};
+use smiarc_ipc::plant_side::{Answer, PlantReport, PlantSide, PlantSideArgs};
+use smiarc_ipc::shell::{self, Context, Failure, Flow, Outcome, RoleStep, ShellError};
+use smiarc_ipc::Mode;
 use std::net::UdpSocket;
 
 /// Command status bit (operator → bridge): reset a drive fault. Not set by the stack's
 /// controller; an operator tool sets it.
 pub use smiarc_contract::messages::command_status::FAULT_RESET;
 
-#[derive(Debug, Parser)]
+#[derive(Debug, Clone, Parser)]
 #[command(
     name = "drive-bridge",
     about = "Plant side of the smiarc stack for a CiA 402 drive (cyclic synchronous torque) behind UDP"
 )]
 pub struct BridgeArgs {
     #[command(flatten)]
-    pub plant: PlantArgs,
+    pub plant: PlantSideArgs,
     /// The drive (emulator) address, ADDR:PORT.
     #[arg(long)]
     pub drive: String,
@@ -92,7 +91,7 @@ pub struct BridgeArgs {
 }
 
 /// The drive's part of `plant.json`.
-#[derive(Debug, Clone, Serialize, Default)]
+#[derive(Debug, Clone, Serialize, Deserialize, Default)]
 pub struct DriveReport {
     pub drive: String,
     pub datagrams_sent: u64,
@@ -121,12 +120,13 @@ pub struct DriveReport {
     pub cycle_round_trip: Percentiles,
 }
 
-#[derive(Debug, Clone, Serialize, Default)]
-struct Report {
+/// `plant.json` of a drive bridge: the plant side's report and the drive's.
+#[derive(Debug, Clone, Serialize, Deserialize, Default)]
+pub struct Report {
     #[serde(flatten)]
-    plant: PlantReport,
+    pub plant: PlantReport,
     #[serde(flatten)]
-    drive: DriveReport,
+    pub drive: DriveReport,
 }
 
 /// The UDP link to the drive: one image out, one answer back per cycle.
@@ -144,9 +144,9 @@ struct Link {
 }
 
 impl Link {
-    fn open(bind: &str, drive: &str, cycle_time: CycleTime) -> Result<Self, String> {
-        let sock = UdpSocket::bind(bind).map_err(|e| format!("cannot bind {bind}: {e}"))?;
-        sock.connect(drive).map_err(|e| format!("cannot reach the drive at {drive}: {e}"))?;
+    fn open(bind: &str, drive: &str, cycle_time: CycleTime) -> Result<Self, ShellError> {
+        let sock = UdpSocket::bind(bind).map_err(|e| ShellError::Device(format!("cannot bind {bind}: {e}")))?;
+        sock.connect(drive).map_err(|e| ShellError::Device(format!("cannot reach the drive at {drive}: {e}")))?;
         Ok(Link {
             sock,
             cycle: 0,
@@ -243,224 +243,155 @@ impl Link {
     }
 }
 
-fn limits(sc: &smiarc_contract::Scenario) -> Limits {
-    Limits { state: 1e6, input: sc.controller.u_max * (1.0 + 1e-9), bound: 1e9 }
+/// The feedback of one instant t_k.
+struct Feedback {
+    /// The answer to the last cycle arrived (in time or within the grace) and is
+    /// plausible: sample k is published.
+    publish: bool,
+    state: State,
+    x: f64,
+    v: f64,
+    torque_actual: i16,
 }
 
-/// Runs the bridge; returns the exit code.
-pub fn run(args: BridgeArgs) -> i32 {
-    match run_inner(args) {
-        Ok(c) => c,
-        Err(e) => {
-            eprintln!("drive-bridge: error: {e}");
-            2
-        }
-    }
+/// The bridge's step: one period of the drive.
+struct Bridge {
+    side: PlantSide,
+    link: Link,
+    units: Units,
+    args: BridgeArgs,
+    cycle_time: CycleTime,
+    scenario: String,
+    h: f64,
+    grace_ns: u64,
+    /// The drive was enabled (READY announced): it is disabled at the end.
+    enabled: bool,
+    /// Keep-alive cycles while waiting for START: the next one's time.
+    next: u64,
+    k: u64,
+    want_arm: bool,
+    encoder_latched: bool,
+    fault_latched: bool,
+    reset_requested: bool,
+    /// (k, x, v) of the last fresh feedback.
+    prev_fb: Option<(u64, f64, f64)>,
+    published_any: bool,
+    final_x: [f64; 2],
 }
 
-fn run_inner(args: BridgeArgs) -> Result<i32, String> {
-    let pa = &args.plant;
-    let sa = &pa.stack;
-    let sc = sa.scenario()?;
-    if sc.model.order != 2 {
-        return Err(format!("a drive gives position and velocity: model.order must be 2 (got {})", sc.model.order));
-    }
-    if sa.mode != Mode::Realtime {
-        return Err("drive-bridge runs in --mode realtime only (a drive keeps its own time)".into());
-    }
-    let units = Units {
-        force_constant: args.force_constant,
-        rated_current: args.rated_current,
-        counts_per_m: args.counts_per_m,
-    };
-    units.validate()?;
-    let run_id = sa.effective_run_id();
-    let out = sa.out_dir();
-    let cores =
-        if pa.cores.is_empty() { rt::last_core().map(rt::other_cores).unwrap_or_default() } else { pa.cores.clone() };
-    if !cores.is_empty() {
-        rt::restrict_to_cores(&cores);
-    }
-    rt::set_timer_slack_ns(1);
-    if pa.rt_priority > 0 {
-        rt::realtime(pa.rt_priority);
-    }
-    let domain = Domain::open(&sa.prefix, "plant")?;
-    let ports = StackPorts::open(&domain, &sc)?;
-    let sample_pub = publisher(&ports.sample)?;
-    let cmd_sub = subscriber(&ports.command, ports.sizing.command)?;
-    let horizon_sub = subscriber(&ports.horizon, ports.sizing.horizon)?;
-    let notifier = if pa.notify_samples {
-        Some(ports.sample_ready.notifier_builder().create().map_err(|e| format!("cannot create notifier: {e:?}"))?)
-    } else {
-        None
-    };
-    let mut life = Lifecycle::new(&ports, role::PLANT, run_id)?;
-    let h = sc.rates.control_period_s;
-    let cycle_time = CycleTime::from_seconds(h).ok_or_else(|| {
-        format!("rates.control_period_s = {h} s is not a drive cycle time (0x60C2: 1..=255 · 10^-9..0 s)")
-    })?;
-    let mut link = Link::open(&args.bind, &args.drive, cycle_time)?;
-    link.rep.force_resolution_n = units.force_resolution();
-    link.rep.position_resolution_m = 1.0 / units.counts_per_m;
-
-    let h_ns = (h * 1e9).round() as u64;
-    let steps = sc.steps();
-    let lim = limits(&sc);
-    let mut rep = PlantReport {
-        role: "plant",
-        mode: sa.mode.as_str().into(),
-        rate_hz: 1.0 / h,
-        steps_planned: steps,
-        ..Default::default()
-    };
-    let mut rule = SafeStopRule::new(pa.supervision(&sc)?);
-    rule.never_safe_stop = pa.never_safe_stop;
-    let mut rtt = Latency::new("plant_round_trip");
-    let mut wake = Latency::new("plant_wake_late");
-    let mut reset_requested = args.fault_reset;
-
-    // ---- enable the drive before READY
-    let enable_target = |link: &Link, reset: bool| {
-        if reset && link.state().is_fault() {
-            Target::ResetAndEnable
-        } else {
-            Target::Enabled
+impl Bridge {
+    fn new(args: &BridgeArgs, ctx: &Context) -> Result<Self, ShellError> {
+        let sc = &ctx.sc;
+        if sc.model.order != 2 {
+            return Err(ShellError::Config(format!(
+                "a drive gives position and velocity: model.order must be 2 (got {})",
+                sc.model.order
+            )));
         }
-    };
-    let t_en = now_ns();
-    let until = t_en + (args.enable_timeout * 1e9) as u64;
-    let mut next = t_en;
-    loop {
+        if ctx.args.mode != Mode::Realtime {
+            return Err(ShellError::Config(
+                "drive-bridge runs in --mode realtime only (a drive keeps its own time)".into(),
+            ));
+        }
+        let units = Units {
+            force_constant: args.force_constant,
+            rated_current: args.rated_current,
+            counts_per_m: args.counts_per_m,
+        };
+        units.validate().map_err(ShellError::Config)?;
+        args.plant.schedule();
+        let h = sc.rates.control_period_s;
+        let cycle_time = CycleTime::from_seconds(h).ok_or_else(|| {
+            ShellError::Config(format!(
+                "rates.control_period_s = {h} s is not a drive cycle time (0x60C2: 1..=255 · 10^-9..0 s)"
+            ))
+        })?;
+        let side = PlantSide::open(ctx, &args.plant, 10_000)?;
+        let mut link = Link::open(&args.bind, &args.drive, cycle_time)?;
+        link.rep.force_resolution_n = units.force_resolution();
+        link.rep.position_resolution_m = 1.0 / units.counts_per_m;
+        Ok(Bridge {
+            grace_ns: (args.feedback_grace.clamp(0.0, 0.5) * side.h_ns() as f64) as u64,
+            side,
+            link,
+            units,
+            args: args.clone(),
+            cycle_time,
+            scenario: sc.name.clone(),
+            h,
+            enabled: false,
+            next: 0,
+            k: 0,
+            want_arm: false,
+            encoder_latched: false,
+            fault_latched: false,
+            reset_requested: args.fault_reset,
+            prev_fb: None,
+            published_any: false,
+            final_x: [0.0; 2],
+        })
+    }
+
+    /// One cycle of the enabling: the controlword of the 402 state machine towards
+    /// "operation enabled" (resetting a fault with `--fault-reset`). A drive that runs
+    /// another cycle time is refused.
+    fn enable_cycle(&mut self, next: u64) -> Result<(), Failure> {
+        let link = &mut self.link;
         let st = link.state();
-        if st == State::OperationEnabled {
-            break;
-        }
-        if now_ns() > until || life.should_stop() {
-            let e = link.last.map(|t| t.error_code).unwrap_or(0);
-            let why = format!(
-                "drive at {} not enabled within {} s: {} (error code 0x{e:04X}{})",
-                args.drive,
-                args.enable_timeout,
-                if link.last.is_some() { st.name() } else { "no answer" },
-                if st.is_fault() && !args.fault_reset { "; --fault-reset resets it" } else { "" }
-            );
-            rep.failure = Some(why.clone());
-            eprintln!("drive-bridge: {why}");
-            finish(&out, &rep, &link, &rtt, &wake, &mut life, process_state::FAILED);
-            return Ok(3);
-        }
-        let c = next_controlword(st, enable_target(&link, args.fault_reset), link.last_cw);
+        let target = if self.args.fault_reset && st.is_fault() { Target::ResetAndEnable } else { Target::Enabled };
+        let c = next_controlword(st, target, link.last_cw);
         if c & cw::FAULT_RESET != 0 {
             link.rep.fault_resets_sent += 1;
         }
         link.send(c, 0);
         link.rep.enable_cycles += 1;
-        next += h_ns;
         link.wait_answer(next);
         if let Some(t) = link.last {
             link.note_error(t.error_code);
-            if !t.cycle_time.same_as(cycle_time) {
-                let why = format!(
-                    "drive at {}: drive cycle time {} ≠ stack period {cycle_time} (scenario {}); run the stack at the drive's period (e.g. --scenario paper-1khz) or set the drive's",
-                    args.drive, t.cycle_time, sc.name
-                );
-                rep.failure = Some(why.clone());
-                eprintln!("drive-bridge: error: {why}");
-                finish(&out, &rep, &link, &rtt, &wake, &mut life, process_state::FAILED);
-                return Ok(3);
+            if !t.cycle_time.same_as(self.cycle_time) {
+                return Err(Failure::no_peer(format!(
+                    "drive at {}: drive cycle time {} ≠ stack period {} (scenario {}); run the stack at the drive's period (e.g. --scenario paper-1khz) or set the drive's",
+                    self.args.drive, t.cycle_time, self.cycle_time, self.scenario
+                )));
             }
         }
-        sleep_until(next, 0);
+        Ok(())
     }
-    eprintln!("drive-bridge: drive at {} enabled after {} cycles", args.drive, link.rep.enable_cycles);
 
-    // ---- READY, keep cycling until START
-    life.announce(process_state::READY, 0);
-    let until = now_ns() + (sa.peer_timeout * 1e9) as u64;
-    let mut last_announce = now_ns();
-    let mut next = now_ns();
-    let start_ns = loop {
-        if let Some(c) = life.poll() {
-            if c.command == smiarc_contract::messages::control_command::START {
-                break Some(if c.arg == 0 { now_ns() } else { c.arg });
-            }
-        }
-        if life.should_stop() {
-            break None;
-        }
-        let now = now_ns();
-        if now > until {
-            rep.failure = Some("no START within --peer-timeout".into());
-            disable(&mut link, h_ns);
-            finish(&out, &rep, &link, &rtt, &wake, &mut life, process_state::FAILED);
-            return Ok(3);
-        }
-        if now - last_announce > 50_000_000 {
-            life.announce(process_state::READY, 0);
-            last_announce = now;
-        }
-        let st = link.state();
-        link.send(next_controlword(st, Target::Enabled, link.last_cw), 0);
-        next += h_ns;
-        link.wait_answer(next);
-        sleep_until(next, 0);
-    };
-    let Some(start_ns) = start_ns else {
-        rep.stopped_early = true;
-        disable(&mut link, h_ns);
-        finish(&out, &rep, &link, &rtt, &wake, &mut life, process_state::FINISHED);
-        return Ok(0);
-    };
-    life.announce(process_state::RUNNING, 0);
-    // the keep-alive cycle in flight answers before t_0: its answer is sample 0's feedback
-    link.wait_answer(start_ns.saturating_sub(20_000));
+    /// Why the drive is not enabled (after `--enable-timeout`).
+    fn not_enabled(&self) -> Failure {
+        let st = self.link.state();
+        let e = self.link.last.map(|t| t.error_code).unwrap_or(0);
+        Failure::no_peer(format!(
+            "drive at {} not enabled within {} s: {} (error code 0x{e:04X}{})",
+            self.args.drive,
+            self.args.enable_timeout,
+            if self.link.last.is_some() { st.name() } else { "no answer" },
+            if st.is_fault() && !self.args.fault_reset { "; --fault-reset resets it" } else { "" }
+        ))
+    }
 
-    let mut want_arm = false;
-    let mut encoder_latched = false;
-    let mut fault_latched = false;
-    let mut prev_fb: Option<(u64, f64, f64)> = None; // (k, x, v) of the last fresh feedback
-    let seq_base = smiarc_ipc::clock::seq_base();
-    let deadline_ns = (pa.deadline_fraction.clamp(0.05, 1.0) * h_ns as f64) as u64;
-    let spin_ns = pa.spin_us.map(|u| u * 1000).unwrap_or((h_ns * 6 / 10).min(60_000));
-    let mut intake = CommandIntake::new(run_id, lim, spin_ns, 10_000);
-    let grace_ns = (args.feedback_grace.clamp(0.0, 0.5) * h_ns as f64) as u64;
-    let mut published_any = false;
-    let mut final_x = [0.0; 2];
-
-    for k in 0..steps {
-        if life.should_stop() {
-            rep.stopped_early = true;
-            break;
-        }
-        let t_k = start_ns + k * h_ns;
-        let late = sleep_until(t_k, spin_ns);
-        wake.record(late);
-        if late > h_ns / 2 {
-            rep.overruns += 1;
-        }
-        // ---- feedback at t_k: the answer to the cycle sent in the last period (a late
-        // one is waited for up to --feedback-grace of a period)
-        let fresh = link.poll() || link.wait_answer(t_k + grace_ns);
-        let mut publish = fresh;
+    /// The feedback at t_k: the answer to the cycle sent in the last period (a late one is
+    /// waited for up to --feedback-grace of a period), checked for plausibility against
+    /// the previous sample (consecutive samples only: across a gap the mean-velocity
+    /// estimate is not good enough).
+    fn feedback(&mut self, k: u64, t_k: u64) -> Feedback {
+        let link = &mut self.link;
+        let fresh = link.poll() || link.wait_answer(t_k + self.grace_ns);
         if !fresh {
             link.rep.samples_skipped_feedback_lost += 1;
         }
         let fb = link.last.unwrap_or_default();
-        let dstate = State::from_statusword(fb.statusword);
         link.note_error(fb.error_code);
-        let x = units.counts_to_m(fb.position);
-        let v = units.counts_to_mps(fb.velocity);
+        let (x, v) = (self.units.counts_to_m(fb.position), self.units.counts_to_mps(fb.velocity));
+        let mut publish = fresh;
         if fresh {
-            // plausibility against the previous sample (consecutive samples only: across
-            // a gap the mean-velocity estimate is not good enough)
-            if let Some((kp, xp, vp)) = prev_fb.filter(|p| p.0 + 1 == k) {
-                let _ = kp;
-                if (x - xp - 0.5 * (v + vp) * h).abs() > args.encoder_jump_m {
+            if let Some((_, xp, vp)) = self.prev_fb.filter(|p| p.0 + 1 == k) {
+                if (x - xp - 0.5 * (v + vp) * self.h).abs() > self.args.encoder_jump_m {
                     publish = false;
                     link.rep.samples_skipped_encoder += 1;
-                    if !encoder_latched {
-                        encoder_latched = true;
+                    if !self.encoder_latched {
+                        self.encoder_latched = true;
                         link.rep.encoder_faults += 1;
                         eprintln!(
                             "drive-bridge: encoder step implausible at k = {k} (Δx = {:.6} m in one period)",
@@ -469,175 +400,197 @@ fn run_inner(args: BridgeArgs) -> Result<i32, String> {
                     }
                 }
             }
-            prev_fb = Some((k, x, v));
+            self.prev_fb = Some((k, x, v));
             if publish {
-                final_x = [x, v];
+                self.final_x = [x, v];
             }
         }
-        if dstate.is_fault() && !fault_latched {
-            fault_latched = true;
+        let state = State::from_statusword(fb.statusword);
+        if state.is_fault() && !self.fault_latched {
+            self.fault_latched = true;
             link.rep.drive_faults += 1;
             eprintln!("drive-bridge: drive fault at k = {k}: error code 0x{:04X}", fb.error_code);
         }
-        let drive_fault = fault_latched || encoder_latched;
-        if drive_fault && rule.armed() {
-            rule.force_safe_stop();
-            want_arm = false;
+        Feedback { publish, state, x, v, torque_actual: fb.torque_actual }
+    }
+
+    fn drive_fault(&self) -> bool {
+        self.fault_latched || self.encoder_latched
+    }
+
+    /// Sample k from the feedback, and the command answering it (or its stand-in).
+    fn publish_and_answer(&mut self, k: u64, t_k: u64, fb: &Feedback, life: &mut Lifecycle) {
+        let drive_fault = self.drive_fault();
+        let mut extra = if drive_fault { sample_status::DRIVE_FAULT } else { 0 };
+        if fb.state == State::OperationEnabled {
+            extra |= sample_status::DRIVE_ENABLED;
         }
-        // ---- publish sample k
-        if publish {
-            let mut status = rule.status_bits();
-            if drive_fault {
-                status |= sample_status::DRIVE_FAULT;
-            }
-            if dstate == State::OperationEnabled {
-                status |= sample_status::DRIVE_ENABLED;
-            }
-            if k + 1 == steps {
-                status |= sample_status::FINAL;
-            }
-            let mut xbar = [0.0; MAX_ORDER];
-            xbar[0] = x;
-            xbar[1] = v;
-            let t_pub = now_ns();
-            let sample = PlantSample {
-                header: Header { seq: seq_base + k + 1, stamp_ns: t_pub, run_id },
-                k,
-                t: k as f64 * h,
-                xbar,
-                // what the drive applied over [t_{k−1}, t_k], as it reports it
-                u_applied: if k == 0 { 0.0 } else { units.permille_to_force(fb.torque_actual) },
-                order: 2,
-                status,
-            };
-            if send(&sample_pub, sample).is_some() {
-                rep.samples_published += 1;
-                published_any = true;
-            } else {
-                rep.publish_failures += 1;
-            }
-            if let Some(n) = &notifier {
-                let _ = n.notify();
-            }
-            // ---- the command answering k
-            let due = t_k.max(t_pub) + deadline_ns;
-            match intake.wait_for(&cmd_sub, k, t_pub, due, || life.should_stop()) {
-                Some(c) => {
-                    rtt.record(now_ns() - t_pub);
-                    rep.commands_received += 1;
-                    if c.status & FAULT_RESET != 0 {
-                        reset_requested = true;
-                    }
-                    if rule.on_command(&c) && !drive_fault {
-                        want_arm = true;
-                    }
+        let mut xbar = [0.0; MAX_ORDER];
+        xbar[0] = fb.x;
+        xbar[1] = fb.v;
+        // what the drive applied over [t_{k−1}, t_k], as it reports it
+        let u_applied = if k == 0 { 0.0 } else { self.units.permille_to_force(fb.torque_actual) };
+        let before = self.side.rep.samples_published;
+        let t_pub = self.side.publish(k, xbar, 2, u_applied, extra);
+        self.published_any |= self.side.rep.samples_published > before;
+        match self.side.await_command(k, t_k, t_pub, life) {
+            Answer::Fresh { cmd, rearm } => {
+                if cmd.status & FAULT_RESET != 0 {
+                    self.reset_requested = true;
                 }
-                None => {
-                    let was_armed = rule.armed();
-                    intake.take_horizons(&horizon_sub, &mut rule);
-                    rule.on_miss(k);
-                    if was_armed && !rule.armed() {
-                        want_arm = false;
-                    }
+                if rearm && !drive_fault {
+                    self.want_arm = true;
                 }
             }
+            Answer::Missed { stopped: true } => self.want_arm = false,
+            Answer::Missed { stopped: false } | Answer::End(_) => {}
         }
-        // ---- re-arm once the drive is enabled again
-        if want_arm && !rule.armed() && dstate == State::OperationEnabled && !drive_fault {
+    }
+
+    /// Re-arm once the drive is enabled again; reset a fault only when told; the master
+    /// image of the next cycle (controlword, target torque).
+    fn command_drive(&mut self, fb: &Feedback) {
+        let drive_fault = self.drive_fault();
+        let rule = &mut self.side.rule;
+        if self.want_arm && !rule.armed() && fb.state == State::OperationEnabled && !drive_fault {
             rule.rearm();
-            want_arm = false;
+            self.want_arm = false;
         }
-        // ---- faults: reset only when told
-        if drive_fault && reset_requested && !dstate.is_fault() {
-            fault_latched = false;
-            encoder_latched = false;
-            reset_requested = args.fault_reset;
+        if drive_fault && self.reset_requested && !fb.state.is_fault() {
+            self.fault_latched = false;
+            self.encoder_latched = false;
+            self.reset_requested = self.args.fault_reset;
         }
-        let target = if fault_latched && reset_requested {
+        let target = if self.fault_latched && self.reset_requested {
             Target::ResetAndEnable
-        } else if rule.armed() || want_arm {
+        } else if rule.armed() || self.want_arm {
             Target::Enabled
         } else {
             Target::Disabled
         };
-        let c = next_controlword(dstate, target, link.last_cw);
+        let link = &mut self.link;
+        let c = next_controlword(fb.state, target, link.last_cw);
         if c & cw::FAULT_RESET != 0 && link.last_cw & cw::FAULT_RESET == 0 {
             link.rep.fault_resets_sent += 1;
         }
-        let u = rule.input();
-        if dstate == State::OperationEnabled {
+        let u = self.side.input();
+        if fb.state == State::OperationEnabled {
             link.rep.cycles_enabled += 1;
         }
-        link.send(c, units.force_to_permille(u));
+        link.send(c, self.units.force_to_permille(u));
+    }
+}
+
+impl RoleStep for Bridge {
+    type Report = Report;
+
+    /// Enables the drive through the 402 state machine (a drive faults when cycles stop:
+    /// READY only once it is enabled, and the cycles go on while waiting for START).
+    fn before_ready(&mut self, life: &mut Lifecycle) -> Result<(), Failure> {
+        let h_ns = self.side.h_ns();
+        let t_en = now_ns();
+        let until = t_en + (self.args.enable_timeout * 1e9) as u64;
+        let mut next = t_en;
+        while self.link.state() != State::OperationEnabled {
+            if now_ns() > until || life.should_stop() {
+                return Err(self.not_enabled());
+            }
+            next += h_ns;
+            self.enable_cycle(next)?;
+            sleep_until(next, 0);
+        }
+        eprintln!("drive-bridge: drive at {} enabled after {} cycles", self.args.drive, self.link.rep.enable_cycles);
+        self.enabled = true;
+        Ok(())
+    }
+
+    /// The keep-alive cycle while waiting for START.
+    fn while_waiting(&mut self) {
+        let link = &mut self.link;
+        if self.next == 0 {
+            self.next = now_ns();
+        }
+        link.send(next_controlword(link.state(), Target::Enabled, link.last_cw), 0);
+        self.next += self.side.h_ns();
+        link.wait_answer(self.next);
+        sleep_until(self.next, 0);
+    }
+
+    fn started(&mut self, start_ns: u64) {
+        self.side.started(start_ns);
+        // the keep-alive cycle in flight answers before t_0: its answer is sample 0's feedback
+        self.link.wait_answer(start_ns.saturating_sub(20_000));
+    }
+
+    /// Period k: the feedback at t_k, sample k and its command, the next master image.
+    fn step(&mut self, life: &mut Lifecycle) -> Flow {
+        let k = self.k;
+        if k >= self.side.steps() {
+            return if self.published_any { Flow::Completed } else { Flow::Ended };
+        }
+        let t_k = self.side.wait_for_instant(k);
+        let fb = self.feedback(k, t_k);
+        if self.drive_fault() && self.side.rule.armed() {
+            self.side.rule.force_safe_stop();
+            self.want_arm = false;
+        }
+        if fb.publish {
+            self.publish_and_answer(k, t_k, &fb, life);
+        }
+        self.command_drive(&fb);
         // off the critical path: the horizon that followed this period's command
-        intake.take_horizons(&horizon_sub, &mut rule);
+        self.side.after_period(k, life);
         // the answer is the feedback of t_{k+1}
-        link.wait_answer(t_k + h_ns - spin_ns.min(h_ns / 4));
-        if k.is_multiple_of(256) {
-            life.poll();
+        let (h_ns, spin_ns) = (self.side.h_ns(), self.side.spin_ns());
+        self.link.wait_answer(t_k + h_ns - spin_ns.min(h_ns / 4));
+        self.k += 1;
+        Flow::Continue
+    }
+
+    /// Controlled disable at the end: disable operation, shutdown, disable voltage (a few
+    /// cycles each, until the drive reports it).
+    fn wind_down(&mut self) {
+        if !self.enabled {
+            return;
+        }
+        let h_ns = self.side.h_ns();
+        for c in [cw::DISABLE_OPERATION, cw::SHUTDOWN, cw::DISABLE_VOLTAGE] {
+            self.link.poll();
+            self.link.send(c, 0);
+            let t = now_ns() + h_ns;
+            self.link.wait_answer(t);
+            sleep_until(t, 0);
         }
     }
-    rep.completed = !rep.stopped_early && published_any;
-    disable(&mut link, h_ns);
-    if rep.completed {
-        life.wait_for_stop(2.0);
+
+    fn report(&mut self, outcome: &Outcome) -> Report {
+        let link = &self.link;
+        let mut r = Report { plant: self.side.report(outcome, &self.final_x), drive: link.rep.clone() };
+        r.drive.cycle_round_trip = link.rtt.percentiles();
+        r.drive.final_drive_state = link.state().name().into();
+        r.drive.final_error_code = format!("0x{:04X}", link.last.map(|t| t.error_code).unwrap_or(0));
+        r
     }
-    rep.safe_stop = rule.counters.clone();
-    rep.commands_late = intake.late;
-    rep.invalid_messages = intake.rejected_total() + life.rejected;
-    rep.invalid_by_reason = intake.rejected_by_reason();
-    rep.final_state = final_x.to_vec();
-    finish(&out, &rep, &link, &rtt, &wake, &mut life, process_state::FINISHED);
-    Ok(0)
+
+    fn histograms(&self) -> Vec<&Latency> {
+        let mut h = self.side.histograms();
+        h.push(&self.link.rtt);
+        h
+    }
+
+    fn log_lines(&self, r: &Report) -> Vec<String> {
+        let mut lines = PlantSide::log_lines(&r.plant, &self.side.rtt);
+        lines.insert(1, self.link.rtt.line());
+        let d = &r.drive;
+        lines.push(format!(
+            "{} datagrams sent, {} lost, {} drive faults, {} encoder faults, drive {}",
+            d.datagrams_sent, d.datagrams_lost, d.drive_faults, d.encoder_faults, d.final_drive_state
+        ));
+        lines
+    }
 }
 
-/// Controlled disable at the end: disable operation, shutdown, disable voltage (a few
-/// cycles each, until the drive reports it).
-fn disable(link: &mut Link, h_ns: u64) {
-    for c in [cw::DISABLE_OPERATION, cw::SHUTDOWN, cw::DISABLE_VOLTAGE] {
-        link.poll();
-        link.send(c, 0);
-        let t = now_ns() + h_ns;
-        link.wait_answer(t);
-        sleep_until(t, 0);
-    }
-}
-
-fn finish(
-    out: &std::path::Path,
-    rep: &PlantReport,
-    link: &Link,
-    rtt: &Latency,
-    wake: &Latency,
-    life: &mut Lifecycle,
-    state: u32,
-) {
-    let mut r = Report { plant: rep.clone(), drive: link.rep.clone() };
-    r.plant.round_trip = rtt.percentiles();
-    r.plant.wake_late = wake.percentiles();
-    r.drive.cycle_round_trip = link.rtt.percentiles();
-    r.drive.final_drive_state = link.state().name().into();
-    r.drive.final_error_code = format!("0x{:04X}", link.last.map(|t| t.error_code).unwrap_or(0));
-    let _ = rtt.save(out);
-    let _ = wake.save(out);
-    let _ = link.rtt.save(out);
-    if let Err(e) = smiarc_ipc::report::write_report(out, "plant", &r) {
-        eprintln!("drive-bridge: cannot write plant.json: {e}");
-    }
-    eprintln!("drive-bridge: {}", rtt.line());
-    eprintln!("drive-bridge: {}", link.rtt.line());
-    eprintln!(
-        "drive-bridge: published {} samples, {} commands, {} deadline misses, {} safe stops, {} invalid; {} datagrams sent, {} lost, {} drive faults, {} encoder faults, drive {}",
-        r.plant.samples_published,
-        r.plant.commands_received,
-        r.plant.safe_stop.deadline_misses,
-        r.plant.safe_stop.safe_stops,
-        r.plant.invalid_messages,
-        r.drive.datagrams_sent,
-        r.drive.datagrams_lost,
-        r.drive.drive_faults,
-        r.drive.encoder_faults,
-        r.drive.final_drive_state
-    );
-    life.announce(state, 0);
+/// Runs the bridge; returns the exit code.
+pub fn run(args: BridgeArgs) -> i32 {
+    shell::run("drive-bridge", Role::PLANT, &args.plant.stack, |ctx| Bridge::new(&args, ctx))
 }

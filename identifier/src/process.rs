@@ -10,16 +10,18 @@
 //! centre or β lie wholly outside ρ̂(0) for a parameter, the true parameters appear
 //! inconsistent with ρ̂(0) (Theorem 1's K_ε case); this is counted and reported.
 
-use crate::smi::SmiStatus;
+use crate::smi::{SmiStatus, SmiStep};
 use crate::SmiCore;
 use clap::Parser;
-use serde::Serialize;
-use smiarc_contract::messages::{bounds_status, process_state, role, sample_status, Bounds, Header, MAX_PARAMS};
+use serde::{Deserialize, Serialize};
+use smiarc_contract::messages::{bounds_status, sample_status, Bounds, Header, PlantSample, MAX_PARAMS};
 use smiarc_contract::validate::{check_sample, Limits, Reject, RejectCounts, SeqCheck};
-use smiarc_ipc::clock::{nap, now_ns};
-use smiarc_ipc::lifecycle::{Lifecycle, StartOutcome};
-use smiarc_ipc::ports::{publisher, recv, send, subscriber, StackPorts};
-use smiarc_ipc::{rt, Domain, Mode, StackArgs};
+use smiarc_contract::{Role, Scenario};
+use smiarc_ipc::clock::{nap, now_ns, seq_base};
+use smiarc_ipc::lifecycle::Lifecycle;
+use smiarc_ipc::ports::{publisher, recv, send, subscriber, Pub, Sub};
+use smiarc_ipc::shell::{self, by_reason, Context, Failure, Flow, Outcome, RoleStep, ShellError};
+use smiarc_ipc::{rt, StackArgs};
 
 #[derive(Debug, Parser)]
 #[command(name = "identifier", about = "Set-membership identifier process of the smiarc stack")]
@@ -37,9 +39,10 @@ pub struct IdentifierArgs {
     pub stale_s: f64,
 }
 
-#[derive(Debug, Clone, Serialize, Default)]
+/// What the identifier reports at the end (`identifier.json`).
+#[derive(Debug, Clone, Serialize, Deserialize, Default)]
 pub struct IdentifierReport {
-    pub role: &'static str,
+    pub role: String,
     pub mode: String,
     pub samples_received: u64,
     pub samples_lost: u64,
@@ -69,216 +72,244 @@ pub struct IdentifierReport {
     pub failure: Option<String>,
 }
 
-pub fn run(args: IdentifierArgs) -> i32 {
-    match run_inner(args) {
-        Ok(c) => c,
-        Err(e) => {
-            eprintln!("identifier: error: {e}");
-            2
-        }
-    }
-}
-
 fn pad(v: &[f64]) -> [f64; MAX_PARAMS] {
     let mut a = [0.0; MAX_PARAMS];
     a[..v.len()].copy_from_slice(v);
     a
 }
 
-fn run_inner(args: IdentifierArgs) -> Result<i32, String> {
-    let sa = &args.stack;
-    let sc = sa.scenario()?;
-    let run_id = sa.effective_run_id();
-    let out = sa.out_dir();
-    rt::restrict_to_shared_cores(&args.cores);
-    rt::set_timer_slack_ns(1_000);
-    // below the plant and the launcher on the shared core: it has 0.5 s of buffer
-    // SAFETY: setpriority on this process.
-    unsafe {
-        libc::setpriority(libc::PRIO_PROCESS, 0, 5);
-    }
-    let domain = Domain::open(&sa.prefix, "identifier")?;
-    let ports = StackPorts::open(&domain, &sc)?;
-    let sample_sub = subscriber(&ports.sample, ports.sizing.stream)?;
-    let bounds_pub = publisher(&ports.bounds)?;
-    let mut life = Lifecycle::new(&ports, role::IDENTIFIER, run_id)?;
-    let mut smi = SmiCore::from_scenario(&sc);
-    let p = sc.n_params();
-    let n = sc.model.order;
-    let lim = Limits { state: 1e6, input: sc.controller.u_max * (1.0 + 1e-9), bound: 1e9 };
-    let mut check = SeqCheck::new(run_id);
-    let mut rejects = RejectCounts::default();
-    let mut rep = IdentifierReport { role: "identifier", mode: sa.mode.as_str().into(), ..Default::default() };
-    let (rho_l0, rho_u0) = (&sc.controller.rho_lower0, &sc.controller.rho_upper0);
-    let mut outside_now = vec![false; p];
-    let poll_ns = if sa.mode == Mode::Lockstep { 20_000 } else { args.poll_us * 1000 };
-    let stale_ns = (args.stale_s * 1e9) as u64;
+/// The identifier's step: one poll of the sample stream.
+struct Identifier {
+    sample_sub: Sub<PlantSample>,
+    bounds_pub: Pub<Bounds>,
+    smi: SmiCore,
+    sc: Scenario,
+    lim: Limits,
+    check: SeqCheck,
+    rejects: RejectCounts,
+    rep: IdentifierReport,
+    run_id: u64,
+    outside_now: Vec<bool>,
+    poll_ns: u64,
+    stale_ns: u64,
+    peer_ns: u64,
+    seq: u64,
+    expected_k: Option<u64>,
+    last_sample_ns: u64,
+    got_any: bool,
+    polls: u64,
+}
 
-    match life.ready_and_wait_for_start(sa.peer_timeout) {
-        StartOutcome::Start(_) => {}
-        StartOutcome::Stopped => {
-            finish(&out, rep, &mut life, process_state::FINISHED, &smi);
-            return Ok(0);
+impl Identifier {
+    fn new(args: &IdentifierArgs, ctx: &Context) -> Result<Self, ShellError> {
+        rt::restrict_to_shared_cores(&args.cores);
+        rt::set_timer_slack_ns(1_000);
+        // below the plant and the launcher on the shared core: it has 0.5 s of buffer
+        // SAFETY: setpriority on this process.
+        unsafe {
+            libc::setpriority(libc::PRIO_PROCESS, 0, 5);
         }
-        StartOutcome::TimedOut => {
-            rep.failure = Some("no START within --peer-timeout".into());
-            finish(&out, rep, &mut life, process_state::FAILED, &smi);
-            return Ok(3);
+        let (sc, ports) = (&ctx.sc, &ctx.ports);
+        Ok(Identifier {
+            sample_sub: subscriber(&ports.sample, ports.sizing.stream).map_err(ShellError::Ports)?,
+            bounds_pub: publisher(&ports.bounds).map_err(ShellError::Ports)?,
+            smi: SmiCore::from_scenario(sc),
+            lim: Limits { state: 1e6, input: sc.controller.u_max * (1.0 + 1e-9), bound: 1e9 },
+            check: SeqCheck::new(ctx.run_id),
+            rejects: RejectCounts::default(),
+            rep: IdentifierReport {
+                role: "identifier".into(),
+                mode: ctx.args.mode.as_str().into(),
+                ..Default::default()
+            },
+            run_id: ctx.run_id,
+            outside_now: vec![false; sc.n_params()],
+            poll_ns: if ctx.lockstep() { 20_000 } else { args.poll_us * 1000 },
+            stale_ns: (args.stale_s * 1e9) as u64,
+            peer_ns: (ctx.args.peer_timeout * 1e9) as u64,
+            seq: seq_base(),
+            expected_k: None,
+            last_sample_ns: now_ns(),
+            got_any: false,
+            polls: 0,
+            sc: sc.clone(),
+        })
+    }
+
+    /// The next valid sample waiting, if any.
+    fn next_sample(&mut self) -> Option<PlantSample> {
+        loop {
+            match recv(&self.sample_sub) {
+                Ok(Some(s)) => match check_sample(&s, &self.check, self.sc.model.order, &self.lim) {
+                    Ok(()) => {
+                        self.check.accept(&s.header);
+                        return Some(s);
+                    }
+                    Err(r) => self.rejects.add(r),
+                },
+                Ok(None) => return None,
+                Err(_) => {
+                    self.rejects.add(Reject::BadShape);
+                    return None;
+                }
+            }
         }
     }
-    life.announce(process_state::RUNNING, 0);
-    let mut seq = smiarc_ipc::clock::seq_base();
-    let mut expected_k: Option<u64> = None;
-    let mut last_sample_ns = now_ns();
-    let mut got_any = false;
-    let mut exit_code = 0;
-    let mut polls = 0u64;
-    'run: loop {
+
+    /// One sample through the filters; at an SMI instant, β published.
+    fn take(&mut self, s: &PlantSample) {
+        self.rep.samples_received += 1;
+        if let Some(e) = self.expected_k {
+            if s.k > e {
+                self.rep.samples_lost += s.k - e;
+            }
+        }
+        self.expected_k = Some(s.k + 1);
+        if s.status & sample_status::OUTLIER_INJECTED != 0 {
+            self.rep.outliers_flagged_by_plant += 1;
+        }
+        let n = self.sc.model.order;
+        if let Some(step) = self.smi.push_sample_at(s.k, &s.xbar[..n], s.u_applied, s.t) {
+            self.publish_bounds(s, &step);
+        }
+    }
+
+    /// β of an SMI step, with the OBE centre, diag P, its status and counters; checked
+    /// against ρ̂(0) (Theorem 1's K_ε case).
+    fn publish_bounds(&mut self, s: &PlantSample, step: &SmiStep) {
+        let smi = &self.smi;
+        let p = self.sc.n_params();
+        self.rep.smi_steps += 1;
+        let r = smi.residual(&self.sc.plant.theta);
+        if r.is_finite() {
+            self.rep.max_normalized_residual_true_theta = self.rep.max_normalized_residual_true_theta.max(r);
+        }
+        let (bl, bu) = smi.bounds();
+        let (rho_l0, rho_u0) = (&self.sc.controller.rho_lower0, &self.sc.controller.rho_upper0);
+        let theta_c = smi.obe().center();
+        let pm = smi.obe().shape();
+        let mut diag = [0.0; MAX_PARAMS];
+        let mut inconsistent = false;
+        for i in 0..p {
+            diag[i] = pm[(i, i)];
+            inconsistent |= bu[i] < rho_l0[i] || bl[i] > rho_u0[i];
+            self.outside_now[i] = theta_c[i] < rho_l0[i] || theta_c[i] > rho_u0[i];
+        }
+        if inconsistent {
+            self.rep.inconsistent_with_initial_bounds_steps += 1;
+        }
+        let status = match step.status {
+            SmiStatus::Updated => bounds_status::UPDATED,
+            SmiStatus::Skipped => bounds_status::SKIPPED,
+            SmiStatus::Diverged(_) => bounds_status::DIVERGED,
+            SmiStatus::Reset(_) => bounds_status::RESET,
+            SmiStatus::NoData => bounds_status::NO_DATA,
+        };
+        let c = smi.counters();
+        self.seq += 1;
+        let msg = Bounds {
+            header: Header { seq: self.seq, stamp_ns: now_ns(), run_id: self.run_id },
+            smi_k: step.k,
+            sample_k: s.k,
+            p: p as u32,
+            status,
+            beta_l: pad(bl),
+            beta_u: pad(bu),
+            theta_c: pad(theta_c.as_slice()),
+            diag_p: diag,
+            updates: c.updates,
+            skipped: c.skipped,
+            divergences: c.divergences,
+            resets: c.resets,
+            samples_lost: self.rep.samples_lost,
+            residual_true: if r.is_finite() { r } else { f64::NAN },
+        };
+        if send(&self.bounds_pub, msg).is_some() {
+            self.rep.bounds_published += 1;
+        } else {
+            self.rep.publish_failures += 1;
+        }
+    }
+}
+
+impl RoleStep for Identifier {
+    type Report = IdentifierReport;
+
+    fn started(&mut self, _start_ns: u64) {
+        self.last_sample_ns = now_ns();
+    }
+
+    /// Every sample waiting; then the stale check, and a nap if there was none.
+    fn step(&mut self, life: &mut Lifecycle) -> Flow {
         let mut any = false;
-        loop {
-            let s = match recv(&sample_sub) {
-                Ok(Some(s)) => s,
-                Ok(None) => break,
-                Err(_) => {
-                    rejects.add(Reject::BadShape);
-                    break;
-                }
-            };
-            if let Err(r) = check_sample(&s, &check, n, &lim) {
-                rejects.add(r);
-                continue;
-            }
-            check.accept(&s.header);
+        while let Some(s) = self.next_sample() {
             any = true;
-            rep.samples_received += 1;
-            if let Some(e) = expected_k {
-                if s.k > e {
-                    rep.samples_lost += s.k - e;
-                }
-            }
-            expected_k = Some(s.k + 1);
-            if s.status & sample_status::OUTLIER_INJECTED != 0 {
-                rep.outliers_flagged_by_plant += 1;
-            }
-            if let Some(step) = smi.push_sample_at(s.k, &s.xbar[..n], s.u_applied, s.t) {
-                rep.smi_steps += 1;
-                let r = smi.residual(&sc.plant.theta);
-                if r.is_finite() {
-                    rep.max_normalized_residual_true_theta = rep.max_normalized_residual_true_theta.max(r);
-                }
-                let (bl, bu) = smi.bounds();
-                let c = smi.counters();
-                let theta_c = smi.obe().center();
-                let pm = smi.obe().shape();
-                let mut diag = [0.0; MAX_PARAMS];
-                let mut inconsistent = false;
-                for i in 0..p {
-                    diag[i] = pm[(i, i)];
-                    let out_beta = bu[i] < rho_l0[i] || bl[i] > rho_u0[i];
-                    let out_c = theta_c[i] < rho_l0[i] || theta_c[i] > rho_u0[i];
-                    outside_now[i] = out_c;
-                    inconsistent |= out_beta;
-                }
-                if inconsistent {
-                    rep.inconsistent_with_initial_bounds_steps += 1;
-                }
-                let status = match step.status {
-                    SmiStatus::Updated => bounds_status::UPDATED,
-                    SmiStatus::Skipped => bounds_status::SKIPPED,
-                    SmiStatus::Diverged(_) => bounds_status::DIVERGED,
-                    SmiStatus::Reset(_) => bounds_status::RESET,
-                    SmiStatus::NoData => bounds_status::NO_DATA,
-                };
-                seq += 1;
-                let msg = Bounds {
-                    header: Header { seq, stamp_ns: now_ns(), run_id },
-                    smi_k: step.k,
-                    sample_k: s.k,
-                    p: p as u32,
-                    status,
-                    beta_l: pad(bl),
-                    beta_u: pad(bu),
-                    theta_c: pad(theta_c.as_slice()),
-                    diag_p: diag,
-                    updates: c.updates,
-                    skipped: c.skipped,
-                    divergences: c.divergences,
-                    resets: c.resets,
-                    samples_lost: rep.samples_lost,
-                    residual_true: if r.is_finite() { r } else { f64::NAN },
-                };
-                if send(&bounds_pub, msg).is_some() {
-                    rep.bounds_published += 1;
-                } else {
-                    rep.publish_failures += 1;
-                }
-            }
+            self.take(&s);
             if s.status & sample_status::FINAL != 0 {
-                rep.completed = true;
-                // keep the ports (and the last bounds) until the launcher has read them
-                life.wait_for_stop(2.0);
-                break 'run;
+                return Flow::Completed;
             }
         }
         let now = now_ns();
         if any {
-            last_sample_ns = now;
-            got_any = true;
+            self.last_sample_ns = now;
+            self.got_any = true;
         }
-        polls += 1;
-        if polls.is_multiple_of(64) {
+        self.polls += 1;
+        if self.polls.is_multiple_of(64) {
             life.poll();
         }
         if life.should_stop() {
-            break;
+            return Flow::Stopped;
         }
-        let limit = if got_any { stale_ns } else { (sa.peer_timeout * 1e9) as u64 };
-        if now.saturating_sub(last_sample_ns) > limit {
-            rep.plant_stale = true;
-            rep.failure = Some(format!("plant stale: no sample for {:.0} ms", (now - last_sample_ns) as f64 / 1e6));
-            exit_code = 4;
-            break;
+        let limit = if self.got_any { self.stale_ns } else { self.peer_ns };
+        if now.saturating_sub(self.last_sample_ns) > limit {
+            self.rep.plant_stale = true;
+            let ms = (now - self.last_sample_ns) as f64 / 1e6;
+            return Flow::Failed(Failure::stale(format!("plant stale: no sample for {ms:.0} ms")));
         }
         if !any {
-            nap(poll_ns);
+            nap(self.poll_ns);
         }
+        Flow::Continue
     }
-    rep.center_outside_initial_bounds = outside_now;
-    rep.filter_restarts = smi.filter_restarts();
-    rep.outliers_rejected = smi.outliers();
-    rep.invalid_messages = rejects.total() + life.rejected;
-    for r in Reject::ALL {
-        if rejects.get(r) > 0 {
-            rep.invalid_by_reason.insert(r.as_str().into(), rejects.get(r));
-        }
+
+    fn report(&mut self, outcome: &Outcome) -> IdentifierReport {
+        let smi = &self.smi;
+        let mut rep = self.rep.clone();
+        rep.completed = outcome.completed;
+        rep.failure = outcome.failure.clone();
+        rep.center_outside_initial_bounds = self.outside_now.clone();
+        rep.filter_restarts = smi.filter_restarts();
+        rep.outliers_rejected = smi.outliers();
+        rep.invalid_messages = self.rejects.total() + outcome.control_rejected;
+        rep.invalid_by_reason = by_reason(&[&self.rejects]);
+        let c = smi.counters();
+        rep.obe_updates = c.updates;
+        rep.obe_skipped = c.skipped;
+        rep.obe_divergences = c.divergences;
+        rep.obe_resets = c.resets;
+        rep.theta_c_final = smi.obe().center().as_slice().to_vec();
+        let (l, u) = smi.bounds();
+        rep.beta_lower_final = l.to_vec();
+        rep.beta_upper_final = u.to_vec();
+        rep
     }
-    let state = if exit_code == 0 { process_state::FINISHED } else { process_state::FAILED };
-    finish(&out, rep, &mut life, state, &smi);
-    Ok(exit_code)
+
+    fn log_lines(&self, rep: &IdentifierReport) -> Vec<String> {
+        vec![format!(
+            "{} samples ({} lost), {} SMI steps: {} updates, {} skipped, {} divergences, {} invalid",
+            rep.samples_received,
+            rep.samples_lost,
+            rep.smi_steps,
+            rep.obe_updates,
+            rep.obe_skipped,
+            rep.obe_divergences,
+            rep.invalid_messages
+        )]
+    }
 }
 
-fn finish(out: &std::path::Path, mut rep: IdentifierReport, life: &mut Lifecycle, state: u32, smi: &SmiCore) {
-    let c = smi.counters();
-    rep.obe_updates = c.updates;
-    rep.obe_skipped = c.skipped;
-    rep.obe_divergences = c.divergences;
-    rep.obe_resets = c.resets;
-    rep.theta_c_final = smi.obe().center().as_slice().to_vec();
-    let (l, u) = smi.bounds();
-    rep.beta_lower_final = l.to_vec();
-    rep.beta_upper_final = u.to_vec();
-    if let Err(e) = smiarc_ipc::report::write_report(out, "identifier", &rep) {
-        eprintln!("identifier: cannot write identifier.json: {e}");
-    }
-    eprintln!(
-        "identifier: {} samples ({} lost), {} SMI steps: {} updates, {} skipped, {} divergences, {} invalid",
-        rep.samples_received,
-        rep.samples_lost,
-        rep.smi_steps,
-        rep.obe_updates,
-        rep.obe_skipped,
-        rep.obe_divergences,
-        rep.invalid_messages
-    );
-    life.announce(state, 0);
+/// Runs the identifier process; returns the process exit code.
+pub fn run(args: IdentifierArgs) -> i32 {
+    shell::run("identifier", Role::IDENTIFIER, &args.stack, |ctx| Identifier::new(&args, ctx))
 }

@@ -2,7 +2,7 @@
 //! p50/p90/p99/p99.9/p99.99/max, save a percentile table into the run folder.
 
 use hdrhistogram::Histogram;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// A latency histogram from 1 ns to 10 s at 3 significant digits (allocated once).
 pub struct Latency {
@@ -12,7 +12,7 @@ pub struct Latency {
 }
 
 /// The percentiles a report gives, ns.
-#[derive(Debug, Clone, Copy, Default, Serialize, PartialEq)]
+#[derive(Debug, Clone, Copy, Default, Serialize, Deserialize, PartialEq)]
 pub struct Percentiles {
     pub count: u64,
     pub p50: u64,

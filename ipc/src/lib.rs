@@ -7,7 +7,12 @@
 //! * [`rt`]: core pinning, SCHED_FIFO, mlockall (warn once when not permitted);
 //! * [`latency`]: hdrhistogram recording and percentile reports;
 //! * [`args`]: the command-line options every process takes;
-//! * [`report`]: the JSON report each process leaves in the run folder.
+//! * [`report`]: the JSON report each process leaves in the run folder;
+//! * [`lifecycle`]: READY / START / STOP on the status and control services;
+//! * [`shell`]: the role runtime: start-up, READY/START, the loop around a role's step,
+//!   the report and the exit code (each process implements only its step);
+//! * [`plant_side`]: the plant side's arguments, report, supervision and its part of the
+//!   runtime (shared by every plant-side process).
 
 pub mod args;
 pub mod clock;
@@ -19,6 +24,7 @@ pub mod ports;
 pub mod prefix_lock;
 pub mod report;
 pub mod rt;
+pub mod shell;
 pub mod signals;
 
 pub use args::{Mode, StackArgs, WaitMode};

@@ -6,12 +6,12 @@
 use crate::clock::{nap, now_ns};
 use crate::ports::{publisher, send, subscriber, Pub, StackPorts, Sub};
 use crate::signals;
-use smiarc_contract::messages::{control_command, process_state, Header, ProcessStatus, RunControl};
+use smiarc_contract::messages::{control_command, Header, ProcessState, ProcessStatus, Role, RunControl};
 use smiarc_contract::validate::SeqCheck;
 
 /// A process's status publisher and control subscriber.
 pub struct Lifecycle {
-    role: u32,
+    role: Role,
     run_id: u64,
     seq: u64,
     status: Pub<ProcessStatus>,
@@ -34,7 +34,7 @@ pub enum StartOutcome {
 }
 
 impl Lifecycle {
-    pub fn new(ports: &StackPorts, role: u32, run_id: u64) -> Result<Self, String> {
+    pub fn new(ports: &StackPorts, role: Role, run_id: u64) -> Result<Self, String> {
         Ok(Lifecycle {
             role,
             run_id,
@@ -48,12 +48,12 @@ impl Lifecycle {
     }
 
     /// Publishes this process's state.
-    pub fn announce(&mut self, state: u32, detail: u64) {
+    pub fn announce(&mut self, state: ProcessState, detail: u64) {
         self.seq += 1;
         let msg = ProcessStatus {
             header: Header { seq: self.seq, stamp_ns: now_ns(), run_id: self.run_id },
-            role: self.role,
-            state,
+            role: self.role.0,
+            state: state.0,
             detail,
             pid: std::process::id() as u64,
         };
@@ -93,9 +93,16 @@ impl Lifecycle {
         }
     }
 
-    /// Announces READY and waits for START (or STOP / a signal / the timeout).
+    /// Announces READY and waits for START (or STOP / a signal / the timeout), napping
+    /// between polls.
     pub fn ready_and_wait_for_start(&mut self, timeout_s: f64) -> StartOutcome {
-        self.announce(process_state::READY, 0);
+        self.ready_and_wait_for_start_with(timeout_s, || nap(200_000))
+    }
+
+    /// [`Self::ready_and_wait_for_start`] with `idle` called between polls (it paces the
+    /// wait: a drive bridge sends its keep-alive cycle there).
+    pub fn ready_and_wait_for_start_with(&mut self, timeout_s: f64, mut idle: impl FnMut()) -> StartOutcome {
+        self.announce(ProcessState::READY, 0);
         let until = now_ns() + (timeout_s * 1e9) as u64;
         let mut last_announce = now_ns();
         loop {
@@ -113,10 +120,10 @@ impl Lifecycle {
             }
             // re-announce now and then: a launcher that subscribed late still hears it
             if now - last_announce > 50_000_000 {
-                self.announce(process_state::READY, 0);
+                self.announce(ProcessState::READY, 0);
                 last_announce = now;
             }
-            nap(200_000);
+            idle();
         }
     }
 }

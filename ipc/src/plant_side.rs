@@ -1,13 +1,20 @@
 //! The plant side of the contract (docs/plant-contract.md), shared by every plant-side
-//! process (plant-sim, drive-bridge): how the command answering a sample is taken, and
-//! the deadline / safe-stop / re-arm rule. One implementation, so a simulator and a drive
-//! bridge cannot drift apart.
+//! process (plant-sim, drive-bridge, the conformance suite's broken plant): how the
+//! command answering a sample is taken, and the deadline / safe-stop / re-arm rule; the
+//! plant side's arguments and report ([`PlantSideArgs`], [`PlantReport`]) and its part of
+//! the role runtime ([`PlantSide`]: publish sample k, take its command or its stand-in).
+//! One implementation, so a simulator and a drive bridge cannot drift apart.
 
 use crate::clock::{nap, now_ns};
 use crate::ports::{recv, Sub};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use smiarc_contract::messages::{command_status, sample_status, Command, Horizon, MAX_HORIZON};
 use smiarc_contract::validate::{check_command, check_horizon, Limits, Reject, RejectCounts, SeqCheck};
+
+mod args;
+mod runtime;
+pub use args::{PlantReport, PlantSideArgs};
+pub use runtime::{Answer, PlantSide};
 
 /// A nap is only taken when the deadline is further away than this (waking a halted
 /// virtual CPU can take tens of µs; a nap must not make the plant miss its own schedule).
@@ -76,14 +83,7 @@ impl CommandIntake {
 
     /// Rejected commands and horizons by reason.
     pub fn rejected_by_reason(&self) -> std::collections::BTreeMap<String, u64> {
-        let mut m = std::collections::BTreeMap::new();
-        for r in Reject::ALL {
-            let n = self.rejects.get(r) + self.horizon_rejects.get(r);
-            if n > 0 {
-                m.insert(r.as_str().into(), n);
-            }
-        }
-        m
+        crate::shell::by_reason(&[&self.rejects, &self.horizon_rejects])
     }
 
     /// Waits for the valid command answering sample `k` (published at `t_pub`) until `due`
@@ -132,7 +132,7 @@ impl CommandIntake {
 }
 
 /// Counters of the supervision rule (part of each plant-side report).
-#[derive(Debug, Clone, Default, Serialize, PartialEq, Eq)]
+#[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq, Eq)]
 pub struct SafeStopCounters {
     pub deadline_misses: u64,
     /// The longest run of consecutive misses (= the longest open-loop stretch, periods).
@@ -242,9 +242,6 @@ pub struct SafeStopRule {
     newest: usize,
     /// Horizons with a base below this are stale (from before the last safe stop).
     min_base: u64,
-    /// Disables the safe stop: a deliberately broken plant for the conformance suite's
-    /// own test. Never for a real plant.
-    pub never_safe_stop: bool,
     pub counters: SafeStopCounters,
 }
 
@@ -263,7 +260,6 @@ impl SafeStopRule {
             horizons: [HorizonBuf::EMPTY, HorizonBuf::EMPTY],
             newest: 0,
             min_base: 0,
-            never_safe_stop: false,
             counters: SafeStopCounters::default(),
         }
     }
@@ -337,7 +333,7 @@ impl SafeStopRule {
         } else {
             self.stand_in(k)
         };
-        if let (Some(cause), false) = (cause, self.never_safe_stop) {
+        if let Some(cause) = cause {
             self.stop(cause, k);
         }
     }
