@@ -4,7 +4,7 @@
 //!
 //! x̄ = [x, ẋ, …, x⁽ⁿ⁻¹⁾]. The full parameter vector is θ = [θ_xn, θ_φᵀ]ᵀ (p = m + 1 entries).
 //! The basis functions are assembled from [`Basis`] terms; each carries its own sign, so the
-//! linear motor (51) reads φ = [−ẋ, −S_f(ẋ), −1] (NOTES.md item 1).
+//! linear motor (51) reads φ = [−ẋ, −S_f(ẋ), −1] (docs/paper-notes.md item 1).
 
 use serde::{Deserialize, Serialize};
 
@@ -14,7 +14,7 @@ use serde::{Deserialize, Serialize};
 pub enum Basis {
     /// φ_j = −x⁽ⁱ⁾ (index 1: viscous friction −ẋ).
     NegState { index: usize },
-    /// φ_j = −S_f(x⁽ⁱ⁾), S_f(v) = (2/π)·arctan(σ v) (NOTES.md item 3: Coulomb friction).
+    /// φ_j = −S_f(x⁽ⁱ⁾), S_f(v) = (2/π)·arctan(σ v) (docs/paper-notes.md item 3: Coulomb friction).
     NegFriction { index: usize, sigma: f64 },
     /// φ_j = −1 (a constant force, e.g. the nominal d̄ of cogging and disturbance).
     NegConstant,

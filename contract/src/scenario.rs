@@ -1,4 +1,4 @@
-//! The scenario format: every parameter of Table I and NOTES.md in one TOML document.
+//! The scenario format: every parameter of Table I and docs/paper-notes.md in one TOML document.
 //!
 //! Scenarios are loaded by name (embedded: `paper`, `paper-1khz`, …) or from a path, then
 //! `--set a.b.c=value` overrides are applied to the TOML tree by dotted path, then the

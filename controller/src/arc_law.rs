@@ -2,7 +2,7 @@
 //!
 //! u = u_a + sign(θ_xn)·u_s,  u_a = −φ_cᵀθ̂                                        (33)
 //! u_s = u_s1 + u_s2,  u_s1 = −k_s1 s,  u_s2 = −h²/(4ε) s                           (35)
-//! h = ‖φ_c‖·(‖ρ̂_u − ρ̂_l‖ + k_s2) + δ  (NOTES.md: Euclidean norms by default)
+//! h = ‖φ_c‖·(‖ρ̂_u − ρ̂_l‖ + k_s2) + δ  (docs/paper-notes.md: Euclidean norms by default)
 //! τ = sign(θ_xn)·φ_c·s                                                            (41)
 //!
 //! The applied input is u saturated at ±u_max.

@@ -5,7 +5,7 @@
 //! target along f((t − t_k)/T) over one SMI period T, then stays. With f(x) = x (the paper's
 //! digital choice) ρ̂̇ is the slope of the current segment; `Smooth` uses f = 3x² − 2x³.
 //!
-//! Robustness rules (NOTES.md): a non-finite β entry (or β_l > β_u) is ignored and counted;
+//! Robustness rules (docs/paper-notes.md): a non-finite β entry (or β_l > β_u) is ignored and counted;
 //! if a parameter's lower and upper targets would cross, that parameter's bounds freeze
 //! where they are, for good (the paper: "simply stop the changing of that bound").
 //!

@@ -4,7 +4,7 @@
 //! Proj(•_i) = ρ̂̇_iu if θ̂_i = ρ̂_iu and •_i > ρ̂̇_iu; ρ̂̇_il if θ̂_i = ρ̂_il and •_i < ρ̂̇_il;
 //! •_i otherwise (25).
 //!
-//! Discrete version (NOTES.md): one explicit step over the control period h with the
+//! Discrete version (docs/paper-notes.md): one explicit step over the control period h with the
 //! projected rate, then a clamp into [ρ̂_l(t + h), ρ̂_u(t + h)]. The clamp keeps P1 (26),
 //! ρ̂_l ≤ θ̂ ≤ ρ̂_u, exactly at every sample. Γ = 0 gives DRC (no adaptation).
 

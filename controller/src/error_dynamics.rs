@@ -8,7 +8,7 @@
 //! θ_xn ṡ = u + φ_cᵀθ + Δ,  φ_c = [φ_xn, φ(x̄)ᵀ]ᵀ,
 //! φ_xn = Σ_{i=0}^{n−2} λ̄_i e⁽ⁱ⁺¹⁾ − x_d⁽ⁿ⁾                                   (32)
 //!
-//! (NOTES.md item 4: φ_xn uses the *derivative* part of the error). For n = 2:
+//! (docs/paper-notes.md item 4: φ_xn uses the *derivative* part of the error). For n = 2:
 //! s = ė + λe and φ_c = [λė − ẍ_d, −ẋ, −S_f(ẋ), −1].
 
 use smiarc_contract::ModelStructure;

@@ -41,15 +41,18 @@ pub struct ControllerArgs {
     #[arg(long)]
     pub core: Option<usize>,
     /// SCHED_FIFO priority and mlockall (warns once and goes on where not permitted); none:
-    /// the default scheduler at `--nice`. `smiarc run` passes 70 (its `--rt-priority`).
+    /// the default scheduler at `--nice`. `smiarc run` passes its `--rt-priority` (default
+    /// 70) in real time only, never in lock-step; `StackOptions::new` (the library's
+    /// launcher, src/stack_run.rs) passes none unless its `rt_priority` is set.
     /// With `--wait spin` a SCHED_FIFO thread meets the kernel's RT throttling (950 ms of
     /// every second by default); `--wait paced` sleeps every period and never does.
     #[arg(long)]
     pub rt_priority: Option<i32>,
     /// paced (sleep after each command until shortly before the next sample, then
     /// busy-poll), spin (busy-poll all the time) or event (block on the plant's
-    /// sample-ready event). Standalone default: spin; `smiarc run` passes its own
-    /// `--wait` (default paced).
+    /// sample-ready event). Standalone default: spin. `smiarc run` always passes its own
+    /// `--wait` (default paced); `StackOptions::new` defaults to spin. Lock-step ignores
+    /// paced (it never sleeps between samples).
     #[arg(long, value_enum, default_value_t = WaitMode::Spin)]
     pub wait: WaitMode,
     /// The plant is stale after this long without a sample (ms). The default leaves room

@@ -480,7 +480,7 @@ fn shrink_case() -> impl Strategy<Value = ShrinkCase> {
     })
 }
 
-/// The reference rule of (28)–(29) with the robustness rules of NOTES.md.
+/// The reference rule of (28)–(29) with the robustness rules of docs/paper-notes.md.
 struct Reference {
     tl: Vec<f64>,
     tu: Vec<f64>,

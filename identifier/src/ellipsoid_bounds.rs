@@ -1,7 +1,7 @@
 //! Coordinate ("H∞") bounds of the OBE ellipsoid, Section III-B.
 //!
 //! The extreme values of θ_i over {(θ − θc)ᵀP⁻¹(θ − θc) ≤ 1} are θc_i ± √P_ii
-//! (NOTES.md item 6: with (22) read as a_i3 = a_i1·θc_i² − 1, a_i1 = 1/P_ii and (23) gives
+//! (docs/paper-notes.md item 6: with (22) read as a_i3 = a_i1·θc_i² − 1, a_i1 = 1/P_ii and (23) gives
 //! exactly this). That is O(p), needs no inverse and no recursion: it is what the
 //! identifier uses. [`PaperRecursion`] implements the paper's (18)–(23) literally, as a
 //! cross-check for tests (it loses accuracy at the first step, where G is huge).
@@ -62,7 +62,7 @@ impl PaperRecursion {
             let qi = self.q[(i, i)];
             let a1 = qi - q_minus.dot(&(&self.p_star[i] * &q_minus));
             let a2 = -2.0 * theta_c[i] * a1;
-            let a3 = a1 * theta_c[i] * theta_c[i] - 1.0; // (22) as NOTES.md item 6 reads it
+            let a3 = a1 * theta_c[i] * theta_c[i] - 1.0; // (22) as docs/paper-notes.md item 6 reads it
             let disc = (a2 * a2 - 4.0 * a1 * a3).max(0.0).sqrt();
             lo[i] = (-a2 - disc) / (2.0 * a1);
             hi[i] = (-a2 + disc) / (2.0 * a1);

@@ -7,7 +7,7 @@
 //!   interval, so its filter is discretised exactly (zero-order hold):
 //!   y⁺ = a·y + (1 − a)·u, a = e^{−w h}.
 //! * x_f⁽ⁿ⁾ = sH_f ∗ x⁽ⁿ⁻¹⁾ = w·(x⁽ⁿ⁻¹⁾ − v) with v̇ = w(x⁽ⁿ⁻¹⁾ − v), **v(0) = x⁽ⁿ⁻¹⁾(0)**
-//!   (NOTES.md trap: this makes it exactly H_f ∗ x⁽ⁿ⁾ with zero initial state).
+//!   (docs/paper-notes.md, traps: this makes it exactly H_f ∗ x⁽ⁿ⁾ with zero initial state).
 //! * H_f ∗ (−φ_j) and δ_f = H_f ∗ δ: continuous signals, discretised with a first-order
 //!   hold (linear between samples), exact for piecewise-linear inputs:
 //!   y⁺ = a·y + (1 − a)·x + (1 − (1 − a)/(w h))·(x⁺ − x).

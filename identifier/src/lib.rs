@@ -4,7 +4,7 @@
 //! * [`normalise`]: eq. (6).
 //! * [`obe`]: the minimal-volume optimal bounding ellipsoid recursion (8)–(17), with
 //!   divergence detection.
-//! * [`ellipsoid_bounds`]: the coordinate bounds β = θc ± √diag(P) (NOTES.md item 6), and the
+//! * [`ellipsoid_bounds`]: the coordinate bounds β = θc ± √diag(P) (docs/paper-notes.md item 6), and the
 //!   paper's recursion (18)–(23), kept as a cross-check.
 //! * [`smi`]: the identifier as a whole: filters on every sample, an OBE update every T.
 //!

@@ -4,12 +4,12 @@
 //! datum (φ', y'), |y' − φ'ᵀθ| ≤ 1:
 //!
 //! * ε = y' − φ'ᵀθc (12), G = φ'ᵀPφ' (13);
-//! * ω from (14)–(17) with **m = p − 1** (NOTES.md item 5: θ ∈ ℝ^{m+1}); the first branch
+//! * ω from (14)–(17) with **m = p − 1** (docs/paper-notes.md item 5: θ ∈ ℝ^{m+1}); the first branch
 //!   of (17) is ω = 0 (no update);
 //! * z = 1 + ω − ω ε²/(1 + ωG) (8), Z = P − ω Pφ'φ'ᵀP/(1 + ωG) (9),
 //!   θc ← θc + ω Zφ' ε (10) (Zφ' = Pφ'/(1 + ωG)), P ← z Z (11).
 //!
-//! P(0) = p0·I is a ball of radius √p0 around θc(0) (NOTES.md item 7).
+//! P(0) = p0·I is a ball of radius √p0 around θc(0) (docs/paper-notes.md item 7).
 //!
 //! **Divergence** (outliers, round-off): a datum whose slab misses the ellipsoid
 //! (|ε| > 1 + √G), a non-positive or non-finite z, a non-finite θc or P, or a P that is no

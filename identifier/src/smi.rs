@@ -1,9 +1,9 @@
 //! The set-membership identifier as one unit: the filter bank (4) on every sample, and
 //! every T (a whole number `ratio` of samples) one normalised (6) OBE update (8)–(17)
-//! followed by the coordinate bounds β (NOTES.md item 6).
+//! followed by the coordinate bounds β (docs/paper-notes.md item 6).
 //!
 //! SMI step k happens at the sample with index k·ratio; the first update is k = 1
-//! (δ_f(0) = 0: (6) is undefined at k = 0, NOTES.md trap).
+//! (δ_f(0) = 0: (6) is undefined at k = 0, docs/paper-notes.md, traps).
 
 use crate::ellipsoid_bounds::coordinate_bounds;
 use crate::filters::FilterBank;

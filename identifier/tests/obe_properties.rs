@@ -1,4 +1,4 @@
-//! Property tests of the OBE recursion (paper Section III, NOTES.md items 5–7).
+//! Property tests of the OBE recursion (paper Section III, docs/paper-notes.md items 5–7).
 //!
 //! (a) the ellipsoid always contains the true θ for consistent data (and never diverges);
 //! (b) ω of (17) minimises det P(kT) = z^p det Z over ω ≥ 0;

@@ -3,13 +3,13 @@
 //! θ_xn x⁽ⁿ⁾ = φ(x̄)ᵀθ_φ + u + Δ(x̄, t)                                         (1)
 //!
 //! with the *true* parameters θ = [θ_xn, θ_φ…] and a lumped uncertainty Δ that the
-//! controller only knows by its bound δ. For the linear motor (51) (NOTES.md items 1–3):
+//! controller only knows by its bound δ. For the linear motor (51) (docs/paper-notes.md items 1–3):
 //!
 //! M ẍ = u − B ẋ − A_f S_f(ẋ) − d̄ − F_r(x) − d(t),
 //!
 //! i.e. φ = [−ẋ, −S_f(ẋ), −1], θ = [M, B, A_f, d̄], and Δ = −(F_r(x) + d(t)) with the
 //! cogging F_r(x) = a_r sin(2πx/pitch) and the disturbance d(t) = a_d sin(2π f t)
-//! (NOTES.md: |Δ| ≤ 0.04 < δ = 0.05). d̄ is the nominal (constant) part of cogging and
+//! (docs/paper-notes.md: |Δ| ≤ 0.04 < δ = 0.05). d̄ is the nominal (constant) part of cogging and
 //! disturbance, a parameter to identify.
 
 use crate::rk4::Rk4;
@@ -173,7 +173,7 @@ impl ClassOnePlant {
 }
 
 /// The paper's linear motor (51) as a model of class (1): structure and plant.
-/// `sigma` is σ of S_f (NOTES.md: 1000).
+/// `sigma` is σ of S_f (docs/paper-notes.md: 1000).
 pub fn linear_motor_structure(sigma: f64, delta: f64) -> ModelStructure {
     ModelStructure {
         order: 2,
