@@ -3,6 +3,7 @@
 //! then a markdown table (`compare.md`, also printed) and the |e|(t) overlay (`overlay.png`).
 
 use crate::progress::Progress;
+use crate::record::Recording;
 use crate::simulate::simulate_with_progress;
 use crate::summary::Summary;
 use crate::{figures, run_dir};
@@ -34,7 +35,7 @@ pub fn folder(out: Option<&Path>, scenario: &str) -> std::io::Result<PathBuf> {
 }
 
 /// Runs the four controllers on `sc` into `dir/<controller>/` and draws each run's figures.
-pub fn run_all(sc: &Scenario, dir: &Path, trace_every: u64, bar: &mut Progress) -> Result<Vec<CompareRun>, String> {
+pub fn run_all(sc: &Scenario, dir: &Path, rec: &Recording, bar: &mut Progress) -> Result<Vec<CompareRun>, String> {
     let steps = sc.steps();
     let mut runs = Vec::with_capacity(ControllerKind::ALL.len());
     for (i, kind) in ControllerKind::ALL.into_iter().enumerate() {
@@ -42,7 +43,7 @@ pub fn run_all(sc: &Scenario, dir: &Path, trace_every: u64, bar: &mut Progress) 
         std::fs::create_dir_all(&d).map_err(|e| format!("cannot create {}: {e}", d.display()))?;
         bar.stage(kind.as_str(), i as u64 * steps);
         tracing::info!(controller = kind.as_str(), dir = %d.display(), "compare: simulating");
-        let summary = simulate_with_progress(sc, kind, &d, trace_every, &mut |k, _| bar.update(k))
+        let summary = simulate_with_progress(sc, kind, &d, rec, &mut |k, _| bar.update(k))
             .map_err(|e| format!("simulate ({kind}) failed: {e}"))?;
         figures::after_run(&d, sc);
         runs.push(CompareRun { kind, dir: d, summary });
@@ -118,8 +119,8 @@ fn heading(sc: &Scenario, sets: &[String]) -> String {
 pub fn write(dir: &Path, sc: &Scenario, sets: &[String], runs: &[CompareRun]) -> Result<String, String> {
     let text = format!("{}\n\n{}", heading(sc, sets), table(runs));
     let md = format!(
-        "# {}\n\n{}\nEach controller's run folder is beside this file ({}), with `trace.csv`, \
-         `summary.json`, `fig1.png` and `fig2.png`; `overlay.png` shows |e|(t) of all four.\n",
+        "# {}\n\n{}\nEach controller's run folder is beside this file ({}), with `run.mcap` \
+         (and `trace.csv` with `--csv`), `summary.json`, `fig1.png` and `fig2.png`; `overlay.png` shows |e|(t) of all four.\n",
         heading(sc, sets),
         table(runs),
         runs.iter().map(|r| format!("`{}/`", r.kind)).collect::<Vec<_>>().join(", ")

@@ -1,6 +1,7 @@
 //! The figures of a run folder (crate `smiarc-plots`): Fig. 1 and Fig. 2 of every run, the
 //! latency plot of stack runs, the |e| overlay of a comparison. Written at the end of
-//! every `simulate` and `run`, re-rendered by `smiarc plot RUN_DIR`.
+//! every `simulate` and `run`, re-rendered by `smiarc plot RUN_DIR`; drawn from the run's
+//! `run.mcap`, or its `trace.csv` when it has no run.mcap.
 
 use smiarc_contract::scenario::parse_scenario;
 use smiarc_contract::Scenario;
@@ -33,21 +34,37 @@ fn u_max_of(dir: &Path) -> Option<f64> {
     (v["max_abs_u"].as_f64()? <= u_max * (1.0 + 1e-9)).then_some(u_max)
 }
 
+/// The trace of a run folder, the columns `keep` accepts: from `run.mcap` where there is
+/// one (its model order and parameter names from the folder's `scenario.toml`), else from
+/// `trace.csv`.
+pub fn load_trace(dir: &Path, keep: impl Fn(&str) -> bool) -> Result<smiarc_plots::Trace, String> {
+    let mcap = dir.join(crate::record::mcap::FILE);
+    if !mcap.is_file() {
+        return smiarc_plots::Trace::read_columns(&dir.join("trace.csv"), keep).map_err(|e| e.to_string());
+    }
+    let f = dir.join(SCENARIO_FILE);
+    let text = std::fs::read_to_string(&f).map_err(|e| format!("cannot read {} (to read run.mcap): {e}", f.display()))?;
+    let sc = parse_scenario(&text, &[]).map_err(|e| format!("{}: {e}", f.display()))?;
+    let c = crate::record::read::read_trace(&mcap, sc.model.order, &sc.model.parameter_names)?;
+    let cols = c.names.into_iter().zip(c.cols).filter(|(n, _)| keep(n)).collect();
+    Ok(smiarc_plots::Trace::from_columns(cols))
+}
+
 /// Draws every figure of a run folder; returns the files written.
 pub fn render(dir: &Path) -> Result<Vec<PathBuf>, String> {
     let started = Instant::now();
-    let files = smiarc_plots::render_run(dir, u_max_of(dir)).map_err(|e| e.to_string())?;
+    let trace = load_trace(dir, smiarc_plots::figure_column)?;
+    let files = smiarc_plots::render_run_from(dir, trace, u_max_of(dir)).map_err(|e| e.to_string())?;
     tracing::debug!(dir = %dir.display(), files = files.len(), secs = started.elapsed().as_secs_f64(), "figures drawn");
     Ok(files)
 }
 
-/// Whether the run's trace holds no rows (`--trace-every 0`: nothing to draw).
+/// Whether the run recorded no periods (`--trace-every 0`: nothing to draw), as its
+/// summary says.
 fn trace_is_empty(dir: &Path) -> bool {
-    use std::io::BufRead;
-    match std::fs::File::open(dir.join("trace.csv")) {
-        Ok(f) => std::io::BufReader::new(f).lines().nth(1).is_none(),
-        Err(_) => false,
-    }
+    let v: Option<serde_json::Value> =
+        std::fs::read_to_string(dir.join("summary.json")).ok().and_then(|t| serde_json::from_str(&t).ok());
+    v.is_some_and(|v| v["trace_rows"].as_u64() == Some(0))
 }
 
 /// The end of a run: keeps the scenario and draws the figures. A failure is a warning on
@@ -77,8 +94,7 @@ pub fn after_run(dir: &Path, sc: &Scenario) -> Vec<PathBuf> {
 pub fn render_overlay(runs: &[(String, PathBuf)], title: &str, out: &Path) -> Result<(), String> {
     let mut traces = Vec::with_capacity(runs.len());
     for (label, dir) in runs {
-        let tr = smiarc_plots::Trace::read_columns(&dir.join("trace.csv"), |c| c == "t" || c == "e")
-            .map_err(|e| e.to_string())?;
+        let tr = load_trace(dir, |c| c == "t" || c == "e")?;
         traces.push((label.clone(), tr));
     }
     smiarc_plots::overlay(&traces, title, out).map_err(|e| e.to_string())

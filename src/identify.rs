@@ -4,9 +4,11 @@
 //! does first with a real drive: log a run, then ask which parameters are consistent with
 //! it.
 //!
-//! Two input formats:
+//! Input formats:
 //!
-//! * **the stack's own trace** (`trace.csv` of `smiarc simulate` / `smiarc run`: columns
+//! * **a run's `run.mcap`** (or its run folder): the same columns as the stack's trace
+//!   below, read from the recording's telemetry channel ([`crate::record::read`]);
+//! * **the stack's own trace** (`trace.csv` of `smiarc simulate --csv` / `smiarc run --csv`: columns
 //!   `t, x, xdot[, x2 …], x_d, e, u, …`, detected from the header). Its column `u` of row k
 //!   is the command applied over [t_k, t_{k+1}]; [`SmiCore`] wants the input held over
 //!   the interval *ending* at the sample, so the held input of row k is `u` of row k − 1
@@ -251,15 +253,44 @@ fn trapezoid(t: &[f64], v: &[f64], x0: f64) -> Vec<f64> {
     x
 }
 
-/// Runs the identifier on a recorded trace.
+/// The recording to read for `path`: the file itself, or in a run folder its `run.mcap`
+/// (else its `trace.csv`).
+pub fn input_of(path: &Path) -> std::path::PathBuf {
+    if !path.is_dir() {
+        return path.to_path_buf();
+    }
+    let mcap = path.join(crate::record::mcap::FILE);
+    if mcap.is_file() {
+        mcap
+    } else {
+        path.join("trace.csv")
+    }
+}
+
+/// Runs the identifier on a recorded trace: a CSV, a run's `run.mcap`, or a run folder.
 pub fn identify(path: &Path, sc: &Scenario, opts: &IdentifyOptions) -> Result<IdentifyReport, String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    identify_text(&text, &path.display().to_string(), sc, opts)
+    let path = input_of(path);
+    let name = path.display().to_string();
+    if crate::record::read::is_mcap(&path) {
+        if opts.columns.is_some() {
+            return Err(format!("{name}: --columns is for a plain CSV, not for run.mcap"));
+        }
+        let c = crate::record::read::read_trace(&path, sc.model.order, &sc.model.parameter_names)?;
+        let csv = Csv { rows: c.to_rows(), header: c.names };
+        return identify_csv(csv, &name, sc, opts);
+    }
+    let text = std::fs::read_to_string(&path).map_err(|e| format!("cannot read {name}: {e}"))?;
+    identify_text(&text, &name, sc, opts)
 }
 
 /// [`identify`] on the text of a trace.
 pub fn identify_text(text: &str, name: &str, sc: &Scenario, opts: &IdentifyOptions) -> Result<IdentifyReport, String> {
-    let mut csv = read_csv(text).map_err(|e| format!("{name}: {e}"))?;
+    let csv = read_csv(text).map_err(|e| format!("{name}: {e}"))?;
+    identify_csv(csv, name, sc, opts)
+}
+
+/// [`identify`] on a trace read into columns.
+fn identify_csv(mut csv: Csv, name: &str, sc: &Scenario, opts: &IdentifyOptions) -> Result<IdentifyReport, String> {
     let order = sc.model.order;
     let h = sc.rates.control_period_s;
     let rows_read = csv.rows.len();

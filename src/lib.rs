@@ -3,7 +3,8 @@
 //! plant-sim) into runs, and owns what every run writes:
 //!
 //! * [`simulate`]: plant, controller and identifier in one deterministic loop;
-//! * [`trace`]: the trace CSV (one row per control period, or decimated) and its SHA-256;
+//! * [`record`]: what a run records, off the loop's thread: `run.mcap` (by default), the
+//!   trace hash, and [`trace`]: the trace CSV (opt-in, one row per control period);
 //! * [`metrics`]: the run's summary figures, accumulated step by step;
 //! * [`summary`]: `summary.json` and the short human table;
 //! * [`run_dir`]: the run folder `runs/<id>/` (and what `--out` may write into);
@@ -26,6 +27,7 @@ pub mod inject;
 pub mod metrics;
 pub mod plant_cmd;
 pub mod progress;
+pub mod record;
 pub mod run_dir;
 pub mod simulate;
 pub mod space;

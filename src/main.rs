@@ -43,9 +43,21 @@ struct RunArgs {
     /// Print the summary as one JSON object on stdout (nothing else on stdout).
     #[arg(long)]
     json: bool,
-    /// Write every N-th control period to the trace (1 = all, 0 = header only).
+    /// Record every N-th control period (1 = all, 0 = none: run.mcap then holds only the
+    /// bounds, status and events, trace.csv only its header).
     #[arg(long, default_value_t = 1)]
     trace_every: u64,
+    /// Also write the trace as CSV (trace.csv, one row per recorded period, ~100 MB for the
+    /// 20 s paper scenario). By default a run records run.mcap only (docs/recording.md).
+    #[arg(long)]
+    csv: bool,
+    /// Do not write run.mcap (the run then records only summary.json, and trace.csv with
+    /// --csv; figures need one of the two).
+    #[arg(long)]
+    no_mcap: bool,
+    /// Message encoding of run.mcap: protobuf (compact, fast: the default) or json.
+    #[arg(long, value_enum, default_value_t = smiarc::record::Encoding::Protobuf)]
+    mcap_encoding: smiarc::record::Encoding,
     /// No progress bar (it is also hidden with --json or when stdout is not a terminal).
     #[arg(long, short)]
     quiet: bool,
@@ -101,7 +113,7 @@ struct StackRunArgs {
 /// Options of `smiarc identify`.
 #[derive(clap::Args, Clone, Debug)]
 struct IdentifyArgs {
-    /// The recorded trace (CSV).
+    /// The recording: a run folder, its run.mcap, its trace.csv, or a plain CSV.
     trace: PathBuf,
     /// Scenario (model, identifier settings, rates). Default: `scenario.toml` next to the
     /// trace if there is one (a `smiarc run` folder), else `paper`.
@@ -232,8 +244,8 @@ enum Command {
     DriveEmu(smiarc_drive::emu_process::EmuArgs),
     /// The identifier process alone (normally started by `smiarc run`).
     Identifier(smiarc_identifier::process::IdentifierArgs),
-    /// Run the identifier (filters, OBE, bounds β) on a recorded trace: the stack's own
-    /// trace.csv, or a plain CSV with --columns. Prints β over time and at the end.
+    /// Run the identifier (filters, OBE, bounds β) on a recorded trace: a run folder, its
+    /// run.mcap or trace.csv, or a plain CSV with --columns. Prints β over time and at the end.
     Identify(IdentifyArgs),
     /// Check a plant-side process (plant-sim, a drive bridge, …) against the plant contract:
     /// handshake, rate, echo of commands, deadline and safe stop, re-arm, rejection of bad
@@ -258,7 +270,7 @@ enum Command {
     },
     /// Re-render the figures of a run folder (or of a comparison folder).
     Plot {
-        /// A run folder (with summary.json and trace.csv) or a `compare` folder.
+        /// A run folder (with summary.json and run.mcap or trace.csv) or a `compare` folder.
         dir: PathBuf,
     },
     /// List the embedded scenarios and what each shows.
@@ -280,6 +292,11 @@ fn sets_of(a: &RunArgs) -> Result<Vec<String>, String> {
     Ok(sets)
 }
 
+/// What a run records, from its flags.
+fn recording_of(a: &RunArgs) -> smiarc::record::Recording {
+    smiarc::record::Recording { every: a.trace_every, mcap: !a.no_mcap, csv: a.csv, encoding: a.mcap_encoding }
+}
+
 fn scenario_of(a: &RunArgs) -> Result<Scenario, String> {
     load_scenario(&a.scenario, &sets_of(a)?).map_err(|e| e.to_string())
 }
@@ -298,12 +315,12 @@ fn cmd_simulate(run: &RunArgs, controller: &str) -> Result<bool, String> {
     let kind: ControllerKind = controller.parse()?;
     let sc = scenario_of(run)?;
     let default = run_dir::default_dir(&sc.name, kind.as_str());
-    smiarc::space::check_trace(run.out.as_deref().unwrap_or(&default), &sc, run.trace_every)?;
+    smiarc::space::check_trace(run.out.as_deref().unwrap_or(&default), &sc, &recording_of(run))?;
     let dir = run_dir::prepare(run.out.as_deref(), default, run_dir::Kind::Simulate, run.force)?;
     smiarc_ipc::signals::install();
     let mut bar = Progress::new(kind.as_str(), sc.steps(), progress::wanted(run.json, run.quiet));
     let stop = smiarc_ipc::signals::stop_requested;
-    let (s, stopped) = simulate::simulate_until(&sc, kind, &dir, run.trace_every, &mut |k, _| bar.update(k), &stop)
+    let (s, stopped) = simulate::simulate_until(&sc, kind, &dir, &recording_of(run), &mut |k, _| bar.update(k), &stop)
         .map_err(|e| format!("simulate failed ({}): {e}", dir.display()))?;
     bar.finish();
     let figs = figures::after_run(&dir, &sc);
@@ -329,7 +346,11 @@ fn cmd_compare(run: &RunArgs) -> Result<(), String> {
     if let Some(o) = run.out.as_deref() {
         run_dir::check_out(o, run_dir::Kind::Compare, run.force)?;
     }
-    smiarc::space::check_trace(run.out.as_deref().unwrap_or(std::path::Path::new("runs")), &sc, run.trace_every)?;
+    smiarc::space::check_trace(
+        run.out.as_deref().unwrap_or(std::path::Path::new("runs")),
+        &sc,
+        &recording_of(run),
+    )?;
     let dir = compare::folder(run.out.as_deref(), &sc.name).map_err(|e| {
         format!(
             "cannot create the comparison folder {}: {e}",
@@ -338,7 +359,7 @@ fn cmd_compare(run: &RunArgs) -> Result<(), String> {
     })?;
     let n = smiarc_controller::ControllerKind::ALL.len() as u64;
     let mut bar = Progress::new("compare", n * sc.steps(), progress::wanted(run.json, run.quiet));
-    let runs = compare::run_all(&sc, &dir, run.trace_every, &mut bar)?;
+    let runs = compare::run_all(&sc, &dir, &recording_of(run), &mut bar)?;
     let text = compare::write(&dir, &sc, &sets_of(run)?, &runs)?;
     if run.json {
         let all: Vec<&smiarc::summary::Summary> = runs.iter().map(|r| &r.summary).collect();
@@ -364,13 +385,13 @@ fn cmd_run(run: &RunArgs, st: &StackRunArgs) -> Result<(), String> {
         smiarc::plant_cmd::resolve(cmd, "--plant-cmd")?; // before anything is written
     }
     let default = run_dir::default_dir(&sc.name, kind.as_str());
-    smiarc::space::check_trace(run.out.as_deref().unwrap_or(&default), &sc, run.trace_every)?;
+    smiarc::space::check_trace(run.out.as_deref().unwrap_or(&default), &sc, &recording_of(run))?;
     let dir = run_dir::prepare(run.out.as_deref(), default, run_dir::Kind::Run, run.force)?;
     let mut opts = StackOptions::new(st.mode, &st.prefix, kind);
     opts.wait = st.wait;
     opts.core = st.core;
     opts.rt_priority = (st.rt_priority > 0 && st.mode == Mode::Realtime).then_some(st.rt_priority);
-    opts.trace_every = run.trace_every;
+    opts.record = recording_of(run);
     opts.peer_timeout = st.peer_timeout;
     opts.run_id = st.run_id;
     opts.keep_going = st.keep_going;
@@ -407,7 +428,8 @@ fn cmd_identify(a: &IdentifyArgs) -> Result<(), String> {
     let name = match &a.scenario {
         Some(s) => s.clone(),
         None => {
-            let next = a.trace.parent().map(|d| d.join("scenario.toml"));
+            let folder = if a.trace.is_dir() { Some(a.trace.as_path()) } else { a.trace.parent() };
+            let next = folder.map(|d| d.join("scenario.toml"));
             match next {
                 Some(p) if p.is_file() => p.display().to_string(),
                 _ => "paper".into(),
@@ -530,6 +552,9 @@ fn main() -> ExitCode {
                 force: false,
                 json: false,
                 trace_every: 1,
+                csv: false,
+                no_mcap: false,
+                mcap_encoding: smiarc::record::Encoding::Protobuf,
                 quiet: false,
             };
             let stack = StackRunArgs {

@@ -11,15 +11,16 @@
 //! 5. the plant integrates [t_k, t_{k+1}] with u_k held.
 
 use crate::metrics::RunMetrics;
+use crate::record::mcap::Channel;
+use crate::record::{Period, Pipe, Recording, StepMeta};
 use crate::summary::{Bounds, RunStatus, Summary};
-use crate::trace::{TraceRow, TraceWriter};
+use crate::trace::TraceRow;
+use smiarc_contract::messages::{Bounds as BoundsMsg, ProcessStatus};
 use smiarc_contract::Scenario;
 use smiarc_controller::{ControlOutput, ControllerCore, ControllerKind};
 use smiarc_identifier::smi::SmiCounters;
 use smiarc_identifier::SmiCore;
 use smiarc_plant::ClassOnePlant;
-use std::fs::File;
-use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -36,6 +37,8 @@ pub struct StepRecord<'a> {
     pub rho_u: &'a [f64],
     pub beta_l: &'a [f64],
     pub beta_u: &'a [f64],
+    /// Header, flags and status bits (recorded in run.mcap).
+    pub meta: StepMeta,
 }
 
 /// Trace + metrics of a run, fed step by step; builds the summary at the end.
@@ -43,7 +46,7 @@ pub struct Recorder {
     scenario: Scenario,
     kind: ControllerKind,
     dir: PathBuf,
-    trace: TraceWriter<BufWriter<File>>,
+    pipe: Pipe,
     metrics: RunMetrics,
     started: Instant,
 }
@@ -62,16 +65,20 @@ pub struct FinalState {
 }
 
 impl Recorder {
-    /// Opens `dir/trace.csv`. `trace_every`: 1 = every period, N = every N-th, 0 = none.
-    pub fn create(sc: &Scenario, kind: ControllerKind, dir: &Path, trace_every: u64) -> std::io::Result<Self> {
-        // 32 KiB writes: a larger write(2) is a long non-preemptible stretch in the kernel,
-        // which delays a real-time plant sharing the launcher's core
-        let f = BufWriter::with_capacity(32 << 10, File::create(dir.join("trace.csv"))?);
+    /// Starts recording into `dir` what `rec` asks for (run.mcap with `channels`,
+    /// trace.csv), on the recorder thread.
+    pub fn create(
+        sc: &Scenario,
+        kind: ControllerKind,
+        dir: &Path,
+        rec: &Recording,
+        channels: &[Channel],
+    ) -> std::io::Result<Self> {
         Ok(Recorder {
             scenario: sc.clone(),
             kind,
             dir: dir.to_path_buf(),
-            trace: TraceWriter::new(f, sc.model.order, &sc.model.parameter_names, trace_every)?,
+            pipe: Pipe::start(sc, dir, *rec, channels).map_err(std::io::Error::other)?,
             metrics: RunMetrics::new(sc.rates.control_period_s, &sc.plant.theta),
             started: Instant::now(),
         })
@@ -80,7 +87,7 @@ impl Recorder {
     #[inline]
     pub fn step(&mut self, r: &StepRecord<'_>) -> std::io::Result<()> {
         self.metrics.control_step(r.t, r.out.e, r.out.u, r.out.saturated, r.rho_l, r.rho_u);
-        self.trace.row(&TraceRow {
+        let row = TraceRow {
             t: r.t,
             xbar: r.xbar,
             x_d: r.out.x_d,
@@ -92,7 +99,29 @@ impl Recorder {
             rho_u: r.rho_u,
             beta_l: r.beta_l,
             beta_u: r.beta_u,
-        })
+        };
+        let p = Period { row, s: r.out.s, u_unsat: r.out.u_unsat, h: r.out.h, meta: r.meta };
+        self.pipe.period(&p).map_err(std::io::Error::other)
+    }
+
+    /// SMI bounds as published (recorded in run.mcap).
+    pub fn bounds(&mut self, b: &BoundsMsg) {
+        self.pipe.bounds(b);
+    }
+
+    /// A process status (stack runs).
+    pub fn status(&mut self, s: &ProcessStatus) {
+        self.pipe.status(s);
+    }
+
+    /// A run event at run time `t` (s).
+    pub fn event(&mut self, t: f64, text: &str) {
+        self.pipe.event(t, text);
+    }
+
+    /// CLOCK_MONOTONIC ns of plant time 0 (stack runs: the START time).
+    pub fn set_t0_ns(&mut self, t0: u64) {
+        self.pipe.set_t0_ns(t0);
     }
 
     /// An SMI sample's normalised residual of the true θ.
@@ -118,7 +147,10 @@ impl Recorder {
         status: RunStatus,
         error: Option<String>,
     ) -> std::io::Result<Summary> {
-        let (sha, rows) = self.trace.finish()?;
+        let mut pipe = self.pipe;
+        let end = format!("run ended: {}{}", status.as_str(), error.as_deref().map(|e| format!(" ({e})")).unwrap_or_default());
+        pipe.event(self.metrics.recorded_duration(), &end);
+        let (sha, rows) = pipe.finish().map_err(std::io::Error::other)?;
         let sc = &self.scenario;
         let c = &sc.controller;
         let m = &self.metrics;
@@ -170,9 +202,13 @@ impl Recorder {
     }
 }
 
+/// The channels of a `simulate` recording (no processes, no horizon: those of `run` only).
+pub const CHANNELS: [Channel; 5] =
+    [Channel::Sample, Channel::Command, Channel::Telemetry, Channel::Bounds, Channel::Events];
+
 /// Runs the scenario in one process and records it into `dir`.
-pub fn simulate(sc: &Scenario, kind: ControllerKind, dir: &Path, trace_every: u64) -> std::io::Result<Summary> {
-    simulate_with_progress(sc, kind, dir, trace_every, &mut |_, _| {})
+pub fn simulate(sc: &Scenario, kind: ControllerKind, dir: &Path, rec: &Recording) -> std::io::Result<Summary> {
+    simulate_with_progress(sc, kind, dir, rec, &mut |_, _| {})
 }
 
 /// How often (in control periods) [`simulate_with_progress`] reports.
@@ -189,10 +225,10 @@ pub fn simulate_with_progress(
     sc: &Scenario,
     kind: ControllerKind,
     dir: &Path,
-    trace_every: u64,
+    rec: &Recording,
     progress: &mut dyn FnMut(u64, u64),
 ) -> std::io::Result<Summary> {
-    simulate_until(sc, kind, dir, trace_every, progress, &|| false).map(|(s, _)| s)
+    simulate_until(sc, kind, dir, rec, progress, &|| false).map(|(s, _)| s)
 }
 
 /// [`simulate_with_progress`] that ends early when `stop()` says so (asked every
@@ -202,7 +238,7 @@ pub fn simulate_until(
     sc: &Scenario,
     kind: ControllerKind,
     dir: &Path,
-    trace_every: u64,
+    record: &Recording,
     progress: &mut dyn FnMut(u64, u64),
     stop: &dyn Fn() -> bool,
 ) -> std::io::Result<(Summary, bool)> {
@@ -210,7 +246,7 @@ pub fn simulate_until(
     let outliers = ClassOnePlant::outliers_from_scenario(sc);
     let mut smi = SmiCore::from_scenario(sc);
     let mut ctrl = ControllerCore::from_scenario(sc, kind);
-    let mut rec = Recorder::create(sc, kind, dir, trace_every)?;
+    let mut rec = Recorder::create(sc, kind, dir, record, &CHANNELS)?;
     let h = sc.rates.control_period_s;
     let mut xbar = vec![0.0; sc.model.order];
     let mut u_held = 0.0;
@@ -226,8 +262,11 @@ pub fn simulate_until(
         }
         let t = k as f64 * h;
         outliers.measure(k, plant.state(), &mut xbar);
-        if smi.push_sample(&xbar, u_held, t).is_some() {
-            rec.smi_residual(smi.residual(&sc.plant.theta));
+        let step = smi.push_sample(&xbar, u_held, t);
+        if let Some(st) = &step {
+            let r = smi.residual(&sc.plant.theta);
+            rec.smi_residual(r);
+            rec.bounds(&crate::record::sim::bounds(&smi, st, k, if r.is_finite() { r } else { f64::NAN }));
             let (bl, bu) = smi.bounds();
             ctrl.apply_bounds(t, bl, bu);
         }
@@ -244,6 +283,7 @@ pub fn simulate_until(
             rho_u: ru,
             beta_l: bl,
             beta_u: bu,
+            meta: crate::record::sim::step_meta(k, &out, step.is_some()),
         })?;
         plant.step(out.u);
         u_held = out.u;

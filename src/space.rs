@@ -35,12 +35,17 @@ pub fn free_bytes(dir: &Path) -> Option<u64> {
     Some((st.f_bavail as u64).saturating_mul(st.f_frsize as u64))
 }
 
-/// An error (one line) when the trace surely does not fit on the disk of `dir`.
-pub fn check_trace(dir: &Path, sc: &Scenario, trace_every: u64) -> Result<(), String> {
-    let (rows, need) = trace_bytes(sc, trace_every);
+/// Bytes a period takes in run.mcap, at least (measured: ~60 with protobuf + zstd, see
+/// docs/recording.md; an estimate on the low side).
+const MCAP_BYTES_PER_PERIOD: u64 = 16;
+
+/// An error (one line) when the recording surely does not fit on the disk of `dir`.
+pub fn check_trace(dir: &Path, sc: &Scenario, rec: &crate::record::Recording) -> Result<(), String> {
+    let (rows, csv) = trace_bytes(sc, rec.every);
+    let need = if rec.csv { csv } else { 0 } + if rec.mcap { rows.saturating_mul(MCAP_BYTES_PER_PERIOD) } else { 0 };
     match free_bytes(dir) {
         Some(free) if need > free => Err(format!(
-            "the trace of duration_s = {} s would need at least {} ({rows} rows) and {} has {} free; give --trace-every N, a shorter --duration or another --out",
+            "the recording of duration_s = {} s would need at least {} ({rows} rows) and {} has {} free; give --trace-every N, a shorter --duration or another --out",
             sc.duration_s,
             human(need),
             dir.display(),

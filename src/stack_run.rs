@@ -42,7 +42,8 @@ pub struct StackOptions {
     pub wait: WaitMode,
     pub core: Option<usize>,
     pub rt_priority: Option<i32>,
-    pub trace_every: u64,
+    /// What the run records (run.mcap, trace.csv, every N-th period).
+    pub record: crate::record::Recording,
     /// Seconds to wait for READY, and for a silent peer in lock-step mode.
     pub peer_timeout: f64,
     /// Extra arguments for each child (role → args), e.g. fault-injection options.
@@ -99,7 +100,7 @@ impl StackOptions {
             wait: WaitMode::Spin,
             core: None,
             rt_priority: None,
-            trace_every: 1,
+            record: crate::record::Recording::default(),
             peer_timeout: 10.0,
             plant_args: vec![],
             controller_args: vec![],
@@ -374,8 +375,9 @@ pub fn run_stack_with_progress(
 
     // ---- the run
     let kind = opts.controller;
-    let mut rec =
-        Recorder::create(sc, kind, dir, opts.trace_every).map_err(|e| format!("cannot create the trace: {e}"))?;
+    let mut rec = Recorder::create(sc, kind, dir, &opts.record, &crate::record::stack::CHANNELS)
+        .map_err(|e| format!("cannot create the recording: {e}"))?;
+    rec.set_t0_ns(start.arg);
     let p = sc.n_params();
     let n = sc.model.order;
     let steps = sc.steps();
@@ -429,6 +431,7 @@ pub fn run_stack_with_progress(
                 rho_u: &t.rho_u[..p],
                 beta_l: &t.beta_l[..p],
                 beta_u: &t.beta_u[..p],
+                meta: crate::record::stack::telemetry_meta(&t),
             })
             .map_err(|e| format!("cannot write the trace: {e}"))?;
             last_tel = Some(t);
@@ -439,6 +442,7 @@ pub fn run_stack_with_progress(
             }
             bounds_check.accept(&b.header);
             rec.smi_residual(b.residual_true);
+            rec.bounds(&b);
             last_bounds = Some(b);
             any = true;
         }
@@ -446,6 +450,7 @@ pub fn run_stack_with_progress(
             if st.header.run_id != run_id {
                 continue;
             }
+            rec.status(&st);
             if st.role == role::PLANT && st.state == process_state::FINISHED {
                 plant_done_at.get_or_insert(now_ns());
             }
@@ -480,6 +485,7 @@ pub fn run_stack_with_progress(
             interrupted = true;
             break;
         }
+        let recorded = events.len();
         for (r, st) in kids.newly_exited() {
             let t_run = (now.saturating_sub(started)) as f64 / 1e9;
             events.push(format!("{} exited ({st}) {t_run:.3} s into the run", role::name(r)));
@@ -495,6 +501,9 @@ pub fn run_stack_with_progress(
             } else if done_at.is_none() && !opts.keep_going && failure.is_none() {
                 failure = Some(format!("{} exited early ({st}); see {}.log", role::name(r), role::name(r)));
             }
+        }
+        for e in &events[recorded..] {
+            rec.event(now.saturating_sub(start.arg) as f64 / 1e9, e);
         }
         // the plant is the run's clock: once it is done, drain what is left and end
         if plant_done_at.is_some_and(|t| now - t > 300_000_000) {

@@ -30,6 +30,17 @@ pub enum RunStatus {
     Failed,
 }
 
+impl RunStatus {
+    /// The name in summary.json.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            RunStatus::Ok => "ok",
+            RunStatus::Interrupted => "interrupted",
+            RunStatus::Failed => "failed",
+        }
+    }
+}
+
 #[derive(Debug, Clone, Serialize)]
 pub struct Summary {
     pub scenario: String,

@@ -9,10 +9,11 @@
 //! one (`smiarc identify` does).
 //!
 //! Floats are written in Rust's shortest round-trip form, so a trace read back gives the
-//! exact values, and two identical runs give identical bytes (hence `trace_sha256`).
-//! The SHA-256 is computed over exactly the bytes written.
+//! exact values, and two identical runs give identical bytes. The CSV is opt-in (`--csv`):
+//! by default a run records `run.mcap` ([`crate::record`]), which holds the same values.
+//! `trace_sha256` is a hash of the rows' values, whichever files are written
+//! ([`crate::record`] says how).
 
-use sha2::{Digest, Sha256};
 use std::fmt::Write as _;
 use std::io::{self, Write};
 
@@ -56,10 +57,9 @@ pub fn header(order: usize, names: &[String]) -> String {
     cols.join(",")
 }
 
-/// Writes trace rows to any sink, hashing what it writes.
+/// Writes trace rows to any sink.
 pub struct TraceWriter<W: Write> {
     out: W,
-    hasher: Sha256,
     line: String,
     every: u64,
     count: u64,
@@ -69,12 +69,10 @@ pub struct TraceWriter<W: Write> {
 impl<W: Write> TraceWriter<W> {
     /// `every` = 0 writes only the header (no rows); 1 writes every row.
     pub fn new(mut out: W, order: usize, names: &[String], every: u64) -> io::Result<Self> {
-        let mut hasher = Sha256::new();
         let mut h = header(order, names);
         h.push('\n');
         out.write_all(h.as_bytes())?;
-        hasher.update(h.as_bytes());
-        Ok(TraceWriter { out, hasher, line: String::with_capacity(1024), every, count: 0, rows: 0 })
+        Ok(TraceWriter { out, line: String::with_capacity(1024), every, count: 0, rows: 0 })
     }
 
     /// Offers one row; written if it falls on the decimation grid.
@@ -99,19 +97,13 @@ impl<W: Write> TraceWriter<W> {
         let _ = write!(l, ",{}", r.u_applied);
         l.push('\n');
         self.out.write_all(l.as_bytes())?;
-        self.hasher.update(l.as_bytes());
         self.rows += 1;
         Ok(())
     }
 
-    /// Flushes and returns the hex SHA-256 of everything written and the row count.
-    pub fn finish(mut self) -> io::Result<(String, u64)> {
+    /// Flushes and returns the row count.
+    pub fn finish(mut self) -> io::Result<u64> {
         self.out.flush()?;
-        let digest = self.hasher.finalize();
-        let mut hex = String::with_capacity(64);
-        for b in digest {
-            let _ = write!(hex, "{b:02x}");
-        }
-        Ok((hex, self.rows))
+        Ok(self.rows)
     }
 }

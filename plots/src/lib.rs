@@ -592,10 +592,18 @@ pub fn overlay(runs: &[(String, Trace)], title: &str, out: &Path) -> Result<(), 
 /// `summary.json`, and the latency plot when the folder has `.hgrm` tables (stack runs).
 /// Returns the files written. `u_max`: the ±u_max lines of Fig. 1 (None: none drawn).
 pub fn render_run(dir: &Path, u_max: Option<f64>) -> Result<Vec<PathBuf>, PlotError> {
+    let trace = Trace::read_columns(&dir.join("trace.csv"), figure_column)?;
+    render_run_from(dir, trace, u_max)
+}
+
+/// The trace columns the run figures use.
+pub fn figure_column(c: &str) -> bool {
+    !(c == "x_d" || c == "x" || c == "xdot" || (c.starts_with('x') && c[1..].parse::<u32>().is_ok()))
+}
+
+/// [`render_run`] with the trace already read (e.g. from the run's `run.mcap`).
+pub fn render_run_from(dir: &Path, trace: Trace, u_max: Option<f64>) -> Result<Vec<PathBuf>, PlotError> {
     let info = RunInfo::read(&dir.join("summary.json"))?;
-    let trace = Trace::read_columns(&dir.join("trace.csv"), |c| {
-        !(c == "x_d" || c == "x" || c == "xdot" || (c.starts_with('x') && c[1..].parse::<u32>().is_ok()))
-    })?;
     let mut written = vec![];
     let f1 = dir.join(FIG1_FILE);
     fig1(&trace, &info, u_max, &f1)?;
