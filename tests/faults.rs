@@ -105,6 +105,7 @@ fn kill_and_restart(
         "--out",
         out.to_str().unwrap(),
         "--json",
+        "--csv",
     ]);
     assert!(wait_for_file(&out.join("trace.csv"), Duration::from_secs(20)));
     std::thread::sleep(Duration::from_millis(1500));
@@ -196,7 +197,7 @@ fn frozen_plant_is_detected_and_ends_the_run_non_zero() {
         out.to_str().unwrap(),
         "--json",
     ]);
-    assert!(wait_for_file(&out.join("trace.csv"), Duration::from_secs(20)));
+    assert!(wait_for_file(&out.join("run.mcap"), Duration::from_secs(20)));
     std::thread::sleep(Duration::from_millis(1000));
     signal(&pids_of(&p, "plant-sim"), libc::SIGSTOP);
     let o = wait_output(stack, Duration::from_secs(20), &["run"]);
@@ -228,7 +229,7 @@ fn killed_plant_ends_the_run_non_zero() {
         out.to_str().unwrap(),
         "--json",
     ]);
-    assert!(wait_for_file(&out.join("trace.csv"), Duration::from_secs(20)));
+    assert!(wait_for_file(&out.join("run.mcap"), Duration::from_secs(20)));
     std::thread::sleep(Duration::from_millis(1000));
     signal(&pids_of(&p, "plant-sim"), libc::SIGKILL);
     let o = wait_output(stack, Duration::from_secs(20), &["run"]);
@@ -263,6 +264,7 @@ fn outliers_are_gated_or_handled_and_the_loop_stays_bounded() {
             "--out",
             out.to_str().unwrap(),
             "--json",
+            "--csv",
             "--set",
             "plant.outlier_every=500",
             "--set",

@@ -60,7 +60,7 @@ fn run_with_stalls(tag: &str, secs: u64, stall: Option<Duration>) -> (serde_json
     let child = spawn(&["run", "--duration", &dur, "--prefix", &p, "--out", out.to_str().unwrap(), "--json"]);
     let mut stalls = 0;
     if let Some(stall) = stall {
-        assert!(wait_for_file(&out.join("trace.csv"), Duration::from_secs(30)), "the run did not start");
+        assert!(wait_for_file(&out.join("run.mcap"), Duration::from_secs(30)), "the run did not start");
         let ctl = pids_of(&p, "controller");
         assert!(!ctl.is_empty(), "no controller process");
         std::thread::sleep(Duration::from_secs(1));
@@ -158,7 +158,7 @@ fn losing_the_identifier_is_not_a_stop() {
     let out = d.join("run");
     // the default run, without --keep-going
     let child = spawn(&["run", "--duration", "10", "--prefix", &p, "--out", out.to_str().unwrap(), "--json"]);
-    assert!(wait_for_file(&out.join("trace.csv"), Duration::from_secs(30)), "the run did not start");
+    assert!(wait_for_file(&out.join("run.mcap"), Duration::from_secs(30)), "the run did not start");
     std::thread::sleep(Duration::from_secs(3));
     let id = pids_of(&p, "identifier");
     assert!(!id.is_empty(), "no identifier process");

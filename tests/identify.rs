@@ -3,6 +3,7 @@
 //! (`summary.json` `beta_final`) — here exactly, since the trace's floats round-trip.
 
 use smiarc::identify::{identify, ColumnMap, IdentifyOptions, UTiming};
+use smiarc::record::Recording;
 use smiarc::simulate::simulate;
 use smiarc_contract::load_scenario;
 use smiarc_controller::ControllerKind;
@@ -29,7 +30,7 @@ fn close(a: &[f64], b: &[f64], rel: f64) -> bool {
 fn identify_on_a_full_rate_simulate_trace_reproduces_beta_final() {
     let sc = load_scenario("paper", &["duration_s=2".to_string()]).unwrap();
     let d = tempdir("sim");
-    let s = simulate(&sc, ControllerKind::SmiArc, &d.0, 1).unwrap();
+    let s = simulate(&sc, ControllerKind::SmiArc, &d.0, &Recording::every(1).with_csv()).unwrap();
     let rep = identify(&d.0.join("trace.csv"), &sc, &IdentifyOptions::default()).unwrap();
     assert_eq!(rep.format, "stack-trace");
     assert_eq!(rep.rows, s.steps);
@@ -39,6 +40,14 @@ fn identify_on_a_full_rate_simulate_trace_reproduces_beta_final() {
     // bit for bit (the summary's β and the one recomputed from the trace)
     assert_eq!(rep.beta_final.lower, s.beta_final.lower, "β_l");
     assert_eq!(rep.beta_final.upper, s.beta_final.upper, "β_u");
+    // the same from the run's run.mcap, and from the run folder (which reads run.mcap)
+    for input in [d.0.join("run.mcap"), d.0.clone()] {
+        let m = identify(&input, &sc, &IdentifyOptions::default()).unwrap();
+        assert_eq!(m.format, "stack-trace", "{}", input.display());
+        assert_eq!(m.rows, s.steps);
+        assert_eq!((m.obe_updates, m.obe_skipped), (s.obe_updates, s.obe_skipped));
+        assert_eq!(m.beta_final, rep.beta_final, "{}", input.display());
+    }
     // and the bounds did shrink (the run identified something)
     let w: Vec<f64> = rep.beta_final.widths();
     let w0: Vec<f64> = rep.beta_initial.widths();
@@ -77,7 +86,7 @@ fn identify_on_a_full_rate_simulate_trace_reproduces_beta_final() {
 fn a_plain_csv_with_a_column_map_gives_the_same_bounds_and_position_only_is_close() {
     let sc = load_scenario("paper", &["duration_s=2".to_string()]).unwrap();
     let d = tempdir("csv");
-    let s = simulate(&sc, ControllerKind::SmiArc, &d.0, 1).unwrap();
+    let s = simulate(&sc, ControllerKind::SmiArc, &d.0, &Recording::every(1).with_csv()).unwrap();
     // rewrite the trace as a logger would: other column names and order, the force that
     // was held over the interval ending at each sample
     let text = std::fs::read_to_string(d.0.join("trace.csv")).unwrap();

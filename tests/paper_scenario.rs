@@ -2,6 +2,7 @@
 //! acceptance figures: tracking, input bound, θ inside ρ̂, SMI consistency, shrinkage,
 //! the 1 kHz variant, where SMI pays (ε = 5), and determinism.
 
+use smiarc::record::Recording;
 use smiarc::simulate::simulate;
 use smiarc::summary::Summary;
 use smiarc_contract::load_scenario;
@@ -11,7 +12,7 @@ fn run(scenario: &str, sets: &[&str], kind: ControllerKind, trace_every: u64) ->
     let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
     let sc = load_scenario(scenario, &sets).expect("scenario");
     let dir = tempdir(&format!("{scenario}-{kind}-{trace_every}-{}", sets.join("_")));
-    let s = simulate(&sc, kind, &dir, trace_every).expect("simulate");
+    let s = simulate(&sc, kind, &dir, &Recording::every(trace_every)).expect("simulate");
     let _ = std::fs::remove_dir_all(&dir);
     s
 }

@@ -130,10 +130,11 @@ fn the_bar_does_not_change_the_trace() {
     std::fs::create_dir_all(&a).unwrap();
     std::fs::create_dir_all(&b).unwrap();
     let kind = smiarc_controller::ControllerKind::SmiArc;
-    let s1 = smiarc::simulate::simulate(&sc, kind, &a, 1).unwrap();
+    let rec = smiarc::record::Recording::every(1).with_csv();
+    let s1 = smiarc::simulate::simulate(&sc, kind, &a, &rec).unwrap();
     let mut calls = 0u64;
     let mut bar = smiarc::progress::Progress::new("test", sc.steps(), true);
-    let s2 = smiarc::simulate::simulate_with_progress(&sc, kind, &b, 1, &mut |k, _| {
+    let s2 = smiarc::simulate::simulate_with_progress(&sc, kind, &b, &rec, &mut |k, _| {
         calls += 1;
         bar.update(k);
     })
@@ -142,4 +143,5 @@ fn the_bar_does_not_change_the_trace() {
     assert!(calls >= sc.steps() / smiarc::simulate::PROGRESS_EVERY);
     assert_eq!(s1.trace_sha256, s2.trace_sha256);
     assert!(std::fs::read(a.join("trace.csv")).unwrap() == std::fs::read(b.join("trace.csv")).unwrap());
+    assert!(std::fs::read(a.join("run.mcap")).unwrap() == std::fs::read(b.join("run.mcap")).unwrap());
 }

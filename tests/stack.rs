@@ -14,7 +14,7 @@ fn lockstep_trace_is_bit_identical_to_simulate() {
     let _r = Reaper(p.clone());
     let d = TempDir::new("lockstep");
     let sim = run(
-        &["simulate", "--duration", "2", "--out", d.join("sim").to_str().unwrap(), "--json"],
+        &["simulate", "--duration", "2", "--out", d.join("sim").to_str().unwrap(), "--json", "--csv"],
         Duration::from_secs(60),
     );
     assert!(sim.status.success(), "{}", String::from_utf8_lossy(&sim.stderr));
@@ -30,6 +30,7 @@ fn lockstep_trace_is_bit_identical_to_simulate() {
             "--out",
             d.join("ls").to_str().unwrap(),
             "--json",
+            "--csv",
         ],
         Duration::from_secs(120),
     );
@@ -110,7 +111,7 @@ fn sigint_stops_all_children_within_one_second() {
         out.to_str().unwrap(),
         "--json",
     ]);
-    assert!(wait_for_file(&out.join("trace.csv"), Duration::from_secs(20)), "the run did not start");
+    assert!(wait_for_file(&out.join("run.mcap"), Duration::from_secs(20)), "the run did not start");
     std::thread::sleep(Duration::from_millis(500));
     let before = pids_with_prefix(&p);
     assert!(before.len() >= 3, "expected the three children, found {before:?}");
@@ -159,7 +160,7 @@ fn a_new_run_starts_after_sigkill_of_everything() {
         "--out",
         out1.to_str().unwrap(),
     ]);
-    assert!(wait_for_file(&out1.join("trace.csv"), Duration::from_secs(20)), "the first run did not start");
+    assert!(wait_for_file(&out1.join("run.mcap"), Duration::from_secs(20)), "the first run did not start");
     std::thread::sleep(Duration::from_millis(300));
     let pids = pids_with_prefix(&p);
     assert!(pids.len() >= 3, "{pids:?}");
@@ -220,7 +221,7 @@ fn bad_messages_are_rejected_and_counted() {
         out.to_str().unwrap(),
         "--json",
     ]);
-    assert!(wait_for_file(&out.join("trace.csv"), Duration::from_secs(20)), "the run did not start");
+    assert!(wait_for_file(&out.join("run.mcap"), Duration::from_secs(20)), "the run did not start");
     let n = 5u64;
     let inject = |target: &str, fault: &str| {
         let o = run(
@@ -292,7 +293,7 @@ fn a_second_run_on_a_prefix_in_use_is_refused_with_its_pid() {
         "--out",
         first_out.to_str().unwrap(),
     ]);
-    assert!(wait_for_file(&first_out.join("trace.csv"), Duration::from_secs(20)), "the first run did not start");
+    assert!(wait_for_file(&first_out.join("run.mcap"), Duration::from_secs(20)), "the first run did not start");
     let second = run(
         &["run", "--duration", "2", "--prefix", &p, "--out", d.join("second").to_str().unwrap()],
         Duration::from_secs(30),

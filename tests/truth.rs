@@ -4,10 +4,10 @@ mod common;
 use common::*;
 use std::time::Duration;
 
-/// `smiarc simulate` of `duration` s of the paper scenario into `dir` (JSON summary).
+/// `smiarc simulate --csv` of `duration` s of the paper scenario into `dir` (JSON summary).
 fn simulate_into(dir: &std::path::Path, duration: &str) -> serde_json::Value {
     let out = run(
-        &["simulate", "--duration", duration, "--out", dir.to_str().unwrap(), "--json", "--quiet"],
+        &["simulate", "--duration", duration, "--out", dir.to_str().unwrap(), "--json", "--quiet", "--csv"],
         Duration::from_secs(120),
     );
     assert!(out.status.success(), "simulate failed: {}", String::from_utf8_lossy(&out.stderr));
@@ -245,7 +245,7 @@ fn out_refuses_a_folder_of_another_kind_unless_forced() {
     let args = ["simulate", "--duration", "0.05", "--quiet", "--out", other.to_str().unwrap()];
     let out = run(&args, Duration::from_secs(30));
     assert!(!out.status.success() && stderr_of(&out).contains("is not a run folder"), "{}", stderr_of(&out));
-    assert!(!other.join("trace.csv").exists());
+    assert!(!other.join("run.mcap").exists() && !other.join("trace.csv").exists());
     let out = run(&[&args[..], &["--force"]].concat(), Duration::from_secs(30));
     assert!(out.status.success(), "{}", stderr_of(&out));
     assert!(other.join("notes.txt").exists() && other.join("summary.json").exists());
@@ -298,7 +298,7 @@ fn simulate_stops_on_sigint_with_partial_results() {
     let d = TempDir::new("truth-sigint");
     let dir = d.join("r");
     let mut child =
-        spawn(&["simulate", "--duration", "5000", "--trace-every", "100", "--quiet", "--out", dir.to_str().unwrap()]);
+        spawn(&["simulate", "--duration", "5000", "--trace-every", "100", "--csv", "--quiet", "--out", dir.to_str().unwrap()]);
     // wait until rows are being written, then interrupt
     let trace = dir.join("trace.csv");
     let t0 = std::time::Instant::now();

@@ -88,7 +88,7 @@ pub fn stack_round(
     let sc = paper(duration_s);
     let mut opts = StackOptions::new(Mode::Realtime, prefix, ControllerKind::SmiArc);
     opts.wait = how.wait;
-    opts.trace_every = 1;
+    opts.record = smiarc::record::Recording::every(1);
     opts.plant_args = how.plant_args.clone();
     opts.rt_priority = how.rt_priority;
     let r = run_stack(&sc, &opts, dir);
@@ -142,24 +142,39 @@ fn median(v: &[f64]) -> f64 {
     }
 }
 
-/// `smiarc simulate` (one process, deterministic), `reps` times.
-pub fn simulate_throughput(duration_s: f64, trace_every: u64, reps: usize, dir: &Path) -> Result<Throughput, String> {
+/// What a throughput run of `simulate` records: (label, recording, note).
+pub fn simulate_recordings() -> [(&'static str, smiarc::record::Recording, &'static str); 3] {
+    use smiarc::record::Recording;
+    [
+        ("mcap", Recording::every(1), "every period in run.mcap (the default)"),
+        ("mcap+csv", Recording::every(1).with_csv(), "every period in run.mcap and trace.csv (--csv)"),
+        ("none", Recording::every(0).without_mcap(), "nothing recorded (--trace-every 0 --no-mcap)"),
+    ]
+}
+
+/// `smiarc simulate` (one process, deterministic), `reps` times, recording `rec`.
+pub fn simulate_throughput(
+    duration_s: f64,
+    (label, rec, note): (&str, smiarc::record::Recording, &str),
+    reps: usize,
+    dir: &Path,
+) -> Result<Throughput, String> {
     let sc = paper(duration_s);
     let mut wall = vec![];
     for i in 0..reps.max(1) {
-        let d = dir.join(format!("simulate-trace{trace_every}-{}", i + 1));
+        let d = dir.join(format!("simulate-{label}-{}", i + 1));
         std::fs::create_dir_all(&d).map_err(|e| format!("cannot create {}: {e}", d.display()))?;
         let t = Instant::now();
-        simulate(&sc, ControllerKind::SmiArc, &d, trace_every).map_err(|e| format!("simulate: {e}"))?;
+        simulate(&sc, ControllerKind::SmiArc, &d, &rec).map_err(|e| format!("simulate: {e}"))?;
         wall.push(t.elapsed().as_secs_f64());
     }
     let m = median(&wall);
     Ok(Throughput {
-        what: format!("simulate, trace_every {trace_every}"),
+        what: format!("simulate, records {label}"),
         simulated_s: duration_s,
         realtime_factor: duration_s / m,
         wall_s: wall,
-        note: if trace_every == 0 { "no trace rows (header only)".into() } else { "every period in trace.csv".into() },
+        note: note.into(),
     })
 }
 

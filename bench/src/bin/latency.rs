@@ -276,8 +276,8 @@ fn run(cli: &Cli) -> Result<(), String> {
     let mut throughput_errors: Vec<String> = vec![];
     if !cli.no_throughput {
         let (dur, reps) = if cli.quick { (1.0, 1) } else { (20.0, 3) };
-        for te in [1, 0] {
-            match stack::simulate_throughput(dur, te, reps, &runs_dir) {
+        for what in stack::simulate_recordings() {
+            match stack::simulate_throughput(dur, what, reps, &runs_dir) {
                 Ok(t) => {
                     eprintln!("latency: {}: {:.0}× real time", t.what, t.realtime_factor);
                     throughput.push(t);
