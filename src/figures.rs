@@ -43,7 +43,8 @@ pub fn load_trace(dir: &Path, keep: impl Fn(&str) -> bool) -> Result<smiarc_plot
         return smiarc_plots::Trace::read_columns(&dir.join("trace.csv"), keep).map_err(|e| e.to_string());
     }
     let f = dir.join(SCENARIO_FILE);
-    let text = std::fs::read_to_string(&f).map_err(|e| format!("cannot read {} (to read run.mcap): {e}", f.display()))?;
+    let text =
+        std::fs::read_to_string(&f).map_err(|e| format!("cannot read {} (to read run.mcap): {e}", f.display()))?;
     let sc = parse_scenario(&text, &[]).map_err(|e| format!("{}: {e}", f.display()))?;
     let c = crate::record::read::read_trace(&mcap, sc.model.order, &sc.model.parameter_names)?;
     let cols = c.names.into_iter().zip(c.cols).filter(|(n, _)| keep(n)).collect();

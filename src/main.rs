@@ -346,11 +346,7 @@ fn cmd_compare(run: &RunArgs) -> Result<(), String> {
     if let Some(o) = run.out.as_deref() {
         run_dir::check_out(o, run_dir::Kind::Compare, run.force)?;
     }
-    smiarc::space::check_trace(
-        run.out.as_deref().unwrap_or(std::path::Path::new("runs")),
-        &sc,
-        &recording_of(run),
-    )?;
+    smiarc::space::check_trace(run.out.as_deref().unwrap_or(std::path::Path::new("runs")), &sc, &recording_of(run))?;
     let dir = compare::folder(run.out.as_deref(), &sc.name).map_err(|e| {
         format!(
             "cannot create the comparison folder {}: {e}",

@@ -148,7 +148,11 @@ impl Recorder {
         error: Option<String>,
     ) -> std::io::Result<Summary> {
         let mut pipe = self.pipe;
-        let end = format!("run ended: {}{}", status.as_str(), error.as_deref().map(|e| format!(" ({e})")).unwrap_or_default());
+        let end = format!(
+            "run ended: {}{}",
+            status.as_str(),
+            error.as_deref().map(|e| format!(" ({e})")).unwrap_or_default()
+        );
         pipe.event(self.metrics.recorded_duration(), &end);
         let (sha, rows) = pipe.finish().map_err(std::io::Error::other)?;
         let sc = &self.scenario;
@@ -202,7 +206,7 @@ impl Recorder {
     }
 }
 
-/// The channels of a `simulate` recording (no processes, no horizon: those of `run` only).
+/// The channels of a `simulate` recording (no process status: `run` only).
 pub const CHANNELS: [Channel; 5] =
     [Channel::Sample, Channel::Command, Channel::Telemetry, Channel::Bounds, Channel::Events];
 

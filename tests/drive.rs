@@ -341,13 +341,13 @@ fn paper_scenario_through_the_bridge_to_an_emulator_in_a_network_namespace() {
     if misses * 50 < steps && safe_stops == 0 && stall <= 2 {
         let sc = smiarc_contract::load_scenario("paper-1khz", &["duration_s=6".to_string()]).unwrap();
         let sim_dir = TempDir::new("drive-netns-sim");
-        let sim =
-            smiarc::simulate::simulate(
-                &sc,
-                smiarc_controller::ControllerKind::SmiArc,
-                sim_dir.path(),
-                &smiarc::record::Recording::every(0),
-            ).unwrap();
+        let sim = smiarc::simulate::simulate(
+            &sc,
+            smiarc_controller::ControllerKind::SmiArc,
+            sim_dir.path(),
+            &smiarc::record::Recording::every(0),
+        )
+        .unwrap();
         let bound = (20.0 * sim.max_abs_error_last2s.unwrap()).min(5e-4);
         assert!(e2 <= bound, "max|e| last 2 s = {e2}, simulate {}, bound {bound}", sim.max_abs_error_last2s.unwrap());
     } else {

@@ -37,12 +37,7 @@ fn check_with_python(dir: &Path, kind: &str) {
         Err(e) => panic!("python3 is needed to read run.mcap independently: {e}"),
     }
     let out = std::process::Command::new("python3").arg(&script).arg(dir).arg(kind).output().unwrap();
-    assert!(
-        out.status.success(),
-        "{}{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert!(out.status.success(), "{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
     eprint!("{}", String::from_utf8_lossy(&out.stdout));
 }
 

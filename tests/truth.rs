@@ -297,8 +297,17 @@ fn simulate_stops_on_sigint_with_partial_results() {
     let _g = spin_lock(); // a busy core each: not next to a stack test
     let d = TempDir::new("truth-sigint");
     let dir = d.join("r");
-    let mut child =
-        spawn(&["simulate", "--duration", "5000", "--trace-every", "100", "--csv", "--quiet", "--out", dir.to_str().unwrap()]);
+    let mut child = spawn(&[
+        "simulate",
+        "--duration",
+        "5000",
+        "--trace-every",
+        "100",
+        "--csv",
+        "--quiet",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
     // wait until rows are being written, then interrupt
     let trace = dir.join("trace.csv");
     let t0 = std::time::Instant::now();

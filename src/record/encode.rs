@@ -291,7 +291,8 @@ mod tests {
 
     #[test]
     fn protobuf_round_trips_through_the_table() {
-        let mut s = PlantSample { header: Header { seq: 3, stamp_ns: 0, run_id: 9 }, k: 2, t: 2e-4, ..Default::default() };
+        let mut s =
+            PlantSample { header: Header { seq: 3, stamp_ns: 0, run_id: 9 }, k: 2, t: 2e-4, ..Default::default() };
         s.order = 2;
         s.xbar[..2].copy_from_slice(&[0.5, -1.25]);
         s.u_applied = f64::MIN_POSITIVE;

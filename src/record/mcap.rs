@@ -5,7 +5,7 @@
 use super::encode::Encoding;
 use super::schema::{Event, Recorded};
 use mcap::records::MessageHeader;
-use smiarc_contract::messages::{Bounds, Command, Horizon, PlantSample, ProcessStatus, Telemetry};
+use smiarc_contract::messages::{Bounds, Command, PlantSample, ProcessStatus, Telemetry};
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::BufWriter;
@@ -25,7 +25,6 @@ const CHUNK_BYTES: u64 = 4 << 20;
 pub enum Channel {
     Sample,
     Command,
-    Horizon,
     Telemetry,
     Bounds,
     Status,
@@ -33,15 +32,8 @@ pub enum Channel {
 }
 
 impl Channel {
-    pub const ALL: [Channel; 7] = [
-        Channel::Sample,
-        Channel::Command,
-        Channel::Horizon,
-        Channel::Telemetry,
-        Channel::Bounds,
-        Channel::Status,
-        Channel::Events,
-    ];
+    pub const ALL: [Channel; 6] =
+        [Channel::Sample, Channel::Command, Channel::Telemetry, Channel::Bounds, Channel::Status, Channel::Events];
 
     pub fn topic(self) -> &'static str {
         self.meta().0
@@ -51,7 +43,6 @@ impl Channel {
         match self {
             Channel::Sample => (PlantSample::TOPIC, PlantSample::NAME),
             Channel::Command => (Command::TOPIC, Command::NAME),
-            Channel::Horizon => (Horizon::TOPIC, Horizon::NAME),
             Channel::Telemetry => (Telemetry::TOPIC, Telemetry::NAME),
             Channel::Bounds => (Bounds::TOPIC, Bounds::NAME),
             Channel::Status => (ProcessStatus::TOPIC, ProcessStatus::NAME),
@@ -63,7 +54,6 @@ impl Channel {
         match self {
             Channel::Sample => enc.schema::<PlantSample>(),
             Channel::Command => enc.schema::<Command>(),
-            Channel::Horizon => enc.schema::<Horizon>(),
             Channel::Telemetry => enc.schema::<Telemetry>(),
             Channel::Bounds => enc.schema::<Bounds>(),
             Channel::Status => enc.schema::<ProcessStatus>(),
@@ -83,7 +73,12 @@ pub struct McapOut {
 impl McapOut {
     /// Creates `dir/run.mcap` with the given channels (their schemas and channel records
     /// are written first, and repeated in the summary section).
-    pub fn create(dir: &Path, enc: Encoding, channels: &[Channel], meta: BTreeMap<String, String>) -> Result<Self, String> {
+    pub fn create(
+        dir: &Path,
+        enc: Encoding,
+        channels: &[Channel],
+        meta: BTreeMap<String, String>,
+    ) -> Result<Self, String> {
         let path = dir.join(FILE);
         let err = |e: mcap::McapError| format!("{}: {e}", path.display());
         let f = File::create(&path).map_err(|e| format!("cannot create {}: {e}", path.display()))?;
@@ -122,7 +117,8 @@ impl McapOut {
 
     /// Writes the summary section and closes the file.
     pub fn finish(mut self) -> Result<(), String> {
+        use std::io::Write as _;
         self.w.finish().map_err(|e| format!("{FILE}: {e}"))?;
-        Ok(())
+        self.w.into_inner().flush().map_err(|e| format!("{FILE}: {e}"))
     }
 }

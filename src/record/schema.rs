@@ -4,11 +4,13 @@
 //!
 //! Each table is a view of a `#[repr(C)]` type of `smiarc_contract::messages` (the one
 //! source of truth of the layouts): its header flattened into `seq`, `stamp_ns`, `run_id`,
-//! fixed-size arrays cut to their meaningful entries (`order` states, `p` parameters,
-//! `len` horizon entries). [`Event`] is the one recorded type that is no contract message
-//! (the launcher's run events, e.g. "identifier exited").
+//! fixed-size arrays cut to their meaningful entries (`order` states, `p` parameters).
+//! [`Event`] is the one recorded type that is no contract message (the launcher's run
+//! events, e.g. "identifier exited"). The command horizon (`Horizon`) is not recorded:
+//! the launcher would have to subscribe to it, which adds a delivery to the controller's
+//! loop (docs/recording.md).
 
-use smiarc_contract::messages::{Bounds, Command, Horizon, PlantSample, ProcessStatus, Telemetry};
+use smiarc_contract::messages::{Bounds, Command, PlantSample, ProcessStatus, Telemetry};
 
 /// The type of a recorded field (protobuf scalar types; `F64s` is a packed `repeated double`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -108,16 +110,6 @@ recorded!(Command, "smiarc.Command", "/controller/command", |m| {
     6 status: U32 = m.status,
 });
 
-recorded!(Horizon, "smiarc.Horizon", "/controller/horizon", |m| {
-    1 seq: U64 = m.header.seq,
-    2 stamp_ns: U64 = m.header.stamp_ns,
-    3 run_id: U64 = m.header.run_id,
-    4 base_k: U64 = m.base_k,
-    5 len: U32 = m.len,
-    6 predictor: U32 = m.predictor,
-    7 u: F64s = cut(&m.u, m.len),
-});
-
 recorded!(Telemetry, "smiarc.Telemetry", "/controller/telemetry", |m| {
     1 seq: U64 = m.header.seq,
     2 stamp_ns: U64 = m.header.stamp_ns,
@@ -203,7 +195,6 @@ mod tests {
     fn every_table_visits_its_fields_in_order() {
         check::<PlantSample>();
         check::<Command>();
-        check::<Horizon>();
         check::<Telemetry>();
         check::<Bounds>();
         check::<ProcessStatus>();

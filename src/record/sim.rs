@@ -3,8 +3,8 @@
 //! publish times are then the plant time t_k), the run id is 0, seq counts from 1.
 
 use super::StepMeta;
-use smiarc_contract::messages::{bounds_status, command_status, sample_status, telemetry_flags, Bounds, Header};
 use smiarc_contract::messages::MAX_PARAMS;
+use smiarc_contract::messages::{bounds_status, command_status, sample_status, telemetry_flags, Bounds, Header};
 use smiarc_controller::ControlOutput;
 use smiarc_identifier::smi::{SmiStatus, SmiStep};
 use smiarc_identifier::SmiCore;
