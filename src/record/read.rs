@@ -30,7 +30,7 @@ impl Columns {
 pub fn is_mcap(path: &Path) -> bool {
     use std::io::Read;
     let mut magic = [0u8; 8];
-    std::fs::File::open(path).and_then(|mut f| f.read_exact(&mut magic)).is_ok() && &magic == mcap::MAGIC
+    std::fs::File::open(path).and_then(|mut f| f.read_exact(&mut magic)).is_ok() && magic == mcap::MAGIC
 }
 
 /// One telemetry message as (field name → value).
