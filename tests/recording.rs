@@ -54,17 +54,20 @@ fn simulate_mcap_reads_back_with_the_python_mcap_package_row_by_row() {
     check_with_python(&dir, "simulate");
 }
 
+/// A real-time stack run (the launcher records; samples and commands rebuilt from the
+/// telemetry), with its process status channel. (Lock-step equals `simulate` bit for bit:
+/// tests/stack.rs.)
 #[test]
-fn lockstep_run_mcap_reads_back_with_the_python_mcap_package_row_by_row() {
+fn stack_run_mcap_reads_back_with_the_python_mcap_package_row_by_row() {
     let _g = spin_lock();
     let p = prefix("mcappy");
     let _r = Reaper(p.clone());
     let d = TempDir::new("mcap-py-run");
-    let dir = d.join("ls");
-    let args = ["run", "--mode", "lockstep", "--duration", "2", "--csv", "--quiet", "--json", "--prefix", &p];
+    let dir = d.join("rt");
+    let args = ["run", "--duration", "2", "--csv", "--quiet", "--json", "--prefix", &p];
     let out = run(&[&args[..], &["--out", dir.to_str().unwrap()]].concat(), Duration::from_secs(120));
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    assert_eq!(json(&out)["trace_rows"], 20_000);
+    assert!(json(&out)["trace_rows"].as_u64().unwrap() > 10_000, "{}", json(&out));
     check_with_python(&dir, "run");
 }
 
