@@ -35,7 +35,7 @@ pub fn free_bytes(dir: &Path) -> Option<u64> {
     Some((st.f_bavail as u64).saturating_mul(st.f_frsize as u64))
 }
 
-/// Bytes a period takes in run.mcap, at least (measured: ~60 with protobuf + zstd, see
+/// Bytes a period takes in run.mcap, at least (measured: ~180 with protobuf + zstd, see
 /// docs/recording.md; an estimate on the low side).
 const MCAP_BYTES_PER_PERIOD: u64 = 16;
 
