@@ -7,6 +7,7 @@
 //! (folder `smi-arc-follow_smi/`), so that both rules are side by side.
 
 use crate::progress::Progress;
+use crate::record::Recording;
 use crate::simulate::simulate_with_progress;
 use crate::summary::Summary;
 use crate::{figures, run_dir};
@@ -64,7 +65,7 @@ pub fn folder(out: Option<&Path>, scenario: &str) -> std::io::Result<PathBuf> {
 
 /// Runs the comparison's runs ([`plan`]) on `sc` into `dir/<folder>/` and draws each run's
 /// figures.
-pub fn run_all(sc: &Scenario, dir: &Path, trace_every: u64, bar: &mut Progress) -> Result<Vec<CompareRun>, String> {
+pub fn run_all(sc: &Scenario, dir: &Path, rec: &Recording, bar: &mut Progress) -> Result<Vec<CompareRun>, String> {
     let steps = sc.steps();
     let plan = plan(sc);
     let mut runs = Vec::with_capacity(plan.len());
@@ -73,7 +74,7 @@ pub fn run_all(sc: &Scenario, dir: &Path, trace_every: u64, bar: &mut Progress) 
         std::fs::create_dir_all(&d).map_err(|e| format!("cannot create {}: {e}", d.display()))?;
         bar.stage(&label, i as u64 * steps);
         tracing::info!(controller = label.as_str(), dir = %d.display(), "compare: simulating");
-        let summary = simulate_with_progress(&run_sc, kind, &d, trace_every, &mut |k, _| bar.update(k))
+        let summary = simulate_with_progress(&run_sc, kind, &d, rec, &mut |k, _| bar.update(k))
             .map_err(|e| format!("simulate ({label}) failed: {e}"))?;
         figures::after_run(&d, &run_sc);
         runs.push(CompareRun { label, kind, dir: d, summary });
@@ -153,8 +154,8 @@ fn heading(sc: &Scenario, sets: &[String]) -> String {
 pub fn write(dir: &Path, sc: &Scenario, sets: &[String], runs: &[CompareRun]) -> Result<String, String> {
     let text = format!("{}\n\n{}", heading(sc, sets), table(runs));
     let md = format!(
-        "# {}\n\n{}\nEach controller's run folder is beside this file ({}), with `trace.csv`, \
-         `summary.json`, `fig1.png` and `fig2.png`; `overlay.png` shows |e|(t) of all of them.\n",
+        "# {}\n\n{}\nEach controller's run folder is beside this file ({}), with `run.mcap` \
+         (and `trace.csv` with `--csv`), `summary.json`, `fig1.png` and `fig2.png`; `overlay.png` shows |e|(t) of all of them.\n",
         heading(sc, sets),
         table(runs),
         runs.iter()

@@ -1,7 +1,8 @@
 //! The Python example (examples/python/): its ctypes mirrors have the Rust messages'
 //! sizes, and `watch.py` subscribes to a running stack's telemetry, bounds and health with
 //! iceoryx2's Python package and prints them. Needs python3 with `iceoryx2==0.10.0`
-//! (`.ci/run` installs it); a missing package fails the test, it is not skipped.
+//! (installed with pip when it is missing; `.ci/run` installs it too); a package that
+//! cannot be had fails the test, it is never skipped.
 
 mod common;
 use common::*;
@@ -14,6 +15,7 @@ const EXAMPLES: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/python");
 
 #[test]
 fn the_ctypes_mirrors_have_the_rust_sizes() {
+    python_with("ctypes", &[]);
     let out = Command::new("python3").arg("smiarc_messages.py").current_dir(EXAMPLES).output().expect("python3");
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let text = String::from_utf8_lossy(&out.stdout);
@@ -32,6 +34,7 @@ fn the_ctypes_mirrors_have_the_rust_sizes() {
 
 #[test]
 fn the_python_example_prints_a_running_stacks_telemetry_and_bounds() {
+    python_with("iceoryx2", &["iceoryx2==0.10.0"]);
     let _g = spin_lock();
     let p = prefix("python");
     let _r = Reaper(p.clone());

@@ -35,7 +35,7 @@ fn tempdir(tag: &str) -> std::path::PathBuf {
 
 fn sim(sc: &Scenario, kind: ControllerKind, trace_every: u64, tag: &str) -> Summary {
     let dir = tempdir(tag);
-    let s = simulate(sc, kind, &dir, trace_every).expect("simulate");
+    let s = simulate(sc, kind, &dir, &smiarc::record::Recording::every(trace_every).without_mcap()).expect("simulate");
     let _ = std::fs::remove_dir_all(&dir);
     s
 }

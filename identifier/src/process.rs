@@ -14,7 +14,9 @@ use crate::smi::{SmiStatus, SmiStep};
 use crate::SmiCore;
 use clap::Parser;
 use serde::{Deserialize, Serialize};
-use smiarc_contract::messages::{bounds_evidence, bounds_status, sample_status, Bounds, Header, PlantSample, MAX_PARAMS};
+use smiarc_contract::messages::{
+    bounds_evidence, bounds_status, sample_status, Bounds, Header, PlantSample, MAX_PARAMS,
+};
 use smiarc_contract::validate::{check_sample, Limits, Reject, RejectCounts, SeqCheck};
 use smiarc_contract::{Role, Scenario};
 use smiarc_ipc::clock::{nap, now_ns, seq_base};

@@ -274,3 +274,28 @@ pub fn tmux_screen(cmd: &str, ready: impl Fn(&str) -> bool, timeout: Duration) -
     }
     screen
 }
+
+static PIP: Mutex<()> = Mutex::new(());
+
+/// Makes sure python3 imports `modules`, installing `packages` from PyPI with pip once if
+/// it does not (the README's test command works on a fresh machine); panics with what is
+/// missing otherwise. Never skips.
+pub fn python_with(modules: &str, packages: &[&str]) {
+    let _g = PIP.lock().unwrap_or_else(|e| e.into_inner());
+    let probe = || Command::new("python3").args(["-c", &format!("import {modules}")]).output();
+    match probe() {
+        Ok(o) if o.status.success() => return,
+        Ok(_) => {}
+        Err(e) => panic!("python3 is needed by this test: {e}"),
+    }
+    let mut pip = Command::new("python3");
+    pip.args(["-m", "pip", "install", "--quiet", "--disable-pip-version-check"]).args(packages);
+    let out = pip.output().expect("python3 -m pip");
+    let ok = probe().is_ok_and(|o| o.status.success());
+    assert!(
+        ok,
+        "python3 cannot import {modules}, and `pip install {}` did not help: {}",
+        packages.join(" "),
+        String::from_utf8_lossy(&out.stderr).trim()
+    );
+}
