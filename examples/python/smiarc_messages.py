@@ -66,6 +66,8 @@ class Bounds(_Named):
         ("sample_k", ctypes.c_uint64),
         ("p", ctypes.c_uint32),
         ("status", ctypes.c_uint32),
+        ("evidence", ctypes.c_uint32),
+        ("_reserved", ctypes.c_uint32),
         ("beta_l", F),
         ("beta_u", F),
         ("theta_c", F),
