@@ -158,8 +158,9 @@ fn losing_the_identifier_is_not_a_stop() {
     let out = d.join("run");
     // the default run, without --keep-going
     let child = spawn(&["run", "--duration", "10", "--prefix", &p, "--out", out.to_str().unwrap(), "--json"]);
-    assert!(wait_for_file(&out.join("run.mcap"), Duration::from_secs(30)), "the run did not start");
-    std::thread::sleep(Duration::from_secs(3));
+    // at 3 s of the run's own time (the launcher's health message says where it is; a
+    // wall-clock wait from the folder's first file would kill it at a varying point)
+    wait_until_run_time(&p, 3.0);
     let id = pids_of(&p, "identifier");
     assert!(!id.is_empty(), "no identifier process");
     kill(&id, libc::SIGKILL);
@@ -171,6 +172,28 @@ fn losing_the_identifier_is_not_a_stop() {
     assert!(n(&s, "identifier_lost_events") >= 1, "the controller did not notice: {s}");
     assert_eq!(s["theta_inside_bounds_always"], true);
     let e = f(&s, "max_abs_error_last2s");
-    eprintln!("identifier killed at 3 s: max |e| last 2 s = {e:.3e} m");
-    assert!(e <= 1e-5, "max |e| last 2 s = {e}");
+    eprintln!(
+        "identifier killed at 3 s: max |e| last 2 s = {e:.3e} m, {} safe stops, {} late periods, {} samples lost",
+        s["safe_stops"], s["late_periods"], s["samples_lost"]
+    );
+    // held bounds track as well as live ones; a safe stop (a host stall longer than the
+    // budget, not the identifier's loss) costs its own transient: then the paper's claim
+    if s["safe_stops"] == 0 {
+        assert!(e <= 1e-5, "max |e| last 2 s = {e}");
+    } else {
+        assert!(e <= 5e-4, "max |e| last 2 s = {e} with {} safe stops", s["safe_stops"]);
+    }
+}
+
+/// Waits (bounded) until the stack on `p` has run `t` s of its own time.
+fn wait_until_run_time(p: &str, t: f64) {
+    let until = std::time::Instant::now() + Duration::from_secs(40);
+    loop {
+        let o = run(&["top", "--prefix", p, "--once", "--json", "--wait", "2"], Duration::from_secs(10));
+        if o.status.success() && json(&o)["t_s"].as_f64().unwrap_or(0.0) >= t {
+            return;
+        }
+        assert!(std::time::Instant::now() < until, "the run on {p} did not reach t = {t} s");
+        std::thread::sleep(Duration::from_millis(50));
+    }
 }

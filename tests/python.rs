@@ -36,24 +36,8 @@ fn the_ctypes_mirrors_have_the_rust_sizes() {
 fn the_python_example_prints_a_running_stacks_telemetry_and_bounds() {
     python_with("iceoryx2", &["iceoryx2==0.10.0"]);
     let _g = spin_lock();
-    let p = prefix("python");
+    let (p, stack, _d) = stack_1khz("python", "5");
     let _r = Reaper(p.clone());
-    let d = TempDir::new("python");
-    let o = d.join("run").to_str().unwrap().to_string();
-    let stack = spawn(&[
-        "run",
-        "--scenario",
-        "paper-1khz",
-        "--duration",
-        "5",
-        "--prefix",
-        &p,
-        "--trace-every",
-        "0",
-        "--quiet",
-        "--out",
-        &o,
-    ]);
     // `top --once` returns as soon as the launcher publishes: the stack is running
     let up = run(&["top", "--prefix", &p, "--once", "--json", "--wait", "20"], Duration::from_secs(30));
     assert!(up.status.success(), "the stack did not come up: {}", String::from_utf8_lossy(&up.stderr));

@@ -7,29 +7,6 @@ mod common;
 use common::*;
 use std::time::{Duration, Instant};
 
-/// A 1 kHz real-time stack for `secs` s on its own prefix.
-fn stack(tag: &str, secs: &str) -> (String, std::process::Child, TempDir) {
-    let p = prefix(tag);
-    let d = TempDir::new(tag);
-    let out = d.join("run");
-    let o = out.to_str().unwrap().to_string();
-    let child = spawn(&[
-        "run",
-        "--scenario",
-        "paper-1khz",
-        "--duration",
-        secs,
-        "--prefix",
-        &p,
-        "--trace-every",
-        "0",
-        "--quiet",
-        "--out",
-        &o,
-    ]);
-    (p, child, d)
-}
-
 /// `top --once --json`, retried until the stack publishes (bounded).
 fn snapshot(p: &str) -> serde_json::Value {
     let until = Instant::now() + Duration::from_secs(20);
@@ -49,7 +26,7 @@ fn snapshot(p: &str) -> serde_json::Value {
 #[test]
 fn top_once_json_reports_the_running_stack_field_by_field() {
     let _g = spin_lock();
-    let (p, child, _d) = stack("top_json", "8");
+    let (p, child, _d) = stack_1khz("top_json", "8");
     let _r = Reaper(p.clone());
     let j = snapshot(&p);
     assert_eq!((j["prefix"].as_str(), j["mode"].as_str()), (Some(p.as_str()), Some("realtime")));
@@ -93,7 +70,7 @@ fn top_once_json_reports_the_running_stack_field_by_field() {
 #[test]
 fn top_shows_the_processes_a_rate_and_the_bounds_under_tmux() {
     let _g = spin_lock();
-    let (p, child, _d) = stack("top_tmux", "8");
+    let (p, child, _d) = stack_1khz("top_tmux", "8");
     let _r = Reaper(p.clone());
     let _ = snapshot(&p); // the stack is up
     let cmd = format!("{} top --prefix {p}", smiarc());

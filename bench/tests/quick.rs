@@ -54,7 +54,8 @@ fn quick_mode_reports_the_six_cases() {
         assert!(g("p99_ns") <= g("p999_ns") && g("p999_ns") <= g("p9999_ns") && g("p9999_ns") <= g("max_ns"), "{c}");
         assert!(g("p50_ns") > 0, "{c}");
     }
-    assert_eq!(v["throughput"].as_array().map(|a| a.len()), Some(3), "{}", v["throughput_errors"]);
+    // simulate recording run.mcap, run.mcap + trace.csv, nothing; the lock-step stack
+    assert_eq!(v["throughput"].as_array().map(|a| a.len()), Some(4), "{}", v["throughput_errors"]);
     for f in ["latency.md", "latency.json", "latency.png", "hgrm/stack-spin.hgrm"] {
         assert!(out.join(f).is_file(), "{f} missing");
     }

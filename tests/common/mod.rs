@@ -299,3 +299,26 @@ pub fn python_with(modules: &str, packages: &[&str]) {
         String::from_utf8_lossy(&out.stderr).trim()
     );
 }
+
+/// A 1 kHz real-time stack for `secs` s on its own prefix.
+pub fn stack_1khz(tag: &str, secs: &str) -> (String, Child, TempDir) {
+    let p = prefix(tag);
+    let d = TempDir::new(tag);
+    let out = d.join("run");
+    let o = out.to_str().unwrap().to_string();
+    let child = spawn(&[
+        "run",
+        "--scenario",
+        "paper-1khz",
+        "--duration",
+        secs,
+        "--prefix",
+        &p,
+        "--trace-every",
+        "0",
+        "--quiet",
+        "--out",
+        &o,
+    ]);
+    (p, child, d)
+}
