@@ -141,7 +141,11 @@ fn controller_stalls_beyond_the_budget_safe_stop_and_re_arm() {
     assert_supervision_rules(&s);
     let stops = n(&s, "safe_stops");
     assert!(stops + 1 >= stalls as u64, "{stops} safe stops for {stalls} stalls beyond the budget: {s}");
-    assert!(n(&s, "budget_exhaustions") + n(&s, "horizon_exhaustions") >= stops.saturating_sub(1), "{s}");
+    // every injected stall is seen as the budget (or the horizon) running out; the host's
+    // own stalls may add miss-counter trips, and every safe stop has one of the causes
+    let exhausted = n(&s, "budget_exhaustions") + n(&s, "horizon_exhaustions");
+    assert!(exhausted + 1 >= stalls as u64, "{exhausted} exhaustions for {stalls} stalls beyond the budget: {s}");
+    assert_eq!(exhausted + n(&s, "counter_trips"), stops, "a safe stop without its cause: {s}");
     assert!(n(&s, "rearms") + 1 >= stops, "{} re-arms for {stops} safe stops", n(&s, "rearms"));
     assert!(f(&s, "max_abs_u") <= 20.0);
     // bounded well inside the trajectory's 0.5 m amplitude (each stop costs ~1e-4 m)
