@@ -92,6 +92,8 @@ pub fn stack_round(
     opts.plant_args = how.plant_args.clone();
     opts.rt_priority = how.rt_priority;
     let r = run_stack(&sc, &opts, dir);
+    // the launcher ran in this process: its node is gone only now
+    let _ = smiarc_ipc::domain::remove_leftovers(&opts.prefix);
     allow_all_cores();
     let error = r.err().map(|f| f.error);
     let plant = smiarc_ipc::report::read_report(dir, "plant")
@@ -188,6 +190,7 @@ pub fn lockstep_throughput(prefix: &str, duration_s: f64, dir: &Path) -> Result<
     let opts = StackOptions::new(Mode::Lockstep, prefix, ControllerKind::SmiArc);
     let t = Instant::now();
     let r = run_stack(&sc, &opts, &d);
+    let _ = smiarc_ipc::domain::remove_leftovers(prefix);
     let total = t.elapsed().as_secs_f64();
     allow_all_cores();
     let s = r.map_err(|f| f.error)?;
