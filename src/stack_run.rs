@@ -265,15 +265,8 @@ pub fn run_stack_with_progress(
     let text = toml::to_string(sc).map_err(|e| format!("cannot write the scenario: {e}"))?;
     std::fs::write(&scenario_file, text).map_err(|e| format!("cannot write {}: {e}", scenario_file.display()))?;
 
-    let _one_launcher = smiarc_ipc::prefix_lock::PrefixLock::acquire(&opts.prefix)
-        .map_err(|e| format!("prefix `{}` is {e}: pass --prefix NAME for a second stack", opts.prefix))?;
-    if let Some(pids) = domain::in_use_by(&opts.prefix) {
-        let who = match pids.first() {
-            Some(p) => format!("by PID {p}"),
-            None => "by live processes".into(),
-        };
-        return Err(format!("prefix `{}` is in use {who}: pass --prefix NAME for a second stack", opts.prefix).into());
-    }
+    let _one_launcher = smiarc_ipc::prefix_lock::claim(&opts.prefix)
+        .map_err(|e| format!("{e}: pass --prefix NAME for a second stack"))?;
     let ctl_core = opts.core.or_else(rt::last_core);
     if let Some(c) = ctl_core {
         rt::restrict_to_cores(&rt::other_cores(c));
@@ -309,23 +302,7 @@ pub fn run_stack_with_progress(
     if opts.wait == WaitMode::Event {
         plant_extra.push("--notify-samples".into());
     }
-    let mut ctl_extra = vec!["--controller".to_string(), opts.controller.to_string()];
-    ctl_extra.push("--wait".into());
-    ctl_extra.push(match opts.wait {
-        WaitMode::Spin => "spin".into(),
-        WaitMode::Event => "event".into(),
-        WaitMode::Paced => "paced".into(),
-    });
-    if let Some(c) = ctl_core {
-        ctl_extra.extend(["--core".to_string(), c.to_string()]);
-    }
-    if let Some(p) = opts.rt_priority {
-        ctl_extra.extend(["--rt-priority".to_string(), p.to_string()]);
-    }
-    if opts.no_identifier {
-        ctl_extra.push("--no-identifier".into());
-    }
-    ctl_extra.extend(opts.controller_args.iter().cloned());
+    let ctl_extra = controller_args(opts, ctl_core);
 
     let mut kids = Children { list: vec![], reported: 0 };
     let mut roles = vec![role::PLANT, role::CONTROLLER];
@@ -661,6 +638,28 @@ pub fn run_stack_with_progress(
         return failed(f);
     }
     Ok(summary)
+}
+
+/// The controller's own arguments (after the contract's common ones).
+fn controller_args(opts: &StackOptions, ctl_core: Option<usize>) -> Vec<String> {
+    let mut ctl_extra = vec!["--controller".to_string(), opts.controller.to_string()];
+    ctl_extra.push("--wait".into());
+    ctl_extra.push(match opts.wait {
+        WaitMode::Spin => "spin".into(),
+        WaitMode::Event => "event".into(),
+        WaitMode::Paced => "paced".into(),
+    });
+    if let Some(c) = ctl_core {
+        ctl_extra.extend(["--core".to_string(), c.to_string()]);
+    }
+    if let Some(p) = opts.rt_priority {
+        ctl_extra.extend(["--rt-priority".to_string(), p.to_string()]);
+    }
+    if opts.no_identifier {
+        ctl_extra.push("--no-identifier".into());
+    }
+    ctl_extra.extend(opts.controller_args.iter().cloned());
+    ctl_extra
 }
 
 /// The run's final θ̂, ρ̂ and β: from the last telemetry and bounds, or the initial ones.

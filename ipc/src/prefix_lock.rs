@@ -89,6 +89,20 @@ impl Drop for PrefixLock {
     }
 }
 
+/// Claims a prefix for a launcher: its lock, and no live process of a stack started by
+/// hand on it (monitors do not count). The error says who holds it, e.g.
+/// "prefix `smiarc` is in use by PID 42".
+pub fn claim(prefix: &str) -> Result<PrefixLock, String> {
+    let lock = PrefixLock::acquire(prefix).map_err(|e| format!("prefix `{prefix}` is {e}"))?;
+    match crate::domain::in_use_by(prefix) {
+        None => Ok(lock),
+        Some(pids) => Err(match pids.first() {
+            Some(p) => format!("prefix `{prefix}` is in use by PID {p}"),
+            None => format!("prefix `{prefix}` is in use by live processes"),
+        }),
+    }
+}
+
 /// Removes the lock files no live process holds (what SIGKILLed launchers left); returns
 /// how many.
 pub fn remove_stale_locks() -> usize {
