@@ -3,6 +3,9 @@
 //! never run concurrently with each other on a 2-core machine.
 #![allow(dead_code)]
 
+pub mod netns;
+pub use netns::Netns;
+
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::sync::{Mutex, MutexGuard};
