@@ -20,7 +20,7 @@
 
 mod common;
 use common::*;
-use std::process::{Command, Stdio};
+
 use std::time::Duration;
 
 fn row_pass(v: &serde_json::Value) -> Vec<String> {

@@ -4,6 +4,7 @@
 #![allow(dead_code)]
 
 pub mod netns;
+#[allow(unused_imports)]
 pub use netns::Netns;
 
 use std::path::{Path, PathBuf};

@@ -106,4 +106,3 @@ impl Drop for Netns {
         let _ = ip(&["netns", "del", &self.ns]);
     }
 }
-
