@@ -33,6 +33,7 @@ pub mod run_dir;
 pub mod simulate;
 pub mod space;
 pub mod stack_run;
+pub mod stack_summary;
 pub mod summary;
 pub mod top;
 pub mod trace;

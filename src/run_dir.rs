@@ -4,6 +4,49 @@
 use std::path::{Path, PathBuf};
 use std::time::{SystemTime, UNIX_EPOCH};
 
+/// The files of a run folder, by name, and typed reads of its JSON reports
+/// (docs/run-folder.md lists them all).
+pub mod files {
+    use serde::de::DeserializeOwned;
+    use smiarc_contract::messages::Role;
+    use std::path::Path;
+
+    /// The resolved scenario every process of the run read.
+    pub const SCENARIO: &str = "scenario.toml";
+    /// The run's results (see [`crate::summary::Summary`]).
+    pub const SUMMARY: &str = "summary.json";
+    /// The recording (docs/recording.md).
+    pub const MCAP: &str = "run.mcap";
+    /// The full-rate trace (`--csv`).
+    pub const TRACE_CSV: &str = "trace.csv";
+    pub const FIG1: &str = "fig1.png";
+    pub const FIG2: &str = "fig2.png";
+    pub const LATENCY_PNG: &str = "latency.png";
+
+    /// A process's log: `<role>.log`.
+    pub fn log(role: Role) -> String {
+        format!("{}.log", role.name())
+    }
+
+    /// A process's report: `<role>.json`.
+    pub fn report(role: Role) -> String {
+        format!("{}.json", role.name())
+    }
+
+    /// Reads `<role>.json` as its typed report (`None`: missing or not that report).
+    pub fn read_report<T: DeserializeOwned>(dir: &Path, role: Role) -> Option<T> {
+        let text = std::fs::read_to_string(dir.join(report(role))).ok()?;
+        serde_json::from_str(&text).ok()
+    }
+
+    /// Reads `summary.json`.
+    pub fn read_summary(dir: &Path) -> Result<crate::summary::Summary, String> {
+        let p = dir.join(SUMMARY);
+        let text = std::fs::read_to_string(&p).map_err(|e| format!("cannot read {}: {e}", p.display()))?;
+        serde_json::from_str(&text).map_err(|e| format!("{}: {e}", p.display()))
+    }
+}
+
 /// UTC "YYYYMMDD-HHMMSS" of now.
 pub fn utc_stamp() -> String {
     let secs = SystemTime::now().duration_since(UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
@@ -61,12 +104,12 @@ pub fn kind_of(dir: &Path) -> Option<Kind> {
     {
         return Some(Kind::Compare);
     }
-    if dir.join("controller.log").is_file() {
+    if dir.join(files::log(smiarc_contract::messages::Role::CONTROLLER)).is_file() {
         return Some(Kind::Run);
     }
-    if let Ok(text) = std::fs::read_to_string(dir.join("summary.json")) {
-        let v: serde_json::Value = serde_json::from_str(&text).ok()?;
-        return Some(if v["stack"].is_null() { Kind::Simulate } else { Kind::Run });
+    if dir.join(files::SUMMARY).is_file() {
+        // a stack run's summary has the stack's fields (flattened into it)
+        return files::read_summary(dir).ok().map(|s| if s.stack.is_some() { Kind::Run } else { Kind::Simulate });
     }
     dir.join("plant.log").is_file().then_some(Kind::Conformance)
 }

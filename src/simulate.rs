@@ -173,7 +173,11 @@ impl Recorder {
 
     /// Closes the trace, writes `summary.json`, returns the summary.
     /// Writes `summary.json` for a run that ran to its end.
-    pub fn finish(self, fin: &FinalState, stack: Option<serde_json::Value>) -> std::io::Result<Summary> {
+    pub fn finish(
+        self,
+        fin: &FinalState,
+        stack: Option<crate::stack_summary::StackSummary>,
+    ) -> std::io::Result<Summary> {
         self.finish_as(fin, stack, RunStatus::Ok, None)
     }
 
@@ -181,7 +185,7 @@ impl Recorder {
     pub fn finish_as(
         self,
         fin: &FinalState,
-        stack: Option<serde_json::Value>,
+        stack: Option<crate::stack_summary::StackSummary>,
         status: RunStatus,
         error: Option<String>,
     ) -> std::io::Result<Summary> {

@@ -1,9 +1,9 @@
 //! `summary.json`: what a run reports, with the exact field names of the project's issues.
 //! Bounds are `{ "lower": [...], "upper": [...] }` in the order of `parameter_names`.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
-#[derive(Debug, Clone, Serialize, PartialEq)]
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct Bounds {
     pub lower: Vec<f64>,
     pub upper: Vec<f64>,
@@ -20,7 +20,7 @@ impl Bounds {
 
 /// The input the desired trajectory needs for the identified bounds β (from a consistent
 /// SMI step), against u_max (controller/src/feasibility.rs).
-#[derive(Debug, Clone, Copy, Serialize, PartialEq)]
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
 pub struct InputNeed {
     /// When β showed it, s.
     pub t_s: f64,
@@ -43,7 +43,7 @@ impl InputNeed {
 }
 
 /// How a run ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum RunStatus {
     /// It ran to its planned end.
@@ -65,7 +65,7 @@ impl RunStatus {
     }
 }
 
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Summary {
     pub scenario: String,
     pub controller: String,
@@ -126,7 +126,7 @@ pub struct Summary {
     pub run_dir: String,
     /// Fields only stack runs have.
     #[serde(flatten, skip_serializing_if = "Option::is_none")]
-    pub stack: Option<serde_json::Value>,
+    pub stack: Option<crate::stack_summary::StackSummary>,
 }
 
 impl Summary {
@@ -201,28 +201,23 @@ impl Summary {
 
 /// The stack's health in the human summary: late periods and how they were bridged, safe
 /// stops, samples lost, and a one-line verdict.
-fn stack_health(st: &serde_json::Value) -> String {
-    let n = |k: &str| st[k].as_u64().unwrap_or(0);
-    let samples = n("samples_published").max(1);
-    let late = n("late_periods");
-    let stops = n("safe_stops");
-    let lost = n("samples_lost");
+fn stack_health(st: &crate::stack_summary::StackSummary) -> String {
+    let sv = &st.supervision;
+    let samples = st.samples_published.max(1);
+    let late = sv.late_periods;
+    let stops = st.safe_stops;
+    let lost = st.samples_lost;
     let mut s = format!(
         "  stack: {} late periods ({:.2} %), {} on the horizon, {} held, longest open loop {} periods\n",
         late,
         100.0 * late as f64 / samples as f64,
-        n("periods_on_horizon"),
-        n("periods_held"),
-        n("longest_open_loop")
+        sv.periods_on_horizon,
+        sv.periods_held,
+        sv.longest_open_loop
     );
     s.push_str(&format!(
         "         {} safe stops ({} budget, {} horizon, {} counter), {} samples lost, {} invalid messages\n",
-        stops,
-        n("budget_exhaustions"),
-        n("horizon_exhaustions"),
-        n("counter_trips"),
-        lost,
-        n("invalid_messages")
+        stops, sv.budget_exhaustions, sv.horizon_exhaustions, sv.counter_trips, lost, st.invalid_messages
     ));
     let verdict = if stops == 0 && lost == 0 {
         "healthy: every late period was bridged".to_string()

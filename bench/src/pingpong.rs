@@ -24,8 +24,7 @@ use smiarc_ipc::ports::{open_pubsub, publisher, recv, send, subscriber, Sizing};
 use smiarc_ipc::{rt, signals};
 use std::io::{Read, Write};
 use std::os::unix::net::{UnixListener, UnixStream};
-use std::os::unix::process::CommandExt;
-use std::process::{Child, Stdio};
+use std::process::Child;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
@@ -157,19 +156,14 @@ pub fn allow_all_cores() {
 pub struct RoleChild(Option<Child>);
 
 impl RoleChild {
-    /// Starts `<this exe> pong <args>`, stdout silenced, SIGTERM if this process dies.
+    /// Starts `<this exe> pong <args>`, stdout silenced, SIGTERM if this process dies
+    /// ([`smiarc_ipc::launch::spawn`], as the stack's launcher starts its children).
     pub fn spawn(args: &[String]) -> Result<RoleChild, String> {
         let exe = std::env::current_exe().map_err(|e| format!("cannot find this executable: {e}"))?;
-        let mut cmd = std::process::Command::new(exe);
-        cmd.arg("pong").args(args).stdin(Stdio::null()).stdout(Stdio::null()).stderr(Stdio::inherit());
-        // SAFETY: prctl is async-signal-safe; it runs in the child between fork and exec.
-        unsafe {
-            cmd.pre_exec(|| {
-                libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
-                Ok(())
-            });
-        }
-        cmd.spawn().map(|c| RoleChild(Some(c))).map_err(|e| format!("cannot start the pong process: {e}"))
+        let mut words = vec!["pong".to_string()];
+        words.extend(args.iter().cloned());
+        let child = smiarc_ipc::launch::spawn(&exe, &words, smiarc_ipc::launch::Output::Quiet)?;
+        Ok(RoleChild(Some(child)))
     }
 
     fn exited(&mut self) -> bool {
@@ -178,19 +172,7 @@ impl RoleChild {
 
     /// Waits up to `timeout` for the child to exit, then kills it. Its exit code.
     pub fn finish(mut self, timeout: Duration) -> Option<i32> {
-        let mut c = self.0.take()?;
-        let until = now_ns() + timeout.as_nanos() as u64;
-        loop {
-            if let Ok(Some(st)) = c.try_wait() {
-                return st.code();
-            }
-            if now_ns() > until {
-                let _ = c.kill();
-                let _ = c.wait();
-                return None;
-            }
-            nap(1_000_000);
-        }
+        smiarc_ipc::launch::reap_one(self.0.as_mut()?, timeout)
     }
 }
 

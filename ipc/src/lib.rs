@@ -9,6 +9,7 @@
 //! * [`args`]: the command-line options every process takes;
 //! * [`report`]: the JSON report each process leaves in the run folder;
 //! * [`lifecycle`]: READY / START / STOP on the status and control services;
+//! * [`launch`]: starting the stack's processes (contract arguments, PDEATHSIG, READY, START/STOP, reaping);
 //! * [`shell`]: the role runtime: start-up, READY/START, the loop around a role's step,
 //!   the report and the exit code (each process implements only its step);
 //! * [`plant_side`]: the plant side's arguments, report, supervision and its part of the
@@ -18,6 +19,7 @@ pub mod args;
 pub mod clock;
 pub mod domain;
 pub mod latency;
+pub mod launch;
 pub mod lifecycle;
 pub mod plant_side;
 pub mod ports;

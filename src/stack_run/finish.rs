@@ -1,0 +1,222 @@
+//! The launcher's last phase: STOP, reap the children (kill what is left), remove the
+//! prefix's iceoryx2 leftovers, and merge the children's reports (typed: `plant.json`,
+//! `controller.json`, `identifier.json`) with what the launcher saw into the summary.
+
+use super::start::Stack;
+use super::watch::Watch;
+use super::StackOptions;
+use crate::run_dir::files;
+use crate::simulate::FinalState;
+use crate::stack_summary::{InvalidByProcess, StackLatency, StackSummary, Supervision};
+use smiarc_contract::messages::{Bounds, Role, Telemetry};
+use smiarc_contract::Scenario;
+use smiarc_controller::bound_relocate::RelocationCounters;
+use smiarc_controller::process::ControllerReport;
+use smiarc_identifier::process::IdentifierReport;
+use smiarc_identifier::smi::SmiCounters;
+use smiarc_identifier::SmiCore;
+use smiarc_ipc::domain::{self, Cleanup};
+use smiarc_ipc::plant_side::PlantReport;
+use smiarc_ipc::WaitMode;
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::time::Duration;
+
+/// How the children ended.
+pub struct Ended {
+    killed: Vec<Role>,
+    exit_codes: Vec<(Role, Option<i32>)>,
+    cleaned_at_start: Cleanup,
+    cleaned_at_end: Cleanup,
+    leftovers_removed: bool,
+}
+
+/// STOP, then up to 3 s (0.9 s after a signal) for the children to end; the rest are
+/// killed, the domain closed and the prefix's leftovers removed.
+pub fn stop(mut stack: Stack, prefix: &str, interrupted: bool) -> Ended {
+    stack.controls.stop();
+    let killed = stack.kids.reap(Duration::from_millis(if interrupted { 900 } else { 3000 }));
+    let exit_codes = stack.kids.exit_codes();
+    let Stack {
+        domain, cleaned_at_open, kids, controls, status, telemetry, bounds, health, ports, one_launcher, ..
+    } = stack;
+    // the children and every port go first; the prefix stays claimed until its leftovers
+    // are gone
+    drop((kids, controls, status, telemetry, bounds, health, ports));
+    let cleaned_at_end = domain.cleanup_dead_nodes();
+    drop(domain);
+    Ended {
+        killed,
+        exit_codes,
+        cleaned_at_start: cleaned_at_open,
+        cleaned_at_end,
+        leftovers_removed: {
+            let removed = domain::remove_leftovers(prefix).unwrap_or(false);
+            drop(one_launcher);
+            removed
+        },
+    }
+}
+
+/// The children's reports (a missing one reads as its defaults: a child that was killed
+/// wrote none).
+pub struct Reports {
+    pub plant: PlantReport,
+    pub controller: ControllerReport,
+    pub identifier: IdentifierReport,
+}
+
+impl Reports {
+    pub fn read(dir: &Path) -> Reports {
+        Reports {
+            plant: files::read_report(dir, Role::PLANT).unwrap_or_default(),
+            controller: files::read_report(dir, Role::CONTROLLER).unwrap_or_default(),
+            identifier: files::read_report(dir, Role::IDENTIFIER).unwrap_or_default(),
+        }
+    }
+}
+
+/// The stack's part of the summary.
+pub fn stack_summary(
+    sc: &Scenario,
+    opts: &StackOptions,
+    run_id: u64,
+    w: &Watch,
+    r: &Reports,
+    e: &Ended,
+) -> StackSummary {
+    let (plant, ctl, idr) = (&r.plant, &r.controller, &r.identifier);
+    let ss = &plant.safe_stop;
+    StackSummary {
+        mode: opts.mode.as_str().into(),
+        prefix: opts.prefix.clone(),
+        run_id,
+        rate_hz: 1.0 / sc.rates.control_period_s,
+        wait: wait_name(opts.wait).into(),
+        samples_published: plant.samples_published,
+        commands_received: plant.commands_received,
+        samples_lost: idr.samples_lost + ctl.samples_lost,
+        samples_lost_identifier: idr.samples_lost,
+        samples_lost_controller: ctl.samples_lost,
+        samples_superseded: ctl.samples_superseded,
+        telemetry_lost: w.telemetry_lost,
+        telemetry_rejected: w.telemetry_rejected,
+        deadline_misses: ss.deadline_misses,
+        max_consecutive_misses: ss.max_consecutive_misses,
+        safe_stops: ss.safe_stops,
+        periods_to_safe_stop: ss.periods_to_safe_stop.clone(),
+        rearms: ss.rearms,
+        commands_late: plant.commands_late,
+        overruns: plant.overruns,
+        invalid_messages: plant.invalid_messages + ctl.invalid_messages + idr.invalid_messages,
+        invalid_by_process: InvalidByProcess {
+            plant: plant.invalid_by_reason.clone(),
+            controller: ctl.invalid_by_reason.clone(),
+            identifier: idr.invalid_by_reason.clone(),
+        },
+        identifier_lost_events: ctl.identifier_lost_events,
+        plant_stale: ctl.plant_stale,
+        inconsistent_with_initial_bounds_steps: idr.inconsistent_with_initial_bounds_steps,
+        center_outside_initial_bounds: idr.center_outside_initial_bounds.clone(),
+        outliers_rejected: idr.outliers_rejected,
+        filter_restarts: idr.filter_restarts,
+        latency_ns: StackLatency {
+            controller_compute: ctl.compute,
+            sample_to_command: ctl.sample_to_command,
+            round_trip: plant.round_trip,
+            plant_wake_late: plant.wake_late,
+            controller_predict: ctl.predict,
+        },
+        controller_core: ctl.core,
+        controller_pinned: ctl.pinned,
+        interrupted: w.interrupted,
+        events: w.events.clone(),
+        controller_rejoined: ctl.samples_received > 0 && w.events.iter().any(|e| e.starts_with("controller exited")),
+        beta_entries_looser: ctl.beta_entries_looser,
+        failure: w.failure.clone(),
+        children_killed: e.killed.iter().map(|r| r.name().to_string()).collect(),
+        exit_codes: e.exit_codes.iter().map(|(r, c)| (r.name().to_string(), *c)).collect::<BTreeMap<_, _>>(),
+        dead_nodes_cleaned_at_start: e.cleaned_at_start.dead_found,
+        dead_nodes_cleaned_at_end: e.cleaned_at_end.dead_found,
+        iceoryx2_leftovers_removed: e.leftovers_removed,
+        supervision: supervision(sc, r),
+    }
+}
+
+fn wait_name(w: WaitMode) -> &'static str {
+    match w {
+        WaitMode::Spin => "spin",
+        WaitMode::Event => "event",
+        WaitMode::Paced => "paced",
+    }
+}
+
+/// The command horizon's and the supervision's part of the summary.
+fn supervision(sc: &Scenario, r: &Reports) -> Supervision {
+    let h = sc.rates.control_period_s;
+    let ss = &r.plant.safe_stop;
+    Supervision {
+        late_periods: ss.deadline_misses,
+        periods_on_horizon: ss.periods_on_horizon,
+        periods_held: ss.periods_held,
+        longest_open_loop: ss.longest_open_loop,
+        horizon_exhaustions: ss.horizon_exhaustions,
+        budget_exhaustions: ss.budget_exhaustions,
+        counter_trips: ss.counter_trips,
+        miss_counter_max: ss.miss_counter_max,
+        horizons_published: r.controller.horizons_published,
+        horizons_received: ss.horizons_received,
+        horizon_periods: sc.horizon_len() as u64,
+        supervision_budget_periods: sc.supervision.budget_periods(h),
+        supervision_miss_limit: sc.supervision.limit(h),
+    }
+}
+
+/// The run's final θ̂, ρ̂ and β: from the last telemetry and bounds, or the initial ones.
+pub fn final_state(
+    sc: &Scenario,
+    last_tel: Option<&Telemetry>,
+    last_bounds: Option<&Bounds>,
+    ctl: &ControllerReport,
+) -> FinalState {
+    let p = sc.n_params();
+    let smi0 = SmiCore::from_scenario(sc);
+    let (bl0, bu0) = smi0.bounds();
+    let Some(t) = last_tel else {
+        return FinalState {
+            theta_hat: sc.controller.theta_hat0.clone(),
+            rho_l: sc.controller.rho_lower0.clone(),
+            rho_u: sc.controller.rho_upper0.clone(),
+            beta_l: bl0.to_vec(),
+            beta_u: bu0.to_vec(),
+            smi: SmiCounters::default(),
+            beta_entries_ignored: 0,
+            bounds_frozen: 0,
+            relocation: RelocationCounters::default(),
+        };
+    };
+    FinalState {
+        theta_hat: t.theta_hat[..p].to_vec(),
+        rho_l: t.rho_l[..p].to_vec(),
+        rho_u: t.rho_u[..p].to_vec(),
+        beta_l: last_bounds.map(|b| b.beta_l[..p].to_vec()).unwrap_or_else(|| bl0.to_vec()),
+        beta_u: last_bounds.map(|b| b.beta_u[..p].to_vec()).unwrap_or_else(|| bu0.to_vec()),
+        smi: last_bounds
+            .map(|b| SmiCounters {
+                updates: b.updates,
+                skipped: b.skipped,
+                divergences: b.divergences,
+                resets: b.resets,
+                no_data: 0,
+            })
+            .unwrap_or_default(),
+        beta_entries_ignored: ctl.beta_entries_ignored,
+        bounds_frozen: ctl.bounds_frozen,
+        relocation: RelocationCounters {
+            consistent_beta: ctl.consistent_beta,
+            relocations: ctl.relocations,
+            first_relocation_t: ctl.first_relocation_s,
+            evidence_conflicts: ctl.evidence_conflicts,
+        },
+    }
+}

@@ -1,0 +1,129 @@
+//! The launcher's first phase: the resolved scenario into the run folder, one launcher per
+//! prefix, the launcher's ports, the children with the contract's arguments
+//! ([`smiarc_ipc::launch`]), the READY handshake and START.
+
+use super::{controller_args, StackOptions};
+use crate::run_dir::files;
+use smiarc_contract::messages::{Bounds, ProcessStatus, Role, Telemetry};
+use smiarc_contract::Scenario;
+use smiarc_ipc::clock::now_ns;
+use smiarc_ipc::domain::Cleanup;
+use smiarc_ipc::launch::{await_ready, Children, ContractArgs, Controls};
+use smiarc_ipc::ports::{publisher, subscriber, StackPorts, Sub};
+use smiarc_ipc::prefix_lock::PrefixLock;
+use smiarc_ipc::{rt, Domain, Mode, WaitMode};
+use std::path::{Path, PathBuf};
+
+/// A started stack: its children, the launcher's ports, and when START said to begin.
+pub struct Stack {
+    pub run_id: u64,
+    /// CLOCK_MONOTONIC time of the run's first period.
+    pub start_ns: u64,
+    pub kids: Children,
+    pub controls: Controls,
+    pub status: Sub<ProcessStatus>,
+    pub telemetry: Sub<Telemetry>,
+    pub bounds: Sub<Bounds>,
+    pub health: crate::monitor::HealthMonitor,
+    /// Dead nodes of earlier runs removed when the domain was opened.
+    pub cleaned_at_open: Cleanup,
+    pub ports: StackPorts,
+    pub domain: Domain,
+    /// Held until the prefix's leftovers are removed.
+    pub one_launcher: PrefixLock,
+}
+
+impl Stack {
+    /// Starts the stack of `opts` on `sc`, into `dir`: returns once START is sent.
+    pub fn start(sc: &Scenario, opts: &StackOptions, dir: &Path) -> Result<Stack, String> {
+        let exe = match &opts.exe {
+            Some(e) => e.clone(),
+            None => std::env::current_exe().map_err(|e| format!("cannot find this executable: {e}"))?,
+        };
+        let run_id = opts.run_id.filter(|r| *r != 0).unwrap_or_else(smiarc_ipc::args::fresh_run_id);
+        let scenario = dir.join(files::SCENARIO);
+        let text = toml::to_string(sc).map_err(|e| format!("cannot write the scenario: {e}"))?;
+        std::fs::write(&scenario, text).map_err(|e| format!("cannot write {}: {e}", scenario.display()))?;
+
+        let lock = smiarc_ipc::prefix_lock::claim(&opts.prefix)
+            .map_err(|e| format!("{e}: pass --prefix NAME for a second stack"))?;
+        let ctl_core = opts.core.or_else(rt::last_core);
+        if let Some(c) = ctl_core {
+            rt::restrict_to_cores(&rt::other_cores(c));
+        }
+        let domain = Domain::open(&opts.prefix, "launcher")?;
+        let ports = StackPorts::open_for(&domain, sc, opts.mode == Mode::Lockstep)?;
+        // every subscriber exists before the children start: nothing of the run is missed
+        let status = subscriber(&ports.status, ports.sizing.status)?;
+        let telemetry = subscriber(&ports.telemetry, ports.sizing.stream)?;
+        let bounds = subscriber(&ports.bounds, ports.sizing.bounds)?;
+        let mut controls = Controls::new(publisher(&ports.control)?, run_id);
+        let health = crate::monitor::HealthMonitor::new(&domain, sc, opts.mode, run_id)?;
+        let contract = ContractArgs {
+            prefix: opts.prefix.clone(),
+            run_id,
+            scenario,
+            mode: opts.mode,
+            out: dir.to_path_buf(),
+            peer_timeout: opts.peer_timeout,
+        };
+        let mut kids = Children::default();
+        spawn_children(&mut kids, &exe, &contract, opts, ctl_core, dir)?;
+        let roles = kids.roles();
+        await_ready(&status, run_id, &mut kids, &roles, opts.peer_timeout)?;
+        let start_ns = now_ns() + 5_000_000;
+        controls.start(start_ns)?;
+        Ok(Stack {
+            run_id,
+            start_ns,
+            kids,
+            controls,
+            status,
+            telemetry,
+            bounds,
+            health,
+            cleaned_at_open: domain.cleaned_at_open,
+            ports,
+            domain,
+            one_launcher: lock,
+        })
+    }
+}
+
+/// The controller, the identifier (unless `no_identifier`) and the plant side (plant-sim or
+/// `--plant-cmd`), each with the contract's arguments and its own.
+fn spawn_children(
+    kids: &mut Children,
+    exe: &Path,
+    contract: &ContractArgs,
+    opts: &StackOptions,
+    ctl_core: Option<usize>,
+    dir: &Path,
+) -> Result<(), String> {
+    let log = |r: Role| dir.join(files::log(r));
+    let sub = |name: &str, extra: &[String]| {
+        let mut v = vec![name.to_string()];
+        v.extend(contract.to_args(extra));
+        v
+    };
+    kids.spawn(Role::CONTROLLER, exe, &sub("controller", &controller_args(opts, ctl_core)), &log(Role::CONTROLLER))?;
+    if !opts.no_identifier {
+        kids.spawn(Role::IDENTIFIER, exe, &sub("identifier", &opts.identifier_args), &log(Role::IDENTIFIER))?;
+    }
+    let mut plant_extra = opts.plant_args.clone();
+    if opts.wait == WaitMode::Event {
+        plant_extra.push("--notify-samples".into());
+    }
+    let (program, words): (PathBuf, Vec<String>) =
+        match opts.plant_cmd.as_deref().map(|c| c.split_whitespace().map(String::from).collect::<Vec<_>>()) {
+            Some(words) if !words.is_empty() => {
+                let mut w = words[1..].to_vec();
+                w.extend(contract.to_args(&plant_extra));
+                (crate::plant_cmd::program(&words[0])?, w)
+            }
+            Some(_) => return Err("--plant-cmd is empty".into()),
+            None => (exe.to_path_buf(), sub("plant-sim", &plant_extra)),
+        };
+    kids.spawn(Role::PLANT, &program, &words, &log(Role::PLANT))?;
+    Ok(())
+}

@@ -1,0 +1,250 @@
+//! The launcher's second phase: while the run goes, drain the controller's telemetry (into
+//! the recording, the same format and code as `simulate`), the identifier's bounds and the
+//! processes' status; watch the children; decide when the run has ended and why.
+
+use super::start::Stack;
+use super::StackOptions;
+use crate::simulate::{Recorder, StepRecord};
+use iceoryx2::port::update_connections::UpdateConnections;
+use smiarc_contract::messages::{fail_reason, telemetry_flags, Bounds, ProcessState, ProcessStatus, Role, Telemetry};
+use smiarc_contract::validate::SeqCheck;
+use smiarc_contract::Scenario;
+use smiarc_controller::ControlOutput;
+use smiarc_ipc::clock::{nap, now_ns};
+use smiarc_ipc::ports::recv;
+use smiarc_ipc::{signals, Mode};
+
+/// What the run saw, for the summary.
+pub struct Watch<'a> {
+    sc: &'a Scenario,
+    opts: &'a StackOptions,
+    pub rec: Recorder,
+    tel_check: SeqCheck,
+    bounds_check: SeqCheck,
+    pub last_tel: Option<Telemetry>,
+    pub last_bounds: Option<Bounds>,
+    /// The next sample index the telemetry should have.
+    expected_k: u64,
+    pub telemetry_lost: u64,
+    pub telemetry_rejected: u64,
+    pub interrupted: bool,
+    pub failure: Option<String>,
+    pub events: Vec<String>,
+    done_at: Option<u64>,
+    plant_done_at: Option<u64>,
+    started: u64,
+    last_progress: u64,
+    last_connections_update: u64,
+}
+
+impl<'a> Watch<'a> {
+    pub fn new(sc: &'a Scenario, opts: &'a StackOptions, stack: &Stack, rec: Recorder) -> Self {
+        let now = now_ns();
+        Watch {
+            sc,
+            opts,
+            rec,
+            tel_check: SeqCheck::new(stack.run_id),
+            bounds_check: SeqCheck::new(stack.run_id),
+            last_tel: None,
+            last_bounds: None,
+            expected_k: 0,
+            telemetry_lost: 0,
+            telemetry_rejected: 0,
+            interrupted: false,
+            failure: None,
+            events: vec![],
+            done_at: None,
+            plant_done_at: None,
+            started: now,
+            last_progress: now,
+            last_connections_update: now,
+        }
+    }
+
+    /// Runs until the run has ended (see [`Watch::ended`]); `progress(periods recorded,
+    /// periods in the run)` about a thousand times.
+    pub fn run(&mut self, stack: &mut Stack, progress: &mut dyn FnMut(u64, u64)) -> Result<(), String> {
+        let steps = self.sc.steps();
+        let mut next_progress = 0u64;
+        loop {
+            let mut any = self.drain_telemetry(stack)?;
+            any |= self.drain_bounds(stack);
+            self.drain_status(stack);
+            let now = now_ns();
+            stack.health.tick(now, self.telemetry_lost);
+            if any {
+                self.last_progress = now;
+                if self.expected_k >= next_progress {
+                    progress(self.expected_k, steps);
+                    next_progress = self.expected_k + (steps / 1000).clamp(1, 1000);
+                }
+            }
+            if self.last_tel.is_some_and(|t| t.sample_k + 1 >= steps) {
+                self.done_at.get_or_insert(now);
+            }
+            self.watch_children(stack, now);
+            if self.ended(now) {
+                return Ok(());
+            }
+            // a process that (re)joins late gets START from the control service's history,
+            // which iceoryx2 delivers when the publisher updates its connections
+            if now.saturating_sub(self.last_connections_update) > 50_000_000 {
+                let _ = stack.controls.publisher().update_connections();
+                self.last_connections_update = now;
+            }
+            if !any {
+                nap(200_000);
+            }
+        }
+    }
+
+    fn drain_telemetry(&mut self, stack: &mut Stack) -> Result<bool, String> {
+        let (n, p) = (self.sc.model.order, self.sc.n_params());
+        let mut any = false;
+        while let Ok(Some(t)) = recv::<Telemetry>(&stack.telemetry) {
+            if self.tel_check.check(&t.header).is_err() || t.order as usize != n || t.p as usize != p {
+                self.telemetry_rejected += 1;
+                continue;
+            }
+            self.tel_check.accept(&t.header);
+            any = true;
+            if t.sample_k > self.expected_k {
+                self.telemetry_lost += t.sample_k - self.expected_k;
+                if self.opts.mode == Mode::Lockstep && self.failure.is_none() {
+                    // cannot happen (lock-step telemetry is lossless): say so if it does
+                    self.failure =
+                        Some(format!("lock-step lost telemetry before sample {}: the trace is incomplete", t.sample_k));
+                }
+            }
+            self.expected_k = t.sample_k + 1;
+            stack.health.telemetry(&t);
+            self.rec.step(&step_record(&t, n, p)).map_err(|e| format!("cannot write the trace: {e}"))?;
+            self.last_tel = Some(t);
+        }
+        Ok(any)
+    }
+
+    fn drain_bounds(&mut self, stack: &mut Stack) -> bool {
+        let mut any = false;
+        while let Ok(Some(b)) = recv::<Bounds>(&stack.bounds) {
+            if self.bounds_check.check(&b.header).is_err() || b.p as usize != self.sc.n_params() {
+                continue;
+            }
+            self.bounds_check.accept(&b.header);
+            self.rec.smi_residual(b.residual_true);
+            stack.health.bounds(&b);
+            self.rec.bounds(&b);
+            self.last_bounds = Some(b);
+            any = true;
+        }
+        any
+    }
+
+    fn drain_status(&mut self, stack: &mut Stack) {
+        while let Ok(Some(st)) = recv::<ProcessStatus>(&stack.status) {
+            if st.header.run_id != stack.run_id {
+                continue;
+            }
+            stack.health.status(&st, now_ns());
+            self.rec.status(&st);
+            let (role, state) = (Role(st.role), ProcessState(st.state));
+            if role == Role::PLANT && state == ProcessState::FINISHED {
+                self.plant_done_at.get_or_insert(now_ns());
+            }
+            if state == ProcessState::FAILED && self.failure.is_none() {
+                let what =
+                    if st.detail == fail_reason::PEER_STALE { "found its input stale" } else { "reported a failure" };
+                self.failure = Some(format!("{} {what} (see {}.log)", role.name(), role.name()));
+            }
+        }
+    }
+
+    /// Children that exited: an event each; the plant's end is the run's end; a lost
+    /// identifier degrades (ρ̂ held), any other loss before the end fails the run (unless
+    /// `keep_going`).
+    fn watch_children(&mut self, stack: &mut Stack, now: u64) {
+        let recorded = self.events.len();
+        for (r, st) in stack.kids.newly_exited() {
+            let t_run = now.saturating_sub(self.started) as f64 / 1e9;
+            self.events.push(format!("{} exited ({st}) {t_run:.3} s into the run", r.name()));
+            if r == Role::PLANT {
+                self.plant_done_at.get_or_insert(now);
+                if !st.success() && self.failure.is_none() {
+                    self.failure = Some(format!("the plant exited ({st}); see plant.log"));
+                }
+            } else if r == Role::IDENTIFIER && !self.opts.stop_on_identifier_loss {
+                // degrade, do not stop: ρ̂ is held by the controller, a restarted
+                // identifier rejoins
+                self.events.push(format!("identifier lost {t_run:.3} s into the run: ρ̂ held until it rejoins"));
+            } else if self.done_at.is_none() && !self.opts.keep_going && self.failure.is_none() {
+                self.failure = Some(format!("{} exited early ({st}); see {}.log", r.name(), r.name()));
+            }
+        }
+        for e in &self.events[recorded..] {
+            self.rec.event(now.saturating_sub(stack.start_ns) as f64 / 1e9, e);
+        }
+    }
+
+    /// Whether the run has ended: every period recorded (`done_at`) (and the identifier's last bounds,
+    /// or 0.5 s for them), a signal, the plant done for 0.3 s, a failure with nothing moving
+    /// for 0.2 s, the wall-clock limit, or no progress in lock-step.
+    fn ended(&mut self, now: u64) -> bool {
+        let steps = self.sc.steps();
+        if let Some(d) = self.done_at {
+            let smi = self.sc.smi_ratio();
+            let bounds_done = self.opts.no_identifier || self.last_bounds.is_some_and(|b| b.sample_k + smi >= steps);
+            if bounds_done || now - d > 500_000_000 {
+                return true;
+            }
+        }
+        if signals::stop_requested() {
+            self.interrupted = true;
+            return true;
+        }
+        if self.plant_done_at.is_some_and(|t| now - t > 300_000_000) {
+            return true;
+        }
+        if self.failure.is_some() && now - self.last_progress > 200_000_000 {
+            return true;
+        }
+        let wall_limit_ns = match self.opts.mode {
+            Mode::Realtime => ((self.sc.duration_s * 2.0 + 30.0) * 1e9) as u64,
+            Mode::Lockstep => u64::MAX,
+        };
+        if now - self.started > wall_limit_ns {
+            self.failure = Some("the run exceeded its wall-clock limit".into());
+            return true;
+        }
+        if self.opts.mode == Mode::Lockstep && now - self.last_progress > (self.opts.peer_timeout * 1e9) as u64 * 2 {
+            self.failure = Some("no progress in lock-step mode".into());
+            return true;
+        }
+        false
+    }
+}
+
+/// A telemetry message as the recorder's row (the same as `simulate` writes).
+fn step_record(t: &Telemetry, n: usize, p: usize) -> StepRecord<'_> {
+    StepRecord {
+        t: t.t,
+        xbar: &t.xbar[..n],
+        out: ControlOutput {
+            u: t.u,
+            u_unsat: t.u_unsat,
+            e: t.e,
+            s: t.s,
+            x_d: t.x_d,
+            h: t.h,
+            saturated: t.flags & telemetry_flags::SATURATED != 0,
+        },
+        u_applied: t.u_applied,
+        theta_hat: &t.theta_hat[..p],
+        rho_l: &t.rho_l[..p],
+        rho_u: &t.rho_u[..p],
+        beta_l: &t.beta_l[..p],
+        beta_u: &t.beta_u[..p],
+        beta_consistent: t.flags & telemetry_flags::BOUNDS_CONSISTENT != 0,
+        meta: crate::record::stack::telemetry_meta(t),
+    }
+}
