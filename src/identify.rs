@@ -494,88 +494,19 @@ fn gap_flags(t: &[f64], t0: f64, h: f64) -> Result<Vec<bool>, String> {
     Ok(g)
 }
 
-static FONT: &[u8] = include_bytes!("../assets/fonts/DejaVuSans.ttf");
-
 impl IdentifyReport {
-    /// A Fig. 2-style PNG: one panel per parameter, β_l and β_u over time (every SMI step)
-    /// and θ of the scenario. The y range leaves out the first 10 % of the record (β starts
-    /// at the wide initial ellipsoid).
+    /// A Fig. 2-style PNG of β over the SMI steps (drawn by smiarc-plots).
     pub fn plot(&self, path: &Path) -> Result<(), String> {
-        use plotters::prelude::*;
-        use plotters::style::{register_font, FontStyle};
-        static ONCE: std::sync::Once = std::sync::Once::new();
-        let mut reg = Ok(());
-        ONCE.call_once(|| {
-            reg = register_font("sans-serif", FontStyle::Normal, FONT)
-                .map_err(|_| "the bundled font is invalid".to_string());
-        });
-        reg?;
-        let e = |e: &dyn std::fmt::Display| format!("plot {}: {e}", path.display());
         let h = &self.full_history;
-        if h.is_empty() {
-            return Err("no SMI step to plot".into());
-        }
-        let p = self.parameter_names.len();
-        let root = BitMapBackend::new(path, (1200, 300 * p.div_ceil(2) as u32 + 60)).into_drawing_area();
-        root.fill(&WHITE).map_err(|x| e(&x))?;
-        let root = root.titled(&format!("SMI bounds β from {}", self.trace), ("sans-serif", 22)).map_err(|x| e(&x))?;
-        let panels = root.split_evenly((p.div_ceil(2), 2));
-        let t_end = h.last().map(|b| b.t).unwrap_or(1.0).max(1e-9);
-        let t_min = h[0].t.min(t_end);
-        for (i, area) in panels.iter().enumerate().take(p) {
-            let late: Vec<&BetaAt> = h.iter().filter(|b| b.t >= t_min + 0.1 * (t_end - t_min)).collect();
-            let src = if late.is_empty() { h.iter().collect() } else { late };
-            let mut lo = src.iter().map(|b| b.beta_l[i]).fold(f64::INFINITY, f64::min);
-            let mut hi = src.iter().map(|b| b.beta_u[i]).fold(f64::NEG_INFINITY, f64::max);
-            if let Some(th) = self.theta_scenario.get(i) {
-                lo = lo.min(*th);
-                hi = hi.max(*th);
-            }
-            let pad = ((hi - lo) * 0.1).max(1e-9);
-            let (lo, hi) = (lo - pad, hi + pad);
-            let mut chart = ChartBuilder::on(area)
-                .caption(&self.parameter_names[i], ("sans-serif", 18))
-                .margin(10)
-                .x_label_area_size(35)
-                .y_label_area_size(85)
-                .build_cartesian_2d(t_min..t_end, lo..hi)
-                .map_err(|x| e(&x))?;
-            let y_desc = format!("β of {}", self.parameter_names[i]);
-            chart
-                .configure_mesh()
-                .x_desc("t [s]")
-                .y_desc(y_desc)
-                .label_style(("sans-serif", 13))
-                .draw()
-                .map_err(|x| e(&x))?;
-            let clip = |v: f64| v.clamp(lo, hi);
-            chart
-                .draw_series(LineSeries::new(h.iter().map(|b| (b.t, clip(b.beta_l[i]))), &BLUE))
-                .map_err(|x| e(&x))?
-                .label("β_l")
-                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLUE));
-            chart
-                .draw_series(LineSeries::new(h.iter().map(|b| (b.t, clip(b.beta_u[i]))), &RED))
-                .map_err(|x| e(&x))?
-                .label("β_u")
-                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED));
-            if let Some(th) = self.theta_scenario.get(i) {
-                chart
-                    .draw_series(LineSeries::new([(t_min, *th), (t_end, *th)], BLACK.stroke_width(1)))
-                    .map_err(|x| e(&x))?
-                    .label("θ (scenario)")
-                    .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK));
-            }
-            chart
-                .configure_series_labels()
-                .background_style(WHITE.mix(0.8))
-                .border_style(BLACK)
-                .label_font(("sans-serif", 13))
-                .draw()
-                .map_err(|x| e(&x))?;
-        }
-        root.present().map_err(|x| e(&x))?;
-        Ok(())
+        let history = smiarc_plots::BetaHistory {
+            title: format!("SMI bounds β from {}", self.trace),
+            parameter_names: self.parameter_names.clone(),
+            t: h.iter().map(|b| b.t).collect(),
+            lower: h.iter().map(|b| b.beta_l.clone()).collect(),
+            upper: h.iter().map(|b| b.beta_u.clone()).collect(),
+            theta: self.theta_scenario.clone(),
+        };
+        smiarc_plots::beta_history(&history, path).map_err(|e| format!("plot {}: {e}", path.display()))
     }
 
     /// The human table: β at the kept SMI steps, then the final bounds.

@@ -1,6 +1,6 @@
-//! Latency histograms of the benchmark: the same layout as the stack's own
-//! (`smiarc_ipc::latency::Latency`: 1 ns … 10 s, 3 significant digits), merged across
-//! rounds, and rebuilt from a stack run's percentile table.
+//! Latency histograms of the benchmark: the stack's own (`smiarc_ipc::latency`: 1 ns … 10
+//! s, 3 significant digits, the same percentiles and table), merged across rounds, and
+//! rebuilt from a stack run's percentile table.
 //!
 //! A stack run leaves its round trips only as `plant_round_trip.hgrm` (HdrHistogram's
 //! percentile table) and the exact percentiles in `plant.json`. Both are points of the
@@ -12,61 +12,14 @@
 //! a merge of several runs.
 
 use hdrhistogram::Histogram;
-use serde::Serialize;
-
-/// A histogram with the stack's bounds and precision.
-pub fn new_hist() -> Histogram<u64> {
-    Histogram::new_with_bounds(1, 10_000_000_000, 3).expect("valid histogram bounds")
-}
-
-/// Records one value (ns), clamped into the histogram's range.
-#[inline]
-pub fn record(h: &mut Histogram<u64>, ns: u64) {
-    let v = ns.clamp(1, h.high());
-    let _ = h.record(v);
-}
-
-/// The percentiles the benchmark reports, ns.
-#[derive(Debug, Clone, Copy, Default, Serialize, PartialEq)]
-pub struct Pcts {
-    pub p50: u64,
-    pub p90: u64,
-    pub p99: u64,
-    pub p999: u64,
-    pub p9999: u64,
-    pub max: u64,
-    pub count: u64,
-}
-
-impl Pcts {
-    pub fn of(h: &Histogram<u64>) -> Pcts {
-        if h.is_empty() {
-            return Pcts::default();
-        }
-        Pcts {
-            p50: h.value_at_quantile(0.5),
-            p90: h.value_at_quantile(0.9),
-            p99: h.value_at_quantile(0.99),
-            p999: h.value_at_quantile(0.999),
-            p9999: h.value_at_quantile(0.9999),
-            max: h.max(),
-            count: h.len(),
-        }
-    }
-}
+pub use smiarc_ipc::latency::{histogram as new_hist, percentile_table, record_clamped as record, Percentiles as Pcts};
 
 /// The rows (value ns, cumulative count) of a percentile table written by
-/// `smiarc_ipc::latency::Latency::percentile_table` (or [`percentile_table`]).
+/// [`smiarc_ipc::latency::percentile_table`] (parsed by smiarc-plots, which draws them).
 pub fn parse_hgrm(text: &str) -> Vec<(u64, u64)> {
-    let mut rows = vec![];
-    for line in text.lines() {
-        let mut it = line.split_whitespace();
-        let (Some(v), Some(_q), Some(n)) = (it.next(), it.next(), it.next()) else { continue };
-        if let (Ok(v), Ok(n)) = (v.parse::<u64>(), n.parse::<u64>()) {
-            rows.push((v, n));
-        }
-    }
-    rows
+    smiarc_plots::parse_hgrm(text)
+        .map(|rows| rows.iter().map(|r| (r.value_ns as u64, r.total)).collect())
+        .unwrap_or_default()
 }
 
 /// Rebuilds a histogram from points (v, n) of a cumulative distribution, each meaning
@@ -101,39 +54,21 @@ pub fn stack_run_points(hgrm: &str, exact: &Pcts) -> Vec<(u64, u64)> {
     pts
 }
 
-/// HdrHistogram's percentile table (value ns, quantile, cumulative count, 1/(1−q)).
-pub fn percentile_table(h: &Histogram<u64>) -> String {
-    let mut s = String::from("       Value     Percentile TotalCount 1/(1-Percentile)\n\n");
-    if h.is_empty() {
-        return s;
-    }
-    let mut total = 0u64;
-    for v in h.iter_quantiles(2) {
-        total += v.count_since_last_iteration();
-        let q = v.quantile_iterated_to();
-        let inv = if q < 1.0 { 1.0 / (1.0 - q) } else { f64::INFINITY };
-        s.push_str(&format!("{:12} {:14.12} {:10} {:14.2}\n", v.value_iterated_to(), q, total, inv));
-    }
-    s.push_str(&format!("#[Mean = {:.1}, Max = {}, Total count = {}]\n", h.mean(), h.max(), h.len()));
-    s
-}
-
-/// Points (1/(1−q), value ns) of the percentile curve, for the plot: the distinct
-/// quantile steps up to the last value below the maximum, then the maximum at 1/(1−q) = N.
-pub fn curve(h: &Histogram<u64>) -> Vec<(f64, u64)> {
+/// The percentile curve of `h` for the plot (smiarc-plots' latency chart): the distinct
+/// quantile steps, then the maximum at quantile 1.
+pub fn curve(h: &Histogram<u64>) -> Vec<smiarc_plots::HgrmPoint> {
     let mut out = vec![];
     if h.is_empty() {
         return out;
     }
-    let n = h.len() as f64;
     for v in h.iter_quantiles(8) {
         let q = v.quantile_iterated_to();
         if q >= 1.0 {
             break;
         }
-        out.push((1.0 / (1.0 - q), v.value_iterated_to()));
+        out.push(smiarc_plots::HgrmPoint { value_ns: v.value_iterated_to() as f64, quantile: q, total: 0 });
     }
-    out.push((n, h.max()));
+    out.push(smiarc_plots::HgrmPoint { value_ns: h.max() as f64, quantile: 1.0, total: h.len() });
     out
 }
 
@@ -152,8 +87,10 @@ mod tests {
             record(&mut h, 1000 + (x % 1000) * (x % 7 + 1) + if x.is_multiple_of(997) { 200_000 } else { 0 });
         }
         let exact = Pcts::of(&h);
-        let rebuilt = from_cdf_points(&stack_run_points(&percentile_table(&h), &exact));
-        assert_eq!(Pcts::of(&rebuilt), exact);
+        let rebuilt = from_cdf_points(&stack_run_points(&percentile_table(&h, None), &exact));
+        // the percentiles and count are exact; the mean of a rebuilt histogram is not
+        let no_mean = |p: Pcts| Pcts { mean: 0.0, ..p };
+        assert_eq!(no_mean(Pcts::of(&rebuilt)), no_mean(exact));
     }
 
     #[test]
@@ -166,9 +103,9 @@ mod tests {
         }
         let mut truth = a.clone();
         truth.add(&b).unwrap();
-        let mut pts = stack_run_points(&percentile_table(&a), &Pcts::of(&a));
+        let mut pts = stack_run_points(&percentile_table(&a, None), &Pcts::of(&a));
         let mut merged = from_cdf_points(&pts);
-        pts = stack_run_points(&percentile_table(&b), &Pcts::of(&b));
+        pts = stack_run_points(&percentile_table(&b, None), &Pcts::of(&b));
         merged.add(from_cdf_points(&pts)).unwrap();
         let (t, m) = (Pcts::of(&truth), Pcts::of(&merged));
         assert_eq!(m.count, t.count);

@@ -9,6 +9,5 @@
 pub mod fixtures;
 pub mod hist;
 pub mod pingpong;
-pub mod plot;
 pub mod report;
 pub mod stack;

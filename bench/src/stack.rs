@@ -14,10 +14,14 @@ use crate::hist::{from_cdf_points, stack_run_points, Pcts};
 use crate::pingpong::allow_all_cores;
 use hdrhistogram::Histogram;
 use serde::Serialize;
+use smiarc::run_dir::files;
 use smiarc::simulate::simulate;
 use smiarc::stack_run::{run_stack, StackOptions};
+use smiarc_contract::messages::Role;
 use smiarc_contract::{load_scenario, Scenario};
+use smiarc_controller::process::ControllerReport;
 use smiarc_controller::ControllerKind;
+use smiarc_ipc::plant_side::PlantReport;
 use smiarc_ipc::{Mode, WaitMode};
 use std::path::Path;
 use std::time::Instant;
@@ -25,19 +29,6 @@ use std::time::Instant;
 /// The paper scenario for `duration_s`.
 pub fn paper(duration_s: f64) -> Scenario {
     load_scenario("paper", &[format!("duration_s={duration_s}")]).expect("the embedded paper scenario is valid")
-}
-
-fn pcts_of(v: &serde_json::Value) -> Pcts {
-    let g = |k: &str| v[k].as_u64().unwrap_or(0);
-    Pcts {
-        p50: g("p50"),
-        p90: g("p90"),
-        p99: g("p99"),
-        p999: g("p999"),
-        p9999: g("p9999"),
-        max: g("max"),
-        count: g("count"),
-    }
 }
 
 /// What one stack run gave.
@@ -96,27 +87,26 @@ pub fn stack_round(
     let _ = smiarc_ipc::domain::remove_leftovers(&opts.prefix);
     allow_all_cores();
     let error = r.err().map(|f| f.error);
-    let plant = smiarc_ipc::report::read_report(dir, "plant")
+    let plant: PlantReport = files::read_report(dir, Role::PLANT)
         .ok_or_else(|| format!("no plant report in {} ({})", dir.display(), error.clone().unwrap_or_default()))?;
-    let ctl = smiarc_ipc::report::read_report(dir, "controller").unwrap_or_default();
-    let exact = pcts_of(&plant["round_trip"]);
+    let ctl: ControllerReport = files::read_report(dir, Role::CONTROLLER).unwrap_or_default();
+    let exact = plant.round_trip;
     let hgrm = std::fs::read_to_string(dir.join("plant_round_trip.hgrm")).unwrap_or_default();
     let hist = from_cdf_points(&stack_run_points(&hgrm, &exact));
-    let u = |k: &str| plant[k].as_u64().unwrap_or(0);
     Ok(StackRun {
         case: case.to_string(),
         round,
         dir: dir.display().to_string(),
         duration_s,
-        samples_published: u("samples_published"),
+        samples_published: plant.samples_published,
         round_trips: exact.count,
-        deadline_misses: u("deadline_misses"),
-        safe_stops: u("safe_stops"),
-        overruns: u("overruns"),
+        deadline_misses: plant.safe_stop.deadline_misses,
+        safe_stops: plant.safe_stop.safe_stops,
+        overruns: plant.overruns,
         round_trip: exact,
-        plant_wake_late: pcts_of(&plant["wake_late"]),
-        controller_compute: pcts_of(&ctl["compute"]),
-        sample_to_command: pcts_of(&ctl["sample_to_command"]),
+        plant_wake_late: plant.wake_late,
+        controller_compute: ctl.compute,
+        sample_to_command: ctl.sample_to_command,
         error,
         hist: Some(hist),
     })

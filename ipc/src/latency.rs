@@ -24,13 +24,59 @@ pub struct Percentiles {
     pub mean: f64,
 }
 
+/// An empty histogram with the stack's range and precision: 1 ns … 10 s, 3 significant
+/// digits (every latency histogram of the stack and the bench has this layout).
+pub fn histogram() -> Histogram<u64> {
+    Histogram::new_with_bounds(1, 10_000_000_000, 3).expect("valid histogram bounds")
+}
+
+/// Records one value (ns) into `h`, clamped into its range.
+#[inline]
+pub fn record_clamped(h: &mut Histogram<u64>, ns: u64) {
+    let _ = h.record(ns.clamp(1, h.high()));
+}
+
+impl Percentiles {
+    /// The percentiles of `h` (all 0 when empty).
+    pub fn of(h: &Histogram<u64>) -> Percentiles {
+        if h.is_empty() {
+            return Percentiles::default();
+        }
+        Percentiles {
+            count: h.len(),
+            p50: h.value_at_quantile(0.5),
+            p90: h.value_at_quantile(0.9),
+            p99: h.value_at_quantile(0.99),
+            p999: h.value_at_quantile(0.999),
+            p9999: h.value_at_quantile(0.9999),
+            max: h.max(),
+            mean: h.mean(),
+        }
+    }
+}
+
+/// `h` as HdrHistogram's percentile table (value ns, quantile, cumulative count,
+/// 1/(1−q)); the footer gives the overflow count where one is kept.
+pub fn percentile_table(h: &Histogram<u64>, overflow: Option<u64>) -> String {
+    let mut s = String::from("       Value     Percentile TotalCount 1/(1-Percentile)\n\n");
+    let mut total = 0u64;
+    if !h.is_empty() {
+        for v in h.iter_quantiles(2) {
+            total += v.count_since_last_iteration();
+            let q = v.quantile_iterated_to();
+            let inv = if q < 1.0 { 1.0 / (1.0 - q) } else { f64::INFINITY };
+            s.push_str(&format!("{:12} {:14.12} {:10} {:14.2}\n", v.value_iterated_to(), q, total, inv));
+        }
+    }
+    let p = Percentiles::of(h);
+    let over = overflow.map(|o| format!(", Overflow = {o}")).unwrap_or_default();
+    s.push_str(&format!("#[Mean = {:.1}, Max = {}, Total count = {}{over}]\n", p.mean, p.max, p.count));
+    s
+}
+
 impl Latency {
     pub fn new(name: &str) -> Self {
-        Latency {
-            name: name.to_string(),
-            h: Histogram::new_with_bounds(1, 10_000_000_000, 3).expect("valid histogram bounds"),
-            overflow: 0,
-        }
+        Latency { name: name.to_string(), h: histogram(), overflow: 0 }
     }
 
     /// Records one value (ns). Values beyond the range are clamped and counted.
@@ -47,38 +93,12 @@ impl Latency {
     }
 
     pub fn percentiles(&self) -> Percentiles {
-        let h = &self.h;
-        if h.is_empty() {
-            return Percentiles::default();
-        }
-        Percentiles {
-            count: h.len(),
-            p50: h.value_at_quantile(0.5),
-            p90: h.value_at_quantile(0.9),
-            p99: h.value_at_quantile(0.99),
-            p999: h.value_at_quantile(0.999),
-            p9999: h.value_at_quantile(0.9999),
-            max: h.max(),
-            mean: h.mean(),
-        }
+        Percentiles::of(&self.h)
     }
 
     /// A percentile table (value_ns, quantile, count, 1/(1−q)), HdrHistogram's text layout.
     pub fn percentile_table(&self) -> String {
-        let mut s = String::from("       Value     Percentile TotalCount 1/(1-Percentile)\n\n");
-        let mut total = 0u64;
-        for v in self.h.iter_quantiles(2) {
-            total += v.count_since_last_iteration();
-            let q = v.quantile_iterated_to();
-            let inv = if q < 1.0 { 1.0 / (1.0 - q) } else { f64::INFINITY };
-            s.push_str(&format!("{:12} {:14.12} {:10} {:14.2}\n", v.value_iterated_to(), q, total, inv));
-        }
-        let p = self.percentiles();
-        s.push_str(&format!(
-            "#[Mean = {:.1}, Max = {}, Total count = {}, Overflow = {}]\n",
-            p.mean, p.max, p.count, self.overflow
-        ));
-        s
+        percentile_table(&self.h, Some(self.overflow))
     }
 
     /// Writes `<dir>/<name>.hgrm`.

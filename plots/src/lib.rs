@@ -6,15 +6,18 @@
 //!   ρ̂_l / ρ̂_u, the SMI bounds β_l / β_u and the true value;
 //! * [`latency`] — latency against percentile (log 1/(1−q) axis) from a stack run's `.hgrm`
 //!   tables;
-//! * [`overlay`] — |e|(t) of several runs on one log chart.
+//! * [`overlay`] — |e|(t) of several runs on one log chart;
+//! * [`beta_history`] — the SMI bounds β over time (`smiarc identify --plot`).
 //!
 //! Text is drawn with plotters' pure-Rust `ab_glyph` path and DejaVu Sans, embedded in the
 //! binary (`assets/fonts/`), so no system font is needed. Traces are decimated (min/max per
 //! pixel column) before drawing; [`render_run`] draws everything a run folder allows.
 
+mod beta;
 pub mod data;
 mod decimate;
 
+pub use beta::{beta_history, BetaHistory};
 pub use data::{parse_hgrm, read_hgrm, HgrmPoint, RunInfo, Trace};
 pub use decimate::minmax;
 

@@ -381,7 +381,8 @@ fn write_outputs(
     let hdir = out.join("hgrm");
     std::fs::create_dir_all(&hdir).map_err(|e| e.to_string())?;
     for a in accs {
-        std::fs::write(hdir.join(format!("{}.hgrm", a.name)), percentile_table(&a.hist)).map_err(|e| e.to_string())?;
+        std::fs::write(hdir.join(format!("{}.hgrm", a.name)), percentile_table(&a.hist, None))
+            .map_err(|e| e.to_string())?;
     }
     let targets = report::latency_targets(cases);
     let cmdline: Vec<String> = std::env::args().skip(1).collect();
@@ -427,10 +428,10 @@ fn write_outputs(
     md.push_str("\n![percentiles](latency.png)\n");
     w("latency.md", &md)?;
 
-    let series: Vec<(String, Vec<(f64, u64)>)> =
+    let series: Vec<(String, Vec<smiarc_plots::HgrmPoint>)> =
         accs.iter().filter(|a| !a.hist.is_empty()).map(|a| (a.name.clone(), curve(&a.hist))).collect();
     let title = format!("smiarc round trips, {} cores, {} round(s)", machine.nproc, rounds);
-    let plot_err = smiarc_bench::plot::percentile_plot(&out.join("latency.png"), &title, &series).err();
+    let plot_err = smiarc_plots::latency(&series, &title, &out.join("latency.png")).err().map(|e| e.to_string());
     if let Some(e) = &plot_err {
         eprintln!("latency: {e}");
     }
