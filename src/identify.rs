@@ -289,159 +289,47 @@ pub fn identify_text(text: &str, name: &str, sc: &Scenario, opts: &IdentifyOptio
     identify_csv(csv, name, sc, opts)
 }
 
-/// [`identify`] on a trace read into columns.
+/// [`identify`] on a trace read into columns: its signals, the SMI replayed over them,
+/// the report.
 fn identify_csv(mut csv: Csv, name: &str, sc: &Scenario, opts: &IdentifyOptions) -> Result<IdentifyReport, String> {
     let order = sc.model.order;
-    let h = sc.rates.control_period_s;
     let rows_read = csv.rows.len();
     if rows_read == 0 {
         return Err(format!("{name}: no data rows"));
     }
     let used = used_columns(&csv, opts, order).map_err(|e| format!("{name}: {e}"))?;
     let non_finite = drop_non_finite_rows(&mut csv, &used);
-    let n = csv.rows.len();
-    if n == 0 {
+    if csv.rows.is_empty() {
         return Err(format!("{name}: no row has finite values in the columns used ({rows_read} rows read)"));
     }
-    // columns → t, xbar per row, u as given
-    let (format, t, states, u_col, u_timing, vel_src, pos_src) = match &opts.columns {
-        None => {
-            if !is_stack_trace(&csv.header, order) {
-                return Err(format!(
-                    "{name}: not a smiarc trace for a model of order {order} (header `{}`); for a plain CSV give --columns t=…,x=…,xdot=…,u=…",
-                    csv.header.join(",")
-                ));
-            }
-            let t: Vec<f64> = csv.rows.iter().map(|r| r[0]).collect();
-            let states: Vec<Vec<f64>> = csv.rows.iter().map(|r| r[1..=order].to_vec()).collect();
-            // the input the plant applied, where the trace has it (it differs from the
-            // command during safe stops and on horizon entries); older traces: the command
-            let (ui, timing) = match stack_u_applied(&csv.header) {
-                Some(i) => (i, UTiming::Held),
-                None => (order + 3, UTiming::Forward),
-            };
-            let u: Vec<f64> = csv.rows.iter().map(|r| r[ui]).collect();
-            ("stack-trace", t, states, u, timing, "measured", "measured")
-        }
-        Some(map) => {
-            if order != 2 {
-                return Err(format!(
-                    "a plain CSV is supported for second-order models (x, xdot); the model has order {order}"
-                ));
-            }
-            let ti = csv.col(&map.t)?;
-            let ui = csv.col(&map.u)?;
-            let xi = map.x.as_deref().map(|c| csv.col(c)).transpose()?;
-            let vi = map.xdot.as_deref().map(|c| csv.col(c)).transpose()?;
-            let t: Vec<f64> = csv.rows.iter().map(|r| r[ti]).collect();
-            let u: Vec<f64> = csv.rows.iter().map(|r| r[ui]).collect();
-            let t0 = t[0];
-            let gaps = gap_flags(&t, t0, h)?;
-            let (x, v, vs, ps) = match (xi, vi) {
-                (Some(xi), Some(vi)) => (
-                    csv.rows.iter().map(|r| r[xi]).collect::<Vec<_>>(),
-                    csv.rows.iter().map(|r| r[vi]).collect::<Vec<_>>(),
-                    "measured",
-                    "measured",
-                ),
-                (Some(xi), None) => {
-                    let x: Vec<f64> = csv.rows.iter().map(|r| r[xi]).collect();
-                    let v = central_difference(&t, &x, &gaps);
-                    (x, v, "central difference of x", "measured")
-                }
-                (None, Some(vi)) => {
-                    let v: Vec<f64> = csv.rows.iter().map(|r| r[vi]).collect();
-                    let x = trapezoid(&t, &v, opts.x0);
-                    (x, v, "measured", "trapezoidal integral of xdot")
-                }
-                (None, None) => unreachable!("ColumnMap::parse requires x or xdot"),
-            };
-            let states = x.iter().zip(&v).map(|(a, b)| vec![*a, *b]).collect();
-            ("csv", t, states, u, opts.u_timing, vs, ps)
-        }
+    let sig = match &opts.columns {
+        None => stack_signals(&csv, name, order)?,
+        Some(map) => plain_signals(&csv, map, opts, order, sc.rates.control_period_s)?,
     };
-    let t0 = t[0];
     let mut smi = SmiCore::from_scenario(sc);
     let (bl0, bu0) = smi.bounds();
     let beta_initial = crate::summary::Bounds::new(bl0, bu0);
-    let every = opts.every.max(1);
-    let mut history = Vec::new();
-    let mut full_history = Vec::new();
-    let mut last: Option<BetaAt> = None;
-    let mut missing = 0u64;
-    let mut prev_index: Option<u64> = None;
-    let mut smi_steps = 0u64;
-    for i in 0..n {
-        let rel = t[i] - t0;
-        let idx_f = (rel / h).round();
-        if !rel.is_finite() || idx_f < 0.0 || (rel - idx_f * h).abs() > h / 100.0 {
-            return Err(format!(
-                "{name}: row {} (t = {}) is not on the scenario's grid h = {h} s; give the recording's period with --set rates.control_period_s=…",
-                i + 1,
-                t[i]
-            ));
-        }
-        let index = idx_f as u64;
-        if let Some(p) = prev_index {
-            if index <= p {
-                return Err(format!("{name}: row {}: time does not increase (t = {})", i + 1, t[i]));
-            }
-            missing += index - p - 1;
-        }
-        let u_held = match u_timing {
-            UTiming::Held => u_col[i],
-            // the command of the previous row, if that row is the previous sample
-            UTiming::Forward => match prev_index {
-                Some(p) if p + 1 == index => u_col[i - 1],
-                _ => 0.0,
-            },
-        };
-        prev_index = Some(index);
-        // the stack's trace carries t = k·h exactly; a plain recording is re-based on t_0
-        let ts = if format == "stack-trace" { t[i] } else { index as f64 * h };
-        if let Some(step) = smi.push_sample_at(index, &states[i], u_held, ts) {
-            smi_steps += 1;
-            let (bl, bu) = smi.bounds();
-            let b = BetaAt {
-                smi_k: step.k,
-                sample_k: index,
-                t: t[i],
-                status: status_name(step.status),
-                beta_l: bl.to_vec(),
-                beta_u: bu.to_vec(),
-            };
-            if (step.k - 1).is_multiple_of(every) {
-                history.push(b.clone());
-            }
-            full_history.push(b.clone());
-            last = Some(b);
-        }
-    }
-    if let Some(l) = last {
-        if history.last() != Some(&l) {
-            history.push(l);
-        }
-    }
+    let replayed = replay(&sig, &mut smi, sc.rates.control_period_s, opts.every.max(1), name)?;
     let (bl, bu) = smi.bounds();
     let c: SmiCounters = smi.counters();
     Ok(IdentifyReport {
         trace: name.to_string(),
-        format: format.into(),
+        format: sig.format.into(),
         scenario: sc.name.clone(),
         parameter_names: sc.model.parameter_names.clone(),
-        control_period_s: h,
+        control_period_s: sc.rates.control_period_s,
         smi_period_s: sc.rates.smi_period_s,
         rows: rows_read as u64,
         non_finite_rows: non_finite,
-        samples_missing: missing,
+        samples_missing: replayed.missing,
         filter_restarts: smi.filter_restarts(),
-        velocity_source: vel_src.into(),
-        position_source: pos_src.into(),
-        u_timing: match u_timing {
+        velocity_source: sig.velocity_source.into(),
+        position_source: sig.position_source.into(),
+        u_timing: match sig.u_timing {
             UTiming::Forward => "forward".into(),
             UTiming::Held => "held".into(),
         },
-        smi_steps,
+        smi_steps: replayed.smi_steps,
         obe_updates: c.updates,
         obe_skipped: c.skipped,
         obe_divergences: c.divergences,
@@ -450,10 +338,142 @@ fn identify_csv(mut csv: Csv, name: &str, sc: &Scenario, opts: &IdentifyOptions)
         outliers_rejected: smi.outliers(),
         beta_initial,
         beta_final: crate::summary::Bounds::new(bl, bu),
-        history,
-        full_history,
+        history: replayed.history,
+        full_history: replayed.full_history,
         theta_scenario: sc.plant.theta.clone(),
     })
+}
+
+/// What the identification reads from a trace: time, the states, the input, how the
+/// input is timed and where the states came from.
+struct Signals {
+    format: &'static str,
+    t: Vec<f64>,
+    states: Vec<Vec<f64>>,
+    u: Vec<f64>,
+    u_timing: UTiming,
+    velocity_source: &'static str,
+    position_source: &'static str,
+}
+
+/// The signals of a smiarc trace (its own header).
+fn stack_signals(csv: &Csv, name: &str, order: usize) -> Result<Signals, String> {
+    if !is_stack_trace(&csv.header, order) {
+        return Err(format!(
+            "{name}: not a smiarc trace for a model of order {order} (header `{}`); for a plain CSV give --columns t=…,x=…,xdot=…,u=…",
+            csv.header.join(",")
+        ));
+    }
+    // the input the plant applied, where the trace has it (it differs from the command
+    // during safe stops and on horizon entries); older traces: the command
+    let (ui, u_timing) = match stack_u_applied(&csv.header) {
+        Some(i) => (i, UTiming::Held),
+        None => (order + 3, UTiming::Forward),
+    };
+    Ok(Signals {
+        format: "stack-trace",
+        t: csv.rows.iter().map(|r| r[0]).collect(),
+        states: csv.rows.iter().map(|r| r[1..=order].to_vec()).collect(),
+        u: csv.rows.iter().map(|r| r[ui]).collect(),
+        u_timing,
+        velocity_source: "measured",
+        position_source: "measured",
+    })
+}
+
+/// The signals of a plain CSV (`--columns`): x and ẋ measured, or one of them derived
+/// (central difference of x; trapezoidal integral of ẋ from `--x0`).
+fn plain_signals(csv: &Csv, map: &ColumnMap, opts: &IdentifyOptions, order: usize, h: f64) -> Result<Signals, String> {
+    if order != 2 {
+        return Err(format!("a plain CSV is supported for second-order models (x, xdot); the model has order {order}"));
+    }
+    let column = |i: usize| csv.rows.iter().map(|r| r[i]).collect::<Vec<f64>>();
+    let t = column(csv.col(&map.t)?);
+    let u = column(csv.col(&map.u)?);
+    let xi = map.x.as_deref().map(|c| csv.col(c)).transpose()?;
+    let vi = map.xdot.as_deref().map(|c| csv.col(c)).transpose()?;
+    let gaps = gap_flags(&t, t[0], h)?;
+    let (x, v, velocity_source, position_source) = match (xi, vi) {
+        (Some(xi), Some(vi)) => (column(xi), column(vi), "measured", "measured"),
+        (Some(xi), None) => {
+            let x = column(xi);
+            let v = central_difference(&t, &x, &gaps);
+            (x, v, "central difference of x", "measured")
+        }
+        (None, Some(vi)) => {
+            let v = column(vi);
+            (trapezoid(&t, &v, opts.x0), v, "measured", "trapezoidal integral of xdot")
+        }
+        (None, None) => return Err("--columns needs x or xdot".into()),
+    };
+    let states = x.iter().zip(&v).map(|(a, b)| vec![*a, *b]).collect();
+    Ok(Signals { format: "csv", t, states, u, u_timing: opts.u_timing, velocity_source, position_source })
+}
+
+/// The SMI's β over a replay: every `every`-th step (and the last), and every step.
+struct Replayed {
+    history: Vec<BetaAt>,
+    full_history: Vec<BetaAt>,
+    missing: u64,
+    smi_steps: u64,
+}
+
+/// Feeds the samples of `sig` to `smi` on the scenario's grid h (missing samples are gaps:
+/// the SMI restarts its filters).
+fn replay(sig: &Signals, smi: &mut SmiCore, h: f64, every: u64, name: &str) -> Result<Replayed, String> {
+    let t0 = sig.t[0];
+    let mut r = Replayed { history: vec![], full_history: vec![], missing: 0, smi_steps: 0 };
+    let mut prev_index: Option<u64> = None;
+    for (i, &t) in sig.t.iter().enumerate() {
+        let rel = t - t0;
+        let idx_f = (rel / h).round();
+        if !rel.is_finite() || idx_f < 0.0 || (rel - idx_f * h).abs() > h / 100.0 {
+            return Err(format!(
+                "{name}: row {} (t = {t}) is not on the scenario's grid h = {h} s; give the recording's period with --set rates.control_period_s=…",
+                i + 1
+            ));
+        }
+        let index = idx_f as u64;
+        if let Some(p) = prev_index {
+            if index <= p {
+                return Err(format!("{name}: row {}: time does not increase (t = {t})", i + 1));
+            }
+            r.missing += index - p - 1;
+        }
+        let u_held = match sig.u_timing {
+            UTiming::Held => sig.u[i],
+            // the command of the previous row, if that row is the previous sample
+            UTiming::Forward => match prev_index {
+                Some(p) if p + 1 == index => sig.u[i - 1],
+                _ => 0.0,
+            },
+        };
+        prev_index = Some(index);
+        // the stack's trace carries t = k·h exactly; a plain recording is re-based on t_0
+        let ts = if sig.format == "stack-trace" { t } else { index as f64 * h };
+        if let Some(step) = smi.push_sample_at(index, &sig.states[i], u_held, ts) {
+            r.smi_steps += 1;
+            let (bl, bu) = smi.bounds();
+            let b = BetaAt {
+                smi_k: step.k,
+                sample_k: index,
+                t,
+                status: status_name(step.status),
+                beta_l: bl.to_vec(),
+                beta_u: bu.to_vec(),
+            };
+            if (step.k - 1).is_multiple_of(every) {
+                r.history.push(b.clone());
+            }
+            r.full_history.push(b);
+        }
+    }
+    if let Some(l) = r.full_history.last() {
+        if r.history.last() != Some(l) {
+            r.history.push(l.clone());
+        }
+    }
+    Ok(r)
 }
 
 /// The columns the identification reads (t, the states, u), for the finiteness check.
