@@ -555,6 +555,16 @@ impl Scenario {
                 format!("must be at most {MAX_DURATION_S} s (one week; got {})", self.duration_s),
             ));
         }
+        self.validate_rates()?;
+        self.validate_model()?;
+        self.validate_plant()?;
+        self.validate_trajectory()?;
+        self.validate_controller()?;
+        self.validate_identifier()
+    }
+
+    /// `[rates]`: positive periods, T a whole multiple of h, at least one sub-step.
+    fn validate_rates(&self) -> Result<(), ConfigError> {
         let r = &self.rates;
         positive("rates.control_period_s", r.control_period_s)?;
         positive("rates.smi_period_s", r.smi_period_s)?;
@@ -568,6 +578,11 @@ impl Scenario {
         if r.plant_substeps == 0 {
             return Err(ConfigError::new("rates.plant_substeps", "must be ≥ 1"));
         }
+        Ok(())
+    }
+
+    /// `[model]`: the order, the sign of θ_xn, δ, the basis and the parameter names.
+    fn validate_model(&self) -> Result<(), ConfigError> {
         let m = &self.model;
         if m.order == 0 || m.order > MAX_ORDER {
             return Err(ConfigError::new("model.order", format!("must be 1..={MAX_ORDER}")));
@@ -607,6 +622,13 @@ impl Scenario {
                 format!("must name all {p} parameters [θ_xn, θ_φ…]"),
             ));
         }
+        Ok(())
+    }
+
+    /// `[plant]`: the true θ (θ_xn with its sign), x̄(0), the disturbances and outliers.
+    fn validate_plant(&self) -> Result<(), ConfigError> {
+        let m = &self.model;
+        let p = m.n_params();
         let pl = &self.plant;
         finite_vec("plant.theta", &pl.theta, p)?;
         if pl.theta[0] * m.sign_theta_xn <= 0.0 {
@@ -626,12 +648,23 @@ impl Scenario {
         if !pl.outlier_magnitude.is_finite() {
             return Err(ConfigError::new("plant.outlier_magnitude", "must be finite"));
         }
+        Ok(())
+    }
+
+    /// `[trajectory]`: finite, non-negative amplitude and frequency.
+    fn validate_trajectory(&self) -> Result<(), ConfigError> {
         let t = &self.trajectory;
         non_negative("trajectory.amplitude", t.amplitude)?;
         non_negative("trajectory.frequency_hz", t.frequency_hz)?;
         if !t.phase.is_finite() || !t.offset.is_finite() {
             return Err(ConfigError::new("trajectory", "phase and offset must be finite"));
         }
+        Ok(())
+    }
+
+    /// `[controller]`: gains, u_max, Γ, θ̂(0) inside ρ̂(0), the horizon, the PID gains.
+    fn validate_controller(&self) -> Result<(), ConfigError> {
+        let p = self.model.n_params();
         let c = &self.controller;
         positive("controller.lambda", c.lambda)?;
         non_negative("controller.ks1", c.ks1)?;
@@ -666,6 +699,13 @@ impl Scenario {
         non_negative("controller.pid.kp", c.pid.kp)?;
         non_negative("controller.pid.ki", c.pid.ki)?;
         non_negative("controller.pid.kd", c.pid.kd)?;
+        Ok(())
+    }
+
+    /// `[identifier]`: w, P(0), θc(0), the inflation, the gates.
+    fn validate_identifier(&self) -> Result<(), ConfigError> {
+        let m = &self.model;
+        let p = m.n_params();
         let id = &self.identifier;
         positive("identifier.w", id.w)?;
         positive("identifier.p0", id.p0)?;
