@@ -496,6 +496,9 @@ fn cmd_conformance(a: &ConformanceArgs) -> Result<bool, String> {
         peer_timeout: a.peer_timeout,
     };
     let rep = smiarc::conformance::run(&sc, &opts, &dir)?;
+    let json = serde_json::to_string_pretty(&rep).map_err(|e| e.to_string())?;
+    let file = dir.join(run_dir::files::CONFORMANCE);
+    std::fs::write(&file, json + "\n").map_err(|e| format!("cannot write {}: {e}", file.display()))?;
     if a.json {
         println!("{}", serde_json::to_string(&rep).map_err(|e| e.to_string())?);
     } else {

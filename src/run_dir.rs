@@ -19,9 +19,11 @@ pub mod files {
     pub const MCAP: &str = "run.mcap";
     /// The full-rate trace (`--csv`).
     pub const TRACE_CSV: &str = "trace.csv";
-    pub const FIG1: &str = "fig1.png";
-    pub const FIG2: &str = "fig2.png";
-    pub const LATENCY_PNG: &str = "latency.png";
+    pub const FIG1: &str = smiarc_plots::FIG1_FILE;
+    pub const FIG2: &str = smiarc_plots::FIG2_FILE;
+    pub const LATENCY_PNG: &str = smiarc_plots::LATENCY_FILE;
+    /// The conformance suite's rows.
+    pub const CONFORMANCE: &str = "conformance.json";
 
     /// A process's log: `<role>.log`.
     pub fn log(role: Role) -> String {
