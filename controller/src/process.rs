@@ -43,7 +43,7 @@ pub struct ControllerArgs {
     /// SCHED_FIFO priority and mlockall (warns once and goes on where not permitted); none:
     /// the default scheduler at `--nice`. `smiarc run` passes its `--rt-priority` (default
     /// 70) in real time only, never in lock-step; `StackOptions::new` (the library's
-    /// launcher, src/stack_run.rs) passes none unless its `rt_priority` is set.
+    /// launcher, src/stack_run/) passes none unless its `rt_priority` is set.
     /// With `--wait spin` a SCHED_FIFO thread meets the kernel's RT throttling (950 ms of
     /// every second by default); `--wait paced` sleeps every period and never does.
     #[arg(long)]
