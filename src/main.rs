@@ -259,6 +259,10 @@ enum Command {
     /// The CiA 402 drive emulator (the paper's linear motor behind UDP).
     #[command(name = "drive-emu")]
     DriveEmu(smiarc_drive::emu_process::EmuArgs),
+    /// An emulated EtherCAT CiA 402 drive on a raw socket (the far end of a veth pair):
+    /// `smiarc drive-bridge --ethercat IFACE` is its master.
+    #[command(name = "ecat-emu")]
+    EcatEmu(smiarc_drive::ecat_emu::process::EcatEmuArgs),
     /// The identifier process alone (normally started by `smiarc run`).
     Identifier(smiarc_identifier::process::IdentifierArgs),
     /// Run the identifier (filters, OBE, bounds β) on a recorded trace: a run folder, its
@@ -563,6 +567,7 @@ fn main() -> ExitCode {
         Some(Command::Identifier(a)) => return ExitCode::from(smiarc_identifier::process::run(a) as u8),
         Some(Command::DriveBridge(a)) => return ExitCode::from(smiarc_drive::bridge::run(a) as u8),
         Some(Command::DriveEmu(a)) => return ExitCode::from(smiarc_drive::emu_process::run(a) as u8),
+        Some(Command::EcatEmu(a)) => return ExitCode::from(smiarc_drive::ecat_emu::process::run(a) as u8),
         None => {
             // no arguments: `smiarc run` with its defaults (the paper scenario on the
             // three-process stack, in real time; SMIARC_PREFIX as for `run`)

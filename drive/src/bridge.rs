@@ -31,9 +31,10 @@
 //!   applied again once it reports operation enabled. DRIVE_ENABLED is set while the drive
 //!   reports operation enabled.
 
-use crate::cia402::{cw, next_controlword, State, Target, MODE_CST};
+use crate::cia402::{cw, next_controlword, State, Target};
 use crate::cycle_time::CycleTime;
-use crate::image::{RxImage, TxImage};
+use crate::ecat::pdo_map::PdoVariant;
+use crate::link::{udp::Udp, Link, Transport};
 use crate::units::Units;
 use clap::Parser;
 use serde::{Deserialize, Serialize};
@@ -45,7 +46,6 @@ use smiarc_ipc::lifecycle::Lifecycle;
 use smiarc_ipc::plant_side::{Answer, PlantReport, PlantSide, PlantSideArgs};
 use smiarc_ipc::shell::{self, Context, Failure, Flow, Outcome, RoleStep, ShellError};
 use smiarc_ipc::Mode;
-use std::net::UdpSocket;
 
 /// Command status bit (operator → bridge): reset a drive fault. Not set by the stack's
 /// controller; an operator tool sets it.
@@ -59,9 +59,19 @@ pub use smiarc_contract::messages::command_status::FAULT_RESET;
 pub struct BridgeArgs {
     #[command(flatten)]
     pub plant: PlantSideArgs,
-    /// The drive (emulator) address, ADDR:PORT.
-    #[arg(long)]
-    pub drive: String,
+    /// The drive (emulator) address, ADDR:PORT: the UDP link.
+    #[arg(long, required_unless_present = "ethercat", conflicts_with = "ethercat")]
+    pub drive: Option<String>,
+    /// The network interface of an EtherCAT segment with the drive (CAP_NET_RAW): the
+    /// EtherCAT link, ethercrab as the master.
+    #[arg(long, value_name = "IFACE")]
+    pub ethercat: Option<String>,
+    /// EtherCAT: the PDO mapping written to the drive in PRE-OP.
+    #[arg(long, value_enum, default_value_t = PdoVariant::Cst)]
+    pub pdo: PdoVariant,
+    /// EtherCAT: seconds for the start-up (INIT → OP with the SDO set-up).
+    #[arg(long, default_value_t = 10.0)]
+    pub setup_timeout: f64,
     /// Local address to bind, ADDR:PORT (port 0 = any).
     #[arg(long, default_value = "0.0.0.0:0")]
     pub bind: String,
@@ -92,8 +102,28 @@ pub struct BridgeArgs {
 
 /// The drive's part of `plant.json`.
 #[derive(Debug, Clone, Serialize, Deserialize, Default)]
+#[serde(default)]
 pub struct DriveReport {
+    /// The drive's address (UDP) or interface (EtherCAT).
     pub drive: String,
+    /// "udp" or "ethercat".
+    pub link: String,
+    /// Cycles whose answer came back with a wrong working counter (lost: no sample).
+    pub wkc_errors: u64,
+    /// EtherCAT: frames out and back, frames that matched nothing (late), send errors,
+    /// exchanges that failed in ethercrab.
+    pub frames_sent: u64,
+    pub frames_received: u64,
+    pub frames_unmatched: u64,
+    pub send_errors: u64,
+    pub exchange_errors: u64,
+    /// EtherCAT: the start-up (device, identity, SDO writes, time, PDI sizes).
+    pub ethercat: Option<crate::ecat::master::Startup>,
+    /// EtherCAT: the drive's AL state last seen, and the PDO mapping variant.
+    pub al_state: String,
+    pub pdo: String,
+    /// A device fault beyond the statusword (EtherCAT: the drive left OP).
+    pub device_fault: Option<String>,
     pub datagrams_sent: u64,
     pub answers_received: u64,
     /// Master cycles whose answer never came in time (lost either way, or late).
@@ -127,120 +157,6 @@ pub struct Report {
     pub plant: PlantReport,
     #[serde(flatten)]
     pub drive: DriveReport,
-}
-
-/// The UDP link to the drive: one image out, one answer back per cycle.
-struct Link {
-    sock: UdpSocket,
-    cycle: u32,
-    sent_at: u64,
-    answered: bool,
-    last: Option<TxImage>,
-    rtt: Latency,
-    rep: DriveReport,
-    last_cw: u16,
-    /// The stack's period, sent in every image (0x60C2).
-    cycle_time: CycleTime,
-}
-
-impl Link {
-    fn open(bind: &str, drive: &str, cycle_time: CycleTime) -> Result<Self, ShellError> {
-        let sock = UdpSocket::bind(bind).map_err(|e| ShellError::Device(format!("cannot bind {bind}: {e}")))?;
-        sock.connect(drive).map_err(|e| ShellError::Device(format!("cannot reach the drive at {drive}: {e}")))?;
-        Ok(Link {
-            sock,
-            cycle: 0,
-            sent_at: 0,
-            answered: true,
-            last: None,
-            rtt: Latency::new("drive_cycle_round_trip"),
-            rep: DriveReport { drive: drive.into(), ..Default::default() },
-            last_cw: 0,
-            cycle_time,
-        })
-    }
-
-    /// Sends the next cycle's image.
-    fn send(&mut self, controlword: u16, torque: i16) {
-        if !self.answered {
-            self.rep.datagrams_lost += 1;
-        }
-        self.cycle = self.cycle.wrapping_add(1);
-        let img = RxImage {
-            cycle: self.cycle,
-            controlword,
-            mode: MODE_CST,
-            target_torque: torque,
-            cycle_time: self.cycle_time,
-        };
-        self.last_cw = controlword;
-        self.sent_at = now_ns();
-        self.answered = false;
-        // a send error (e.g. ICMP unreachable reported on a connected socket) is a lost cycle
-        if self.sock.send(&img.encode()).is_ok() {
-            self.rep.datagrams_sent += 1;
-        }
-    }
-
-    fn take(&mut self, b: &[u8]) {
-        match TxImage::decode(b) {
-            Ok(tx) if tx.cycle == self.cycle && !self.answered => {
-                self.answered = true;
-                self.rep.answers_received += 1;
-                self.rtt.record(now_ns().saturating_sub(self.sent_at));
-                self.last = Some(tx);
-            }
-            Ok(_) => self.rep.answers_late += 1,
-            Err(_) => self.rep.answers_invalid += 1,
-        }
-    }
-
-    /// Takes what arrived (without blocking); true once the current cycle is answered.
-    fn poll(&mut self) -> bool {
-        use std::os::fd::AsRawFd;
-        let mut buf = [0u8; 64];
-        loop {
-            // SAFETY: valid buffer of the given length; MSG_DONTWAIT never blocks.
-            let n =
-                unsafe { libc::recv(self.sock.as_raw_fd(), buf.as_mut_ptr().cast(), buf.len(), libc::MSG_DONTWAIT) };
-            if n < 0 {
-                return self.answered; // EAGAIN, or e.g. ECONNREFUSED: nothing listens (yet)
-            }
-            self.take(&buf[..n as usize]);
-        }
-    }
-
-    /// Waits until the current cycle is answered or `until`, blocked in the kernel (the
-    /// drive, or an emulator on the same core, gets the CPU at once).
-    fn wait_answer(&mut self, until: u64) -> bool {
-        let mut buf = [0u8; 64];
-        loop {
-            if self.poll() {
-                return true;
-            }
-            let now = now_ns();
-            if now + 5_000 >= until {
-                return false;
-            }
-            let _ = self.sock.set_read_timeout(Some(std::time::Duration::from_nanos(until - now)));
-            if let Ok(n) = self.sock.recv(&mut buf) {
-                self.take(&buf[..n]);
-            }
-        }
-    }
-
-    fn state(&self) -> State {
-        self.last.map(|t| State::from_statusword(t.statusword)).unwrap_or(State::NotReadyToSwitchOn)
-    }
-
-    fn note_error(&mut self, code: u16) {
-        if code != 0 {
-            let s = format!("0x{code:04X}");
-            if self.rep.error_codes.last() != Some(&s) {
-                self.rep.error_codes.push(s);
-            }
-        }
-    }
 }
 
 /// The feedback of one instant t_k.
@@ -307,7 +223,7 @@ impl Bridge {
             ))
         })?;
         let side = PlantSide::open(ctx, &args.plant, 10_000)?;
-        let mut link = Link::open(&args.bind, &args.drive, cycle_time)?;
+        let mut link = open_link(args, cycle_time)?;
         link.rep.force_resolution_n = units.force_resolution();
         link.rep.position_resolution_m = 1.0 / units.counts_per_m;
         Ok(Bridge {
@@ -351,7 +267,7 @@ impl Bridge {
             if !t.cycle_time.same_as(self.cycle_time) {
                 return Err(Failure::no_peer(format!(
                     "drive at {}: drive cycle time {} ≠ stack period {} (scenario {}); run the stack at the drive's period (e.g. --scenario paper-1khz) or set the drive's",
-                    self.args.drive, t.cycle_time, self.cycle_time, self.scenario
+                    self.link.rep.drive, t.cycle_time, self.cycle_time, self.scenario
                 )));
             }
         }
@@ -364,7 +280,7 @@ impl Bridge {
         let e = self.link.last.map(|t| t.error_code).unwrap_or(0);
         Failure::no_peer(format!(
             "drive at {} not enabled within {} s: {} (error code 0x{e:04X}{})",
-            self.args.drive,
+            self.link.rep.drive,
             self.args.enable_timeout,
             if self.link.last.is_some() { st.name() } else { "no answer" },
             if st.is_fault() && !self.args.fault_reset { "; --fault-reset resets it" } else { "" }
@@ -406,6 +322,16 @@ impl Bridge {
             }
         }
         let state = State::from_statusword(fb.statusword);
+        if let Some(why) = link.t.device_fault() {
+            if link.rep.device_fault.is_none() {
+                link.rep.device_fault = Some(why.to_string());
+                eprintln!("drive-bridge: device fault at k = {k}: {why}");
+                if !self.fault_latched {
+                    link.rep.drive_faults += 1;
+                }
+                self.fault_latched = true;
+            }
+        }
         if state.is_fault() && !self.fault_latched {
             self.fault_latched = true;
             link.rep.drive_faults += 1;
@@ -456,7 +382,7 @@ impl Bridge {
             rule.rearm();
             self.want_arm = false;
         }
-        if drive_fault && self.reset_requested && !fb.state.is_fault() {
+        if drive_fault && self.reset_requested && !fb.state.is_fault() && self.link.t.device_fault().is_none() {
             self.fault_latched = false;
             self.encoder_latched = false;
             self.reset_requested = self.args.fault_reset;
@@ -499,7 +425,10 @@ impl RoleStep for Bridge {
             self.enable_cycle(next)?;
             sleep_until(next, 0);
         }
-        eprintln!("drive-bridge: drive at {} enabled after {} cycles", self.args.drive, self.link.rep.enable_cycles);
+        eprintln!(
+            "drive-bridge: drive at {} enabled after {} cycles",
+            self.link.rep.drive, self.link.rep.enable_cycles
+        );
         self.enabled = true;
         Ok(())
     }
@@ -536,6 +465,10 @@ impl RoleStep for Bridge {
         }
         if fb.publish {
             self.publish_and_answer(k, t_k, &fb, life);
+        } else if k > 0 {
+            // no sample, so no command for this period: a miss (the horizon stands in; a
+            // link that stays silent safe-stops within the budget)
+            self.side.rule.on_miss(k);
         }
         self.command_drive(&fb);
         // off the critical path: the horizon that followed this period's command
@@ -561,11 +494,13 @@ impl RoleStep for Bridge {
             self.link.wait_answer(t);
             sleep_until(t, 0);
         }
+        self.link.t.close();
     }
 
     fn report(&mut self, outcome: &Outcome) -> Report {
         let link = &self.link;
         let mut r = Report { plant: self.side.report(outcome, &self.final_x), drive: link.rep.clone() };
+        link.t.report(&mut r.drive);
         r.drive.cycle_round_trip = link.rtt.percentiles();
         r.drive.final_drive_state = link.state().name().into();
         r.drive.final_error_code = format!("0x{:04X}", link.last.map(|t| t.error_code).unwrap_or(0));
@@ -583,11 +518,39 @@ impl RoleStep for Bridge {
         lines.insert(1, self.link.rtt.line());
         let d = &r.drive;
         lines.push(format!(
-            "{} datagrams sent, {} lost, {} drive faults, {} encoder faults, drive {}",
-            d.datagrams_sent, d.datagrams_lost, d.drive_faults, d.encoder_faults, d.final_drive_state
+            "{} link: {} cycles sent, {} lost, {} wrong working counters, {} drive faults, {} encoder faults, drive {}",
+            d.link,
+            d.datagrams_sent,
+            d.datagrams_lost,
+            d.wkc_errors,
+            d.drive_faults,
+            d.encoder_faults,
+            d.final_drive_state
         ));
         lines
     }
+}
+
+/// The link the arguments name: UDP to `--drive`, or EtherCAT on `--ethercat` (the drive
+/// brought to OP with its CiA 402 set-up first).
+fn open_link(args: &BridgeArgs, ct: CycleTime) -> Result<Link, ShellError> {
+    let (t, drive, kind): (Box<dyn Transport>, String, &str) = match (&args.ethercat, &args.drive) {
+        (Some(iface), _) => {
+            let sock = crate::ecat::raw_socket::RawSocket::open(iface)
+                .map_err(|e| ShellError::Device(format!("EtherCAT on {iface}: {e}")))?;
+            let m = crate::ecat::master::Master::open(Box::new(sock), ct, args.pdo, args.setup_timeout)
+                .map_err(|e| ShellError::Device(format!("{iface}: {e}")))?;
+            let st = &m.startup;
+            eprintln!(
+                "drive-bridge: EtherCAT on {iface}: {} (vendor {}, product {}) in OP after {:.0} ms, {} SDO writes, PDO {} ({} bytes out, {} in)",
+                st.device, st.vendor_id, st.product_code, st.setup_ms, st.sdo_writes, args.pdo.name(), st.output_bytes, st.input_bytes
+            );
+            (crate::ecat::link::transport(m, ct), iface.clone(), "ethercat")
+        }
+        (None, Some(d)) => (Box::new(Udp::open(&args.bind, d)?), d.clone(), "udp"),
+        (None, None) => return Err(ShellError::Config("drive-bridge: --drive ADDR:PORT or --ethercat IFACE".into())),
+    };
+    Ok(Link::new(t, DriveReport { drive, link: kind.into(), ..Default::default() }, ct))
 }
 
 /// Runs the bridge; returns the exit code.

@@ -15,7 +15,10 @@
 pub mod bridge;
 pub mod cia402;
 pub mod cycle_time;
+pub mod ecat;
+pub mod ecat_emu;
 pub mod emu;
 pub mod emu_process;
 pub mod image;
+pub mod link;
 pub mod units;
