@@ -3,7 +3,10 @@
 //! never run concurrently with each other on a 2-core machine.
 #![allow(dead_code)]
 
+pub mod ecat_emu;
 pub mod netns;
+#[allow(unused_imports)]
+pub use ecat_emu::EcatEmu;
 #[allow(unused_imports)]
 pub use netns::Netns;
 

@@ -153,11 +153,15 @@ impl Master {
         let (md, g) = (self.md, self.group);
         let deadline = now_ns() + 1_000_000_000;
         let sd = g.subdevice(md, 0).map_err(err("stop"))?;
-        step(&mut self.pump, "OP → INIT", sd.register_write(RegisterAddress::AlControl, 0x0001u16), deadline)?;
+        // INIT with the error acknowledge (a drive that left OP with an AL error goes too)
+        step(&mut self.pump, "OP → INIT", sd.register_write(RegisterAddress::AlControl, 0x0011u16), deadline)?;
         loop {
-            let (st, _) = step(&mut self.pump, "OP → INIT", sd.status(), deadline)?;
-            if st == SubDeviceState::Init || now_ns() > deadline {
+            let st = step(&mut self.pump, "OP → INIT", sd.register_read::<u16>(RegisterAddress::AlStatus), deadline)?;
+            if st & 0x0F == u8::from(SubDeviceState::Init) as u16 {
                 return Ok(());
+            }
+            if now_ns() > deadline {
+                return Err(format!("EtherCAT OP → INIT: the drive stays in AL status 0x{st:04X}"));
             }
         }
     }

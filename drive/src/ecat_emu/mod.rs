@@ -20,8 +20,9 @@
 //! * [`app`]: the CiA 402 drive and motor of `crate::emu`;
 //! * [`faults`]: frames lost on the way back, wrong working counters.
 //!
-//! Choice (documented in docs/drive-bridge.md): the drive cycle runs when the outputs of
-//! an LRW are written, before its inputs are read: the frame that brings u_k returns the
+//! Choice (documented in docs/drive-bridge.md): the drive's clock is the master's process
+//! data frames (one cycle per frame; in SAFE-OP too, with its outputs not followed), and in
+//! OP the cycle runs when the outputs of an LRW are written, before its inputs are read: the frame that brings u_k returns the
 //! state after the period of u_k, exactly as the UDP emulator answers, so the loop through
 //! the emulator has the timing of `simulate`. A real ESC reads the inputs as the frame
 //! passes; with a real drive they are those latched at its last cycle (one period older,
@@ -317,9 +318,15 @@ impl Esc {
             self.counters.wkc_errors_injected += 1;
             self.outputs_event = true; // the drive cycles with the outputs it holds
         }
-        if std::mem::take(&mut self.outputs_event) && op {
+        let safe_op = self.al.state == state::SAFE_OP;
+        if std::mem::take(&mut self.outputs_event) && op || safe_op && d.command != cmd::LWR {
+            // OP: the outputs just written (or held); SAFE-OP: the drive's clock runs on
+            // the frames, its outputs are not followed (no torque, the controlword held)
             let sm2 = Sm::of(&self.regs, 2);
-            let out = pdo::decode_outputs(&self.od.rx_map, self.regs.slice(sm2.start, sm2.len as usize));
+            let mut out = pdo::decode_outputs(&self.od.rx_map, self.regs.slice(sm2.start, sm2.len as usize));
+            if safe_op {
+                out = pdo::Outputs { controlword: self.od.controlword, mode: None, target_torque: 0 };
+            }
             let i = self.app.cycle(&mut self.od, out);
             self.write_inputs(&i);
         }
