@@ -75,10 +75,7 @@ impl Sm {
     }
     /// Whether [a, a + n) covers its last byte.
     pub fn completed_by(&self, a: u16, n: usize) -> bool {
-        self.enabled
-            && self.len > 0
-            && (a as u32) <= self.last() as u32
-            && self.last() as u32 <= a as u32 + n as u32 - 1
+        self.enabled && self.len > 0 && (a as u32) <= self.last() as u32 && (self.last() as u32) < a as u32 + n as u32
     }
 }
 

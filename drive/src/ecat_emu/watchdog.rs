@@ -1,6 +1,6 @@
 //! The sync manager watchdog (ETG.1000.4 §6.3.2): it runs from the last write of the
-//! process data outputs (SM2); its time is the watchdog divider (0x0400, in 40 ns units,
-//! + 2) times the SM watchdog time (0x0420): 2498 and 1000 at power-on, 100 ms, as real
+//! process data outputs (SM2); its time is (the watchdog divider 0x0400 plus 2) × 40 ns
+//! times the SM watchdog time (0x0420): 2498 and 1000 at power-on, 100 ms, as real
 //! drives have. While the device is in OP and the time runs out, the outputs are no
 //! longer valid: the device leaves OP for SAFE-OP with AL status code 0x001B, and the
 //! drive application faults (0x8130) if its power stage was on.
