@@ -252,8 +252,9 @@ enum Command {
     PlantSim(smiarc_plant::process::PlantArgs),
     /// The controller process alone (normally started by `smiarc run`).
     Controller(smiarc_controller::process::ControllerArgs),
-    /// The drive bridge (plant side for a CiA 402 drive behind UDP), normally started by
-    /// `smiarc run --plant-cmd "smiarc drive-bridge --drive ADDR:PORT"`.
+    /// The drive bridge (plant side for a CiA 402 drive over UDP or EtherCAT), normally
+    /// started by `smiarc run --plant-cmd "smiarc drive-bridge --drive ADDR:PORT"` or
+    /// `--plant-cmd "smiarc drive-bridge --ethercat IFACE"`.
     #[command(name = "drive-bridge")]
     DriveBridge(smiarc_drive::bridge::BridgeArgs),
     /// The CiA 402 drive emulator (the paper's linear motor behind UDP).

@@ -1,6 +1,6 @@
 //! The `drive-bridge` process: the plant side of the smiarc stack for a CiA 402 drive in
-//! cyclic synchronous torque mode behind UDP (a real drive's fieldbus master would sit
-//! where the socket is). It follows docs/plant-contract.md exactly like `plant-sim`
+//! cyclic synchronous torque mode, over UDP (`--drive`) or EtherCAT (`--ethercat IFACE`:
+//! ethercrab as the master, `crate::ecat`); the link is a `crate::link::Transport`. It follows docs/plant-contract.md exactly like `plant-sim`
 //! (life-cycle, sample publication at t_k, validation, deadline, safe stop, re-arm on
 //! ARM_REQUEST, `plant.json`), and in addition:
 //!
@@ -54,7 +54,7 @@ pub use smiarc_contract::messages::command_status::FAULT_RESET;
 #[derive(Debug, Clone, Parser)]
 #[command(
     name = "drive-bridge",
-    about = "Plant side of the smiarc stack for a CiA 402 drive (cyclic synchronous torque) behind UDP"
+    about = "Plant side of the smiarc stack for a CiA 402 drive (cyclic synchronous torque) over UDP or EtherCAT"
 )]
 pub struct BridgeArgs {
     #[command(flatten)]

@@ -10,7 +10,10 @@
 //!   and torque quantisation, watchdog, injectable faults), and [`emu_process`], the
 //!   `drive-emu` process around it (UDP server);
 //! * [`bridge`]: the `drive-bridge` process: the plant contract towards the stack, the
-//!   process image towards the drive.
+//!   process image towards the drive over a [`link`] (UDP, or EtherCAT: [`ecat`],
+//!   ethercrab as the master on a raw socket);
+//! * [`ecat_emu`]: an emulated EtherCAT CiA 402 drive (slave controller, SII, AL state
+//!   machine, CoE SDO, FMMU process data, SM watchdog, faults) and its `ecat-emu` process.
 
 pub mod bridge;
 pub mod cia402;
