@@ -252,13 +252,18 @@ enum Command {
     PlantSim(smiarc_plant::process::PlantArgs),
     /// The controller process alone (normally started by `smiarc run`).
     Controller(smiarc_controller::process::ControllerArgs),
-    /// The drive bridge (plant side for a CiA 402 drive behind UDP), normally started by
-    /// `smiarc run --plant-cmd "smiarc drive-bridge --drive ADDR:PORT"`.
+    /// The drive bridge (plant side for a CiA 402 drive over UDP or EtherCAT), normally
+    /// started by `smiarc run --plant-cmd "smiarc drive-bridge --drive ADDR:PORT"` or
+    /// `--plant-cmd "smiarc drive-bridge --ethercat IFACE"`.
     #[command(name = "drive-bridge")]
     DriveBridge(smiarc_drive::bridge::BridgeArgs),
     /// The CiA 402 drive emulator (the paper's linear motor behind UDP).
     #[command(name = "drive-emu")]
     DriveEmu(smiarc_drive::emu_process::EmuArgs),
+    /// An emulated EtherCAT CiA 402 drive on a raw socket (the far end of a veth pair):
+    /// `smiarc drive-bridge --ethercat IFACE` is its master.
+    #[command(name = "ecat-emu")]
+    EcatEmu(smiarc_drive::ecat_emu::process::EcatEmuArgs),
     /// The identifier process alone (normally started by `smiarc run`).
     Identifier(smiarc_identifier::process::IdentifierArgs),
     /// Run the identifier (filters, OBE, bounds β) on a recorded trace: a run folder, its
@@ -566,6 +571,7 @@ fn main() -> ExitCode {
         Some(Command::Identifier(a)) => return ExitCode::from(smiarc_identifier::process::run(a) as u8),
         Some(Command::DriveBridge(a)) => return ExitCode::from(smiarc_drive::bridge::run(a) as u8),
         Some(Command::DriveEmu(a)) => return ExitCode::from(smiarc_drive::emu_process::run(a) as u8),
+        Some(Command::EcatEmu(a)) => return ExitCode::from(smiarc_drive::ecat_emu::process::run(a) as u8),
         None => {
             // no arguments: `smiarc run` with its defaults (the paper scenario on the
             // three-process stack, in real time; SMIARC_PREFIX as for `run`)
