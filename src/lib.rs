@@ -24,6 +24,7 @@ pub mod doctor;
 pub mod figures;
 pub mod identify;
 pub mod inject;
+pub mod live;
 pub mod metrics;
 pub mod monitor;
 pub mod plant_cmd;

@@ -108,6 +108,11 @@ struct StackRunArgs {
     /// a leading `smiarc` is this executable, any other program is a path or on PATH).
     #[arg(long)]
     plant_cmd: Option<String>,
+    /// Serve the run live over the Foxglove WebSocket protocol on ADDR:PORT (default
+    /// 127.0.0.1:8765; port 0 picks a free one), decimated to at most 1 kHz; open it in
+    /// Foxglove as a Foxglove WebSocket connection. Needs a build with `--features live`.
+    #[arg(long, value_name = "ADDR:PORT", num_args = 0..=1, default_missing_value = smiarc::live::DEFAULT_ADDR)]
+    live: Option<String>,
 }
 
 /// Options of `smiarc identify`.
@@ -410,6 +415,7 @@ fn cmd_run(run: &RunArgs, st: &StackRunArgs) -> Result<(), String> {
     opts.keep_going = st.keep_going;
     opts.stop_on_identifier_loss = st.stop_on_identifier_loss;
     opts.plant_cmd = st.plant_cmd.clone();
+    opts.live = st.live.clone();
     let mut bar = Progress::new(kind.as_str(), sc.steps(), progress::wanted(run.json, run.quiet));
     let result = run_stack_with_progress(&sc, &opts, &dir, &mut |k, _| bar.update(k));
     bar.finish();

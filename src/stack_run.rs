@@ -70,6 +70,8 @@ pub struct StackOptions {
     /// horizon). By default the run goes on with ρ̂ held (it only ever shrinks, so holding
     /// it is safe), the loss is in `events`, and a restarted identifier rejoins.
     pub stop_on_identifier_loss: bool,
+    /// Serve the streams live to Foxglove on this `HOST:PORT` ([`crate::live`]).
+    pub live: Option<String>,
 }
 
 /// A run that did not end as planned: why, and its summary where one was written
@@ -111,6 +113,7 @@ impl StackOptions {
             run_id: None,
             keep_going: false,
             stop_on_identifier_loss: false,
+            live: None,
             plant_cmd: None,
         }
     }
@@ -279,6 +282,13 @@ pub fn run_stack_with_progress(
     let bounds_sub = subscriber(&ports.bounds, ports.sizing.bounds)?;
     let control_pub = publisher(&ports.control)?;
     let mut health = crate::monitor::HealthMonitor::new(&domain, sc, opts.mode, run_id)?;
+    let mut live = match &opts.live {
+        Some(addr) => Some(crate::live::Live::start(addr, sc.rates.control_period_s)?),
+        None => None,
+    };
+    if let Some(l) = &live {
+        eprintln!("live: Foxglove WebSocket server on {}", l.url());
+    }
 
     let common = |extra: &[String]| -> Vec<String> {
         let mut v = vec![
@@ -418,6 +428,9 @@ pub fn run_stack_with_progress(
                 saturated: t.flags & telemetry_flags::SATURATED != 0,
             };
             health.telemetry(&t);
+            if let Some(l) = live.as_mut() {
+                l.telemetry(&t);
+            }
             rec.step(&StepRecord {
                 t: t.t,
                 xbar: &t.xbar[..n],
@@ -441,6 +454,9 @@ pub fn run_stack_with_progress(
             bounds_check.accept(&b.header);
             rec.smi_residual(b.residual_true);
             health.bounds(&b);
+            if let Some(l) = live.as_mut() {
+                l.bounds(&b);
+            }
             rec.bounds(&b);
             last_bounds = Some(b);
             any = true;
@@ -450,6 +466,9 @@ pub fn run_stack_with_progress(
                 continue;
             }
             health.status(&st, now_ns());
+            if let Some(l) = live.as_mut() {
+                l.status(&st);
+            }
             rec.status(&st);
             if st.role == role::PLANT && st.state == process_state::FINISHED {
                 plant_done_at.get_or_insert(now_ns());

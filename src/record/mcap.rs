@@ -39,6 +39,11 @@ impl Channel {
         self.meta().0
     }
 
+    /// The schema's name (`smiarc.PlantSample`, …).
+    pub fn schema_name(self) -> &'static str {
+        self.meta().1
+    }
+
     fn meta(self) -> (&'static str, &'static str) {
         match self {
             Channel::Sample => (PlantSample::TOPIC, PlantSample::NAME),
@@ -50,7 +55,8 @@ impl Channel {
         }
     }
 
-    fn schema(self, enc: Encoding) -> Vec<u8> {
+    /// The schema record's data in encoding `enc`.
+    pub fn schema(self, enc: Encoding) -> Vec<u8> {
         match self {
             Channel::Sample => enc.schema::<PlantSample>(),
             Channel::Command => enc.schema::<Command>(),

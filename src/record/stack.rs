@@ -7,7 +7,7 @@
 
 use super::mcap::Channel;
 use super::StepMeta;
-use smiarc_contract::messages::{command_status, telemetry_flags, Telemetry};
+use smiarc_contract::messages::{command_status, telemetry_flags, Command, PlantSample, Telemetry};
 
 /// The channels of a `run` recording.
 pub const CHANNELS: [Channel; 6] =
@@ -33,4 +33,22 @@ pub fn telemetry_meta(t: &Telemetry) -> StepMeta {
         plant_status: t.plant_status,
         command_status: cs,
     }
+}
+
+/// The plant sample a telemetry message answered (its header is the telemetry's).
+pub fn sample_of(t: &Telemetry) -> PlantSample {
+    PlantSample {
+        header: t.header,
+        k: t.sample_k,
+        t: t.t,
+        xbar: t.xbar,
+        u_applied: t.u_applied,
+        order: t.order,
+        status: t.plant_status,
+    }
+}
+
+/// The command a telemetry message reports (its header is the telemetry's).
+pub fn command_of(t: &Telemetry) -> Command {
+    Command { header: t.header, sample_k: t.sample_k, u: t.u, status: telemetry_meta(t).command_status, _reserved: 0 }
 }
