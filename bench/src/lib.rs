@@ -8,6 +8,7 @@
 
 pub mod fixtures;
 pub mod hist;
+pub mod monitor;
 pub mod pingpong;
 pub mod plot;
 pub mod report;

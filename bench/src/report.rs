@@ -5,8 +5,10 @@
 use crate::hist::Pcts;
 use serde::Serialize;
 
-/// The case names of issue 4, in the order (a)–(f).
-pub const CASES: [&str; 6] = ["stack-spin", "iceoryx2-raw", "uds", "crossbeam", "stack-event", "cacheline"];
+/// The case names of issue 4, in the order (a)–(f), and issue 12's `stack-spin-top`
+/// (stack-spin with `smiarc top` attached).
+pub const CASES: [&str; 7] =
+    ["stack-spin", "iceoryx2-raw", "uds", "crossbeam", "stack-event", "cacheline", "stack-spin-top"];
 
 /// Where the numbers come from.
 #[derive(Debug, Clone, Serialize)]
@@ -180,6 +182,21 @@ pub fn latency_targets(cases: &[CaseResult]) -> Vec<Target> {
     push("uds p50 / stack-spin p50", "≥ 20×", stack.zip(uds).map(|(s, u)| u.p50 as f64 / s.p50 as f64), |v| {
         v >= 20.0
     });
+    // issue 12: `smiarc top` only observes; the limits leave room for the machine's noise
+    // between two cases of one round
+    let top = get("stack-spin-top");
+    push(
+        "stack-spin-top p50 / stack-spin p50 (top attached)",
+        "≤ 1.1×",
+        top.zip(stack).map(|(t, s)| t.p50 as f64 / s.p50 as f64),
+        |v| v <= 1.1,
+    );
+    push(
+        "stack-spin-top p99 / stack-spin p99 (top attached)",
+        "≤ 1.25×",
+        top.zip(stack).map(|(t, s)| t.p99 as f64 / s.p99 as f64),
+        |v| v <= 1.25,
+    );
     t
 }
 

@@ -59,6 +59,9 @@ pub struct StackRun {
     pub sample_to_command: Pcts,
     /// The launcher's error, if the run did not end cleanly (its results are still used).
     pub error: Option<String>,
+    /// Health messages the attached `smiarc top` received (`stack-spin-top`; None: no
+    /// monitor attached).
+    pub monitor_received: Option<u64>,
     #[serde(skip)]
     pub hist: Option<Histogram<u64>>,
 }
@@ -72,6 +75,8 @@ pub struct StackCase {
     pub rt_priority: Option<i32>,
     /// Extra `plant-sim` options.
     pub plant_args: Vec<String>,
+    /// `smiarc top` attached during the run ([`crate::monitor`]).
+    pub top: bool,
 }
 
 /// Runs the paper scenario on the stack in real time for `duration_s` and reads the
@@ -91,11 +96,23 @@ pub fn stack_round(
     opts.record = smiarc::record::Recording::every(1);
     opts.plant_args = how.plant_args.clone();
     opts.rt_priority = how.rt_priority;
+    // the monitor gets the run's length and a margin for the start-up; it leaves when the
+    // stack is gone
+    let observer = if how.top { Some(crate::monitor::Observer::start(prefix, duration_s + 30.0)?) } else { None };
     let r = run_stack(&sc, &opts, dir);
+    let watched = observer.map(|o| o.finish(std::time::Duration::from_secs(5)));
     // the launcher ran in this process: its node is gone only now
     let _ = smiarc_ipc::domain::remove_leftovers(&opts.prefix);
     allow_all_cores();
-    let error = r.err().map(|f| f.error);
+    let mut error = r.err().map(|f| f.error);
+    let monitor_received = match watched {
+        Some(Ok(n)) => Some(n),
+        Some(Err(e)) => {
+            error = error.or(Some(e));
+            Some(0)
+        }
+        None => None,
+    };
     let plant = smiarc_ipc::report::read_report(dir, "plant")
         .ok_or_else(|| format!("no plant report in {} ({})", dir.display(), error.clone().unwrap_or_default()))?;
     let ctl = smiarc_ipc::report::read_report(dir, "controller").unwrap_or_default();
@@ -118,6 +135,7 @@ pub fn stack_round(
         controller_compute: pcts_of(&ctl["compute"]),
         sample_to_command: pcts_of(&ctl["sample_to_command"]),
         error,
+        monitor_received,
         hist: Some(hist),
     })
 }

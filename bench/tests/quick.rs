@@ -1,4 +1,4 @@
-//! CI check that the latency benchmark works: `latency --quick --json` runs the six cases
+//! CI check that the latency benchmark works: `latency --quick --json` runs the seven cases
 //! (two short real-time stack runs included) and the throughput runs, and prints one JSON
 //! object with sane percentiles. No timing is asserted. One test function: it spins on
 //! both cores and must not overlap other spinning tests.
@@ -7,7 +7,7 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 #[test]
-fn quick_mode_reports_the_six_cases() {
+fn quick_mode_reports_the_seven_cases() {
     let pid = std::process::id();
     let out = std::env::temp_dir().join(format!("smiarc-bench-quick-{pid}"));
     let _ = std::fs::remove_dir_all(&out);
@@ -46,7 +46,11 @@ fn quick_mode_reports_the_six_cases() {
     let v: serde_json::Value = serde_json::from_str(lines[0]).expect("stdout is JSON");
     let cases = v["cases"].as_array().expect("cases");
     let names: Vec<&str> = cases.iter().map(|c| c["name"].as_str().unwrap()).collect();
-    assert_eq!(names, ["stack-spin", "iceoryx2-raw", "uds", "crossbeam", "stack-event", "cacheline"], "{log}");
+    assert_eq!(
+        names,
+        ["stack-spin", "iceoryx2-raw", "uds", "crossbeam", "stack-event", "cacheline", "stack-spin-top"],
+        "{log}"
+    );
     for c in cases {
         let g = |k: &str| c[k].as_u64().unwrap_or_else(|| panic!("{k} in {c}"));
         assert!(g("round_trips") > 0, "{c}\n{log}");
@@ -54,6 +58,11 @@ fn quick_mode_reports_the_six_cases() {
         assert!(g("p99_ns") <= g("p999_ns") && g("p999_ns") <= g("p9999_ns") && g("p9999_ns") <= g("max_ns"), "{c}");
         assert!(g("p50_ns") > 0, "{c}");
     }
+    // stack-spin-top really had `smiarc top` attached: its monitor read the stack's health
+    let runs = v["stack_runs"].as_array().expect("stack_runs");
+    let top = runs.iter().find(|r| r["case"] == "stack-spin-top").expect("a stack-spin-top run");
+    assert!(top["monitor_received"].as_u64().unwrap_or(0) > 0, "{top}\n{log}");
+    assert!(runs.iter().filter(|r| r["case"] == "stack-spin").all(|r| r["monitor_received"].is_null()));
     // simulate recording run.mcap, run.mcap + trace.csv, nothing; the lock-step stack
     assert_eq!(v["throughput"].as_array().map(|a| a.len()), Some(4), "{}", v["throughput_errors"]);
     for f in ["latency.md", "latency.json", "latency.png", "hgrm/stack-spin.hgrm"] {

@@ -110,25 +110,50 @@ fn quits(k: &(KeyCode, KeyModifiers)) -> bool {
         || (k.0 == KeyCode::Char('c') && k.1.contains(KeyModifiers::CONTROL))
 }
 
-fn watch(term: &mut ratatui::DefaultTerminal, prefix: &str) -> Result<Next, String> {
-    let mut a = Attached::open(prefix)?;
-    let mut hist = History::default();
-    let mut last = None;
-    let mut last_at: Option<Instant> = None;
-    loop {
-        if let Some(h) = a.latest() {
-            hist.push(&h);
-            last = Some(h);
-            last_at = Some(Instant::now());
+/// One attached monitor's state between frames: what `watch` draws, on a terminal or
+/// headless ([`observe`]).
+struct Watcher<'a> {
+    prefix: &'a str,
+    a: Attached,
+    hist: History,
+    last: Option<smiarc_contract::health::StackHealth>,
+    last_at: Option<Instant>,
+    /// Health messages received.
+    received: u64,
+}
+
+impl<'a> Watcher<'a> {
+    fn open(prefix: &'a str) -> Result<Self, String> {
+        let a = Attached::open(prefix)?;
+        Ok(Watcher { prefix, a, hist: History::default(), last: None, last_at: None, received: 0 })
+    }
+
+    /// Reads what arrived and draws one screen.
+    fn frame<B: ratatui::backend::Backend>(&mut self, term: &mut ratatui::Terminal<B>) -> Result<(), String> {
+        if let Some(h) = self.a.latest() {
+            self.hist.push(&h);
+            self.last = Some(h);
+            self.last_at = Some(Instant::now());
+            self.received += 1;
         }
         let scene = view::Scene {
-            prefix,
-            health: last.as_ref(),
-            history: &hist,
-            silent_s: last_at.map(|t| t.elapsed().as_secs_f64()),
+            prefix: self.prefix,
+            health: self.last.as_ref(),
+            history: &self.hist,
+            silent_s: self.last_at.map(|t| t.elapsed().as_secs_f64()),
         };
-        term.draw(|f| view::draw(f, &scene)).map_err(|e| e.to_string())?;
-        if let Some(k) = key(Duration::from_millis(100))? {
+        term.draw(|f| view::draw(f, &scene)).map(|_| ()).map_err(|e| e.to_string())
+    }
+}
+
+/// The screen refresh: a frame, then up to this long for a key.
+const REFRESH: Duration = Duration::from_millis(100);
+
+fn watch(term: &mut ratatui::DefaultTerminal, prefix: &str) -> Result<Next, String> {
+    let mut w = Watcher::open(prefix)?;
+    loop {
+        w.frame(term)?;
+        if let Some(k) = key(REFRESH)? {
             if quits(&k) {
                 return Ok(Next::Quit);
             }
@@ -137,6 +162,22 @@ fn watch(term: &mut ratatui::DefaultTerminal, prefix: &str) -> Result<Next, Stri
             }
         }
     }
+}
+
+/// `top` attached to `prefix` without a terminal: the same reading and drawing, into
+/// `term` (e.g. a `TestBackend`), one frame per refresh, while `go()` says so. Returns
+/// the health messages received. For benchmarks of the loop with a monitor attached.
+pub fn observe<B: ratatui::backend::Backend>(
+    term: &mut ratatui::Terminal<B>,
+    prefix: &str,
+    mut go: impl FnMut() -> bool,
+) -> Result<u64, String> {
+    let mut w = Watcher::open(prefix)?;
+    while go() {
+        w.frame(term)?;
+        std::thread::sleep(REFRESH);
+    }
+    Ok(w.received)
 }
 
 /// The list of running stacks; Enter picks one (None: quit).

@@ -4,16 +4,16 @@
 //! cargo run --release -p smiarc-bench --bin latency -- [--quick] [--json] [--out DIR]
 //! ```
 //!
-//! Six cases, run in repeated rounds (each round runs every case once, in a rotated
+//! Seven cases, run in repeated rounds (each round runs every case once, in a rotated
 //! order, with a third of its round trips; histograms merged), so that the machine's drift
 //! hits all alike: `stack-spin`, `iceoryx2-raw`, `uds`, `crossbeam`, `stack-event`,
-//! `cacheline`. Then the throughput of `simulate` and of a lock-step stack run. Results
+//! `cacheline`, `stack-spin-top` (stack-spin with `smiarc top` attached). Then the throughput of `simulate` and of a lock-step stack run. Results
 //! go to `bench/results/` (or `--out`): `latency.md`, `latency.json`, `latency.png`,
 //! `hgrm/<case>.hgrm`, and each stack run's folder under `runs/`. `--json` prints the JSON
 //! object on stdout (and nothing else); otherwise the markdown.
 //!
 //! This executable is also its own helper processes: `latency pong iox|uds …` (the far
-//! side of a ping-pong) and `latency plant-sim|controller|identifier …` (the stack's
+//! side of a ping-pong), `latency top …` (the monitor of `stack-spin-top`) and `latency plant-sim|controller|identifier …` (the stack's
 //! children, started by the launcher with the same code as `smiarc`'s subcommands).
 
 use clap::{Parser, Subcommand};
@@ -47,7 +47,7 @@ struct Cli {
     /// Seconds of real-time stack run per stack case, over all rounds (default 10.5; 1 with --quick).
     #[arg(long)]
     stack_seconds: Option<f64>,
-    /// Cases to run, comma-separated (default: the six). Analysis variants: iceoryx2-paced,
+    /// Cases to run, comma-separated (default: the seven). Analysis variants: iceoryx2-paced,
     /// iceoryx2-paced-spin, iceoryx2-copy, iceoryx2-buf2, iceoryx2-2sub, iceoryx2-paced-2sub,
     /// iceoryx2-exp4, stack-spin-plantspin (the plant spins through its whole period),
     /// stack-paced (`smiarc run`'s default: paced controller, SCHED_FIFO 70).
@@ -95,8 +95,8 @@ enum Pong {
 #[derive(Debug, Clone, Copy)]
 enum Kind {
     /// The stack with this wait mode; `true`: the plant spins through the whole period;
-    /// the controller's SCHED_FIFO priority.
-    Stack(WaitMode, bool, Option<i32>),
+    /// the controller's SCHED_FIFO priority; `true`: `smiarc top` attached.
+    Stack(WaitMode, bool, Option<i32>, bool),
     Iox(IoxVariant),
     Uds,
     Crossbeam,
@@ -106,11 +106,13 @@ enum Kind {
 fn kind_of(name: &str) -> Option<Kind> {
     let paced = Some(100_000);
     Some(match name {
-        "stack-spin" => Kind::Stack(WaitMode::Spin, false, None),
-        "stack-event" => Kind::Stack(WaitMode::Event, false, None),
-        "stack-spin-plantspin" => Kind::Stack(WaitMode::Spin, true, None),
+        "stack-spin" => Kind::Stack(WaitMode::Spin, false, None, false),
+        // stack-spin with `smiarc top` attached (bench/src/monitor.rs)
+        "stack-spin-top" => Kind::Stack(WaitMode::Spin, false, None, true),
+        "stack-event" => Kind::Stack(WaitMode::Event, false, None, false),
+        "stack-spin-plantspin" => Kind::Stack(WaitMode::Spin, true, None, false),
         // what `smiarc run` does by default: paced controller at SCHED_FIFO 70
-        "stack-paced" => Kind::Stack(WaitMode::Paced, false, Some(70)),
+        "stack-paced" => Kind::Stack(WaitMode::Paced, false, Some(70), false),
         "iceoryx2-raw" => Kind::Iox(IoxVariant::default()),
         "iceoryx2-paced" => Kind::Iox(IoxVariant { pace_ns: paced, ..Default::default() }),
         "iceoryx2-paced-spin" => Kind::Iox(IoxVariant { pace_ns: paced, pace_spin_all: true, ..Default::default() }),
@@ -155,6 +157,7 @@ fn main() -> ExitCode {
             )))
         }
         Some("pong") => return pong(PongCli::parse_from(&args[1..])),
+        Some("top") => return observer(TopCli::parse_from(&args[1..])),
         _ => {}
     }
     let cli = Cli::parse();
@@ -162,6 +165,27 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("latency: error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// `latency top`: the monitor of the `stack-spin-top` case.
+#[derive(Parser, Debug)]
+#[command(name = "latency top")]
+struct TopCli {
+    #[arg(long)]
+    prefix: String,
+    /// Longest watch, s (it ends when the stack is gone).
+    #[arg(long)]
+    seconds: f64,
+}
+
+fn observer(t: TopCli) -> ExitCode {
+    match smiarc_bench::monitor::observer_main(&t.prefix, t.seconds) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("latency top: error: {e}");
             ExitCode::FAILURE
         }
     }
@@ -223,11 +247,11 @@ fn run(cli: &Cli) -> Result<(), String> {
             let tag = format!("{}-r{}", a.name, r + 1);
             let t0 = std::time::Instant::now();
             let res: Result<Histogram<u64>, String> = match a.kind {
-                Kind::Stack(wait, spin_all, rt_priority) => {
+                Kind::Stack(wait, spin_all, rt_priority, top) => {
                     let prefix = format!("{base}-s{i}r{r}");
                     let plant_args: Vec<String> =
                         if spin_all { vec!["--spin-us".into(), "100".into()] } else { vec![] };
-                    let how = stack::StackCase { wait, rt_priority, plant_args };
+                    let how = stack::StackCase { wait, rt_priority, plant_args, top };
                     let dir = runs_dir.join(&tag);
                     match stack::stack_round(&a.name, r + 1, &prefix, &how, stack_round_s, &dir) {
                         Ok(mut sr) => {
