@@ -30,7 +30,7 @@ pub fn observer_main(prefix: &str, seconds: f64) -> Result<(), String> {
     // until the stack is gone (checked every 10 frames, ~1 s) or the time is up
     let go = || {
         frames += 1;
-        Instant::now() < end && (frames % 10 != 0 || smiarc_ipc::domain::in_use_by(prefix).is_some())
+        Instant::now() < end && (!frames.is_multiple_of(10) || smiarc_ipc::domain::in_use_by(prefix).is_some())
     };
     let received = smiarc::top::observe(&mut term, prefix, go)?;
     println!("{received}");
