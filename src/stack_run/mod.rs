@@ -63,6 +63,8 @@ pub struct StackOptions {
     /// horizon). By default the run goes on with ρ̂ held (it only ever shrinks, so holding
     /// it is safe), the loss is in `events`, and a restarted identifier rejoins.
     pub stop_on_identifier_loss: bool,
+    /// Serve the streams live to Foxglove on this `HOST:PORT` ([`crate::live`]).
+    pub live: Option<String>,
 }
 
 /// A run that did not end as planned: why, and its summary where one was written
@@ -104,6 +106,7 @@ impl StackOptions {
             run_id: None,
             keep_going: false,
             stop_on_identifier_loss: false,
+            live: None,
             plant_cmd: None,
         }
     }

@@ -25,6 +25,8 @@ pub struct Stack {
     pub telemetry: Sub<Telemetry>,
     pub bounds: Sub<Bounds>,
     pub health: crate::monitor::HealthMonitor,
+    /// The live Foxglove server (`--live`).
+    pub live: Option<crate::live::Live>,
     /// Dead nodes of earlier runs removed when the domain was opened.
     pub cleaned_at_open: Cleanup,
     pub ports: StackPorts,
@@ -59,6 +61,13 @@ impl Stack {
         let bounds = subscriber(&ports.bounds, ports.sizing.bounds)?;
         let mut controls = Controls::new(publisher(&ports.control)?, run_id);
         let health = crate::monitor::HealthMonitor::new(&domain, sc, opts.mode, run_id)?;
+        let live = match &opts.live {
+            Some(addr) => Some(crate::live::Live::start(addr, sc.rates.control_period_s)?),
+            None => None,
+        };
+        if let Some(l) = &live {
+            eprintln!("live: Foxglove WebSocket server on {}", l.url());
+        }
         let contract = ContractArgs {
             prefix: opts.prefix.clone(),
             run_id,
@@ -82,6 +91,7 @@ impl Stack {
             telemetry,
             bounds,
             health,
+            live,
             cleaned_at_open: domain.cleaned_at_open,
             ports,
             domain,

@@ -119,6 +119,9 @@ impl<'a> Watch<'a> {
             }
             self.expected_k = t.sample_k + 1;
             stack.health.telemetry(&t);
+            if let Some(l) = stack.live.as_mut() {
+                l.telemetry(&t);
+            }
             self.rec.step(&step_record(&t, n, p)).map_err(|e| format!("cannot write the trace: {e}"))?;
             self.last_tel = Some(t);
         }
@@ -134,6 +137,9 @@ impl<'a> Watch<'a> {
             self.bounds_check.accept(&b.header);
             self.rec.smi_residual(b.residual_true);
             stack.health.bounds(&b);
+            if let Some(l) = stack.live.as_mut() {
+                l.bounds(&b);
+            }
             self.rec.bounds(&b);
             self.last_bounds = Some(b);
             any = true;
@@ -147,6 +153,9 @@ impl<'a> Watch<'a> {
                 continue;
             }
             stack.health.status(&st, now_ns());
+            if let Some(l) = stack.live.as_mut() {
+                l.status(&st);
+            }
             self.rec.status(&st);
             let (role, state) = (Role(st.role), ProcessState(st.state));
             if role == Role::PLANT && state == ProcessState::FINISHED {
