@@ -92,3 +92,26 @@ fn two_runs_give_the_same_trace() {
     let c = run("paper", &["duration_s=1", "controller.epsilon=21"], ControllerKind::SmiArc, 1);
     assert_ne!(a.trace_sha256, c.trace_sha256, "the hash must depend on the run");
 }
+
+/// Issue 11: the paper scenario integrates the plant with one RK4 step per period (it used
+/// four). Its figures agree with four sub-steps to 1 %: max |e| (all and last 2 s), RMS,
+/// max |u|, the saturated share and every final width.
+#[test]
+fn one_plant_substep_gives_the_figures_of_four_to_one_percent() {
+    let sc = load_scenario("paper", &[]).expect("scenario");
+    assert_eq!(sc.rates.plant_substeps, 1, "the paper scenario's default");
+    let one = run("paper", &[], ControllerKind::SmiArc, 0);
+    let four = run("paper", &["rates.plant_substeps=4"], ControllerKind::SmiArc, 0);
+    let close = |what: &str, a: f64, b: f64| {
+        assert!((a - b).abs() <= 0.01 * b.abs(), "{what}: {a} with one sub-step, {b} with four");
+    };
+    close("max |e|", one.max_abs_error.unwrap(), four.max_abs_error.unwrap());
+    close("max |e| last 2 s", one.max_abs_error_last2s.unwrap(), four.max_abs_error_last2s.unwrap());
+    close("RMS e last 2 s", one.rms_error_last2s.unwrap(), four.rms_error_last2s.unwrap());
+    close("max |u|", one.max_abs_u.unwrap(), four.max_abs_u.unwrap());
+    close("saturated", one.saturated_fraction.unwrap(), four.saturated_fraction.unwrap());
+    for (a, b) in one.width_ratio_final.iter().zip(&four.width_ratio_final) {
+        close("final width", *a, *b);
+    }
+    assert_eq!(one.theta_inside_bounds_always, four.theta_inside_bounds_always);
+}

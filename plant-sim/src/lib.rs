@@ -5,6 +5,7 @@
 //! * [`measurement`]: what the sensor reports (with optional injected outliers).
 //! * [`rk4`]: classical Runge–Kutta with a held input and a configurable number of
 //!   sub-steps per control period.
+//! * [`rotor`]: the trigonometry of Δ shared by the stages of an RK4 step.
 //!
 //! Pure: no clocks, threads, files or IPC.
 
@@ -14,6 +15,7 @@
 pub mod measurement;
 pub mod model;
 pub mod rk4;
+pub mod rotor;
 
 pub use measurement::Outliers;
 pub use model::{ClassOnePlant, Uncertainty};

@@ -13,6 +13,7 @@
 //! disturbance, a parameter to identify.
 
 use crate::rk4::Rk4;
+use crate::rotor::Rotor;
 use smiarc_contract::model::{Basis, ModelStructure};
 use smiarc_contract::Scenario;
 use std::f64::consts::TAU;
@@ -42,16 +43,55 @@ impl Uncertainty {
         -(fr + d)
     }
 
+    /// Δ for the stages of one RK4 sub-step from (x̄₀, t₀): both sines from one `sin_cos`
+    /// each ([`crate::rotor`]).
+    #[inline]
+    pub fn stage(&self, xbar0: &[f64], t0: f64) -> StageDelta {
+        let wc = TAU / self.cogging_pitch;
+        let wd = TAU * self.disturbance_frequency_hz;
+        StageDelta {
+            unc: *self,
+            x0: xbar0[0],
+            t0,
+            cogging: Rotor::at(TAU * xbar0[0] / self.cogging_pitch),
+            disturbance: Rotor::at(wd * t0),
+            wc,
+            wd,
+        }
+    }
+
     /// A bound of |Δ| (for checking a scenario against its δ).
     pub fn bound(&self) -> f64 {
         self.cogging_amplitude + self.disturbance_amplitude
     }
 }
 
-/// x⁽ⁿ⁾ of (1) for basis φ, true θ and uncertainty Δ.
+/// Δ(x̄, t) of (1) near the start (x̄₀, t₀) of an RK4 sub-step (see [`Uncertainty::stage`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StageDelta {
+    unc: Uncertainty,
+    x0: f64,
+    t0: f64,
+    cogging: Rotor,
+    disturbance: Rotor,
+    wc: f64,
+    wd: f64,
+}
+
+impl StageDelta {
+    /// Δ(x̄, t) = −(F_r(x) + d(t)).
+    #[inline]
+    pub fn delta(&self, xbar: &[f64], t: f64) -> f64 {
+        let fr = self.unc.cogging_amplitude * self.cogging.sin_plus(self.wc * (xbar[0] - self.x0));
+        let d = self.unc.disturbance_amplitude * self.disturbance.sin_plus(self.wd * (t - self.t0));
+        -(fr + d)
+    }
+}
+
+/// x⁽ⁿ⁾ of (1) for basis φ, true θ and Δ = `delta`.
 #[inline]
-fn accel(basis: &[Basis], theta: &[f64], unc: &Uncertainty, xbar: &[f64], t: f64, u: f64) -> f64 {
-    let mut f = u + unc.delta(xbar, t);
+fn accel(basis: &[Basis], theta: &[f64], delta: f64, xbar: &[f64], u: f64) -> f64 {
+    let mut f = u + delta;
     for (b, th) in basis.iter().zip(&theta[1..]) {
         f += b.eval(xbar) * th;
     }
@@ -128,7 +168,7 @@ impl ClassOnePlant {
     /// x⁽ⁿ⁾ = (φ(x̄)ᵀθ_φ + u + Δ(x̄, t)) / θ_xn.
     #[inline]
     pub fn highest_derivative(&self, xbar: &[f64], t: f64, u: f64) -> f64 {
-        accel(&self.basis, &self.theta, &self.uncertainty, xbar, t, u)
+        accel(&self.basis, &self.theta, self.uncertainty.delta(xbar, t), xbar, u)
     }
 
     /// Δ(x̄, t) of the true plant.
@@ -136,19 +176,22 @@ impl ClassOnePlant {
         self.uncertainty.delta(xbar, t)
     }
 
-    /// Advances one control period h with the input `u` held (zero-order hold).
+    /// Advances one control period h with the input `u` held (zero-order hold): `substeps`
+    /// RK4 steps, the uncertainty's trigonometry computed once per sub-step and shared by
+    /// its four stages ([`Uncertainty::stage`]).
     pub fn step(&mut self, u: f64) {
         let dt = self.period / self.substeps as f64;
         let t0 = self.time();
         let order = self.order;
         let ClassOnePlant { basis, theta, uncertainty, x, rk4, substeps, .. } = self;
-        let unc = *uncertainty;
-        let deriv = |t: f64, x: &[f64], dx: &mut [f64]| {
-            dx[..order - 1].copy_from_slice(&x[1..order]);
-            dx[order - 1] = accel(basis, theta, &unc, x, t, u);
-        };
         for j in 0..*substeps {
-            rk4.step(&deriv, t0 + j as f64 * dt, dt, x);
+            let ts = t0 + j as f64 * dt;
+            let stage = uncertainty.stage(x, ts);
+            let deriv = |t: f64, x: &[f64], dx: &mut [f64]| {
+                dx[..order - 1].copy_from_slice(&x[1..order]);
+                dx[order - 1] = accel(basis, theta, stage.delta(x, t), x, u);
+            };
+            rk4.step(&deriv, ts, dt, x);
         }
         self.steps += 1;
     }
@@ -220,6 +263,26 @@ mod tests {
         let acc = (u - 0.1 * v - 0.1 * sf - fr - d) / 0.1;
         let got = p.highest_derivative(&[x, v], t, u);
         assert!((got - acc).abs() < 1e-12, "{got} vs {acc}");
+    }
+
+    #[test]
+    fn the_stage_uncertainty_is_the_direct_one() {
+        let unc = Uncertainty {
+            cogging_amplitude: 0.03,
+            cogging_pitch: 0.02,
+            disturbance_amplitude: 0.01,
+            disturbance_frequency_hz: 1.0,
+        };
+        let (x0, t0, dt) = ([0.4137, 6.2], 13.0, 1e-4);
+        let st = unc.stage(&x0, t0);
+        for (dx, dtt) in [(0.0, 0.0), (3.1e-4, 0.5 * dt), (-6.2e-4, 0.5 * dt), (6.2e-4, dt)] {
+            let x = [x0[0] + dx, x0[1]];
+            let (a, b) = (st.delta(&x, t0 + dtt), unc.delta(&x, t0 + dtt));
+            // at x ≈ 0.41 the cogging's argument 2πx/pitch ≈ 130 rad is itself rounded to
+            // its ulp, 2.8e−14: times a_r = 0.03, 1e−15 either way
+            assert!((a - b).abs() <= 2e-15, "{a} vs {b} at dx = {dx}");
+            assert!(a != 0.0);
+        }
     }
 
     #[test]
