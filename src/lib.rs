@@ -21,6 +21,7 @@ pub mod catalog;
 pub mod compare;
 pub mod conformance;
 pub mod doctor;
+pub mod feasibility_check;
 pub mod figures;
 pub mod identify;
 pub mod inject;

@@ -10,15 +10,15 @@
 //! 4. the trace row and the metrics of step k are recorded;
 //! 5. the plant integrates [t_k, t_{k+1}] with u_k held.
 
+use crate::feasibility_check::FeasibilityCheck;
 use crate::metrics::RunMetrics;
 use crate::record::mcap::Channel;
 use crate::record::{Period, Pipe, Recording, StepMeta};
-use crate::summary::{Bounds, InputNeed, RunStatus, Summary};
+use crate::summary::{Bounds, RunStatus, Summary};
 use crate::trace::TraceRow;
 use smiarc_contract::messages::{Bounds as BoundsMsg, ProcessStatus};
 use smiarc_contract::Scenario;
 use smiarc_controller::bound_relocate::RelocationCounters;
-use smiarc_controller::feasibility::Feasibility;
 use smiarc_controller::{ControlOutput, ControllerCore, ControllerKind};
 use smiarc_identifier::smi::SmiCounters;
 use smiarc_identifier::SmiCore;
@@ -53,11 +53,10 @@ pub struct Recorder {
     pipe: Pipe,
     metrics: RunMetrics,
     started: Instant,
-    feasibility: Feasibility,
+    /// The feasibility of each new consistent β, on a thread of its own.
+    feasibility: FeasibilityCheck,
     /// The last β checked for feasibility ([β_l, β_u]).
     checked_beta: Vec<f64>,
-    infeasible: Option<InputNeed>,
-    required: Option<InputNeed>,
 }
 
 /// What the run's components report at the end.
@@ -92,15 +91,14 @@ impl Recorder {
             pipe: Pipe::start(sc, dir, *rec, channels).map_err(std::io::Error::other)?,
             metrics: RunMetrics::new(sc.rates.control_period_s, &sc.plant.theta),
             started: Instant::now(),
-            feasibility: Feasibility::from_scenario(sc),
+            feasibility: FeasibilityCheck::start(sc),
             checked_beta: Vec::with_capacity(2 * sc.n_params()),
-            infeasible: None,
-            required: None,
         })
     }
 
     /// Item 2 of docs/unknown-bounds.md: with every new consistent β, the input the task
     /// needs for the identified parameters; the first time it exceeds u_max, a warning.
+    /// Computed off this thread ([`FeasibilityCheck`]).
     fn check_feasibility(&mut self, t: f64, beta_l: &[f64], beta_u: &[f64]) {
         let same = self.checked_beta.len() == beta_l.len() + beta_u.len()
             && self.checked_beta.iter().eq(beta_l.iter().chain(beta_u));
@@ -109,14 +107,7 @@ impl Recorder {
         }
         self.checked_beta.clear();
         self.checked_beta.extend(beta_l.iter().chain(beta_u));
-        let req = self.feasibility.requirement(beta_l, beta_u);
-        let u_max = self.scenario.controller.u_max;
-        let need = InputNeed { t_s: t, at_least_n: req.at_least, at_center_n: req.at_center, u_max_n: u_max };
-        self.required = Some(need);
-        if req.at_least > u_max && self.infeasible.is_none() {
-            self.infeasible = Some(need);
-            eprintln!("smiarc: warning: {}", need.infeasible_line());
-        }
+        self.feasibility.check(t, beta_l, beta_u);
     }
 
     #[inline]
@@ -186,6 +177,7 @@ impl Recorder {
         error: Option<String>,
     ) -> std::io::Result<Summary> {
         let mut pipe = self.pipe;
+        let found = self.feasibility.finish();
         let end = format!(
             "run ended: {}{}",
             status.as_str(),
@@ -233,8 +225,8 @@ impl Recorder {
                 .map(|tr| m.last_time_outside().is_none_or(|lo| lo < tr)),
             consistent_beta: fin.relocation.consistent_beta,
             evidence_conflicts: fin.relocation.evidence_conflicts,
-            infeasible: self.infeasible,
-            required_input: self.required,
+            infeasible: found.infeasible,
+            required_input: found.required,
             obe_updates: fin.smi.updates,
             obe_skipped: fin.smi.skipped,
             obe_divergences: fin.smi.divergences,
