@@ -10,7 +10,8 @@
 //!
 //! * `controller_compute`: sample received → command published;
 //! * `sample_to_command`: sample timestamp (plant, CLOCK_MONOTONIC) → command published;
-//! * `controller_predict`: the horizon's prediction and publication (after the command).
+//! * `controller_predict`: the horizon's prediction and publication (after the command);
+//! * `controller_wake_late`: `--wait paced`, how late each sleep before a sample ended.
 //!
 //! **lockstep**: at every SMI instant (k = jT/h, j ≥ 1) the controller waits (bounded) for
 //! the identifier's β of that instant before computing u_k, as `simulate` does; no horizon.
@@ -117,6 +118,9 @@ pub struct ControllerReport {
     pub sample_to_command: Percentiles,
     /// Horizon prediction and publication, after the command (off the critical path).
     pub predict: Percentiles,
+    /// `--wait paced`: how late the controller woke before each sample (empty otherwise).
+    #[serde(default)]
+    pub wake_late: Percentiles,
     pub theta_hat_final: Vec<f64>,
     pub rho_lower_final: Vec<f64>,
     pub rho_upper_final: Vec<f64>,
@@ -174,6 +178,7 @@ impl RoleStep for ControlLoop {
         rep.compute = self.compute.percentiles();
         rep.sample_to_command = self.s2c.percentiles();
         rep.predict = self.predict.percentiles();
+        rep.wake_late = self.wake_late.percentiles();
         rep.theta_hat_final = core.theta_hat().to_vec();
         let (l, u) = core.rho();
         rep.rho_lower_final = l.to_vec();
@@ -191,7 +196,7 @@ impl RoleStep for ControlLoop {
     }
 
     fn histograms(&self) -> Vec<&Latency> {
-        vec![&self.compute, &self.s2c, &self.predict]
+        vec![&self.compute, &self.s2c, &self.predict, &self.wake_late]
     }
 
     fn log_lines(&self, rep: &ControllerReport) -> Vec<String> {

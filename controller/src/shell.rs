@@ -82,6 +82,8 @@ pub struct ControlLoop {
     pub compute: Latency,
     pub s2c: Latency,
     pub predict: Latency,
+    /// `--wait paced`: how late the controller woke from its sleep before a sample.
+    pub wake_late: Latency,
     cmd_seq: u64,
     tel_seq: u64,
     horizon_seq: u64,
@@ -168,6 +170,7 @@ impl ControlLoop {
             compute: Latency::new("controller_compute"),
             s2c: Latency::new("sample_to_command"),
             predict: Latency::new("controller_predict"),
+            wake_late: Latency::new("controller_wake_late"),
             cmd_seq: seq,
             tel_seq: seq,
             horizon_seq: seq,
@@ -192,10 +195,9 @@ impl ControlLoop {
     /// One pass: answers the newest sample if there is one, else waits a little.
     /// `Err` ends the loop.
     pub fn run_once(&mut self, life: &mut Lifecycle) -> Result<(), LoopEnd> {
-        let Some(s) = self.take_sample() else {
+        let Some((s, t_recv)) = self.take_sample() else {
             return self.idle(life);
         };
-        let t_recv = now_ns();
         let mut flags = 0;
         if self.cfg.wait_for_identifier && s.k > 0 && s.k.is_multiple_of(self.cfg.ratio) {
             flags |= self.wait_bounds(&s, life)?;
@@ -219,10 +221,17 @@ impl ControlLoop {
         Ok(())
     }
 
-    /// Phase 1: the newest valid sample (lock-step: the next one, in order).
-    fn take_sample(&mut self) -> Option<PlantSample> {
+    /// Phase 1: the newest valid sample (lock-step: the next one, in order) and when it was
+    /// taken (CLOCK_MONOTONIC ns).
+    ///
+    /// Real time drains the subscriber to the newest sample only when a newer one can be
+    /// there: a sample published less than half a period ago is the newest (the plant
+    /// publishes once per period), so the usual case takes one `receive()` and one clock
+    /// read, and the empty poll that would confirm it is skipped (issue 11).
+    fn take_sample(&mut self) -> Option<(PlantSample, u64)> {
         let mut sample: Option<PlantSample> = None;
         let mut superseded = 0u64;
+        let mut now = 0;
         loop {
             match recv(&self.ports.sample) {
                 Ok(Some(s)) => match check_sample(&s, &self.sample_check, self.cfg.n, &self.cfg.lim) {
@@ -230,7 +239,8 @@ impl ControlLoop {
                         self.sample_check.accept(&s.header);
                         superseded += sample.is_some() as u64;
                         sample = Some(s);
-                        if self.cfg.lockstep {
+                        now = now_ns();
+                        if self.cfg.lockstep || now.saturating_sub(s.header.stamp_ns) < self.cfg.h_ns / 2 {
                             break;
                         }
                     }
@@ -244,13 +254,13 @@ impl ControlLoop {
             }
         }
         let s = sample?;
-        self.count_sample(&s, superseded);
-        Some(s)
+        self.count_sample(&s, superseded, now);
+        Some((s, now))
     }
 
     /// Received, superseded (a newer one was waiting) and lost (never received) samples.
-    fn count_sample(&mut self, s: &PlantSample, superseded: u64) {
-        self.last_sample_ns = now_ns();
+    fn count_sample(&mut self, s: &PlantSample, superseded: u64, now: u64) {
+        self.last_sample_ns = now;
         self.rep.samples_received += 1;
         self.rep.samples_superseded += superseded;
         if !self.got_any {
@@ -490,13 +500,16 @@ impl ControlLoop {
     /// place in the plant's schedule: a controller that never sleeps while a late plant
     /// catches up spins at SCHED_FIFO long enough for the kernel's RT throttling to stop
     /// it for 50 ms, which was measured to leave the plant safe-stopped for seconds).
-    fn pace(&self, s: &PlantSample) {
+    /// How late it woke goes into `controller_wake_late` (beside the plant's round trip:
+    /// where the paced controller's tail comes from).
+    fn pace(&mut self, s: &PlantSample) {
         if !self.cfg.paced {
             return;
         }
         let wake = s.header.stamp_ns.saturating_add(self.cfg.h_ns).saturating_sub(self.cfg.pace_margin_ns);
         if wake > now_ns() + 5_000 {
-            smiarc_ipc::clock::sleep_until(wake, 0);
+            let late = smiarc_ipc::clock::sleep_until(wake, 0);
+            self.wake_late.record(late);
         }
     }
 }

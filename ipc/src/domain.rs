@@ -15,10 +15,20 @@ pub fn root_dir(prefix: &str) -> String {
     format!("/tmp/smiarc-iceoryx2/{prefix}/")
 }
 
+/// Connections a subscriber keeps after their publisher left with samples unread
+/// (iceoryx2's `defaults.publish_subscribe.subscriber_expired_connection_buffer`, 128 by
+/// default). Every `receive()` scans this many slots besides the `max_publishers` live
+/// ones: with 4, an empty poll takes 186 instead of 1 054 instructions (docs/performance.md).
+/// A stack has at most [`crate::ports::MAX_PUBLISHERS`] publishers per service, so at most
+/// that many can expire at once; iceoryx2 raises it to `subscriber_max_borrowed_samples`
+/// (4) where that is larger.
+pub const EXPIRED_CONNECTION_BUFFER: usize = 4;
+
 /// The isolated iceoryx2 configuration of a prefix.
 pub fn config(prefix: &str) -> Result<Config, String> {
     check_prefix(prefix)?;
     let mut c = Config::default();
+    c.defaults.publish_subscribe.subscriber_expired_connection_buffer = EXPIRED_CONNECTION_BUFFER;
     c.global.prefix =
         FileName::new(format!("smiarc_{prefix}_").as_bytes()).map_err(|e| format!("prefix `{prefix}`: {e:?}"))?;
     c.global.set_root_path(
