@@ -68,8 +68,10 @@ pub struct IoxVariant {
     /// A second subscriber on the request service (the identifier's place), drained
     /// between round trips.
     pub second_subscriber: bool,
-    /// iceoryx2's `defaults.publish_subscribe.subscriber_expired_connection_buffer` (128
-    /// by default; every `receive()` scans that many slots plus `max_publishers`).
+    /// iceoryx2's `defaults.publish_subscribe.subscriber_expired_connection_buffer`: every
+    /// `receive()` scans that many slots plus `max_publishers`. `None`: iceoryx2's own
+    /// default (128), which makes the raw ping-pong the naive one; the stack's domain sets
+    /// [`smiarc_ipc::domain::EXPIRED_CONNECTION_BUFFER`] (4).
     pub expired_buffer: Option<usize>,
 }
 
@@ -89,10 +91,13 @@ impl IoxVariant {
     }
 }
 
-/// The stack's domain for `prefix` (`smiarc_ipc::Domain::open`), optionally with a
-/// different `subscriber_expired_connection_buffer` in its iceoryx2 config.
+/// iceoryx2's default `subscriber_expired_connection_buffer` (its config.rs).
+pub const ICEORYX2_DEFAULT_EXPIRED_BUFFER: usize = 128;
+
+/// The stack's domain for `prefix` (`smiarc_ipc::Domain::open`) with the
+/// `subscriber_expired_connection_buffer` given (`None`: iceoryx2's default, 128).
 pub fn open_domain(prefix: &str, node: &str, expired_buffer: Option<usize>) -> Result<Domain, String> {
-    let Some(b) = expired_buffer else { return Domain::open(prefix, node) };
+    let b = expired_buffer.unwrap_or(ICEORYX2_DEFAULT_EXPIRED_BUFFER);
     use iceoryx2::prelude::*;
     let mut config = domain::config(prefix)?;
     config.defaults.publish_subscribe.subscriber_expired_connection_buffer = b;

@@ -1,12 +1,14 @@
 //! The latency benchmark's outputs: the machine, the markdown table (with each row's ratio
-//! to `iceoryx2-raw` and to `cacheline`), the issue's targets as measured ratios, and the
-//! JSON object.
+//! to `iceoryx2-raw`, to the paced `iceoryx2-paced` and to `cacheline`), the issues'
+//! targets as measured ratios, and the JSON object.
 
 use crate::hist::Pcts;
 use serde::Serialize;
 
-/// The case names of issue 4, in the order (a)–(f).
-pub const CASES: [&str; 6] = ["stack-spin", "iceoryx2-raw", "uds", "crossbeam", "stack-event", "cacheline"];
+/// The cases of a default run: issue 4's (a)–(f), then issue 11's paced raw ping-pong (the
+/// floor of a plant that publishes once per period) and the default `smiarc run` mode.
+pub const CASES: [&str; 8] =
+    ["stack-spin", "iceoryx2-raw", "uds", "crossbeam", "stack-event", "cacheline", "iceoryx2-paced", "stack-default"];
 
 /// Where the numbers come from.
 #[derive(Debug, Clone, Serialize)]
@@ -115,15 +117,16 @@ fn find<'a>(cases: &'a [CaseResult], name: &str) -> Option<&'a CaseResult> {
 /// The markdown table: percentiles in µs, round trips, deadline misses, ratios.
 pub fn markdown_table(cases: &[CaseResult]) -> String {
     let raw = find(cases, "iceoryx2-raw").map(|c| c.pcts).unwrap_or_default();
+    let paced = find(cases, "iceoryx2-paced").map(|c| c.pcts).unwrap_or_default();
     let floor = find(cases, "cacheline").map(|c| c.pcts).unwrap_or_default();
     let mut s = String::from(
-        "| case | p50 µs | p90 µs | p99 µs | p99.9 µs | p99.99 µs | max µs | round trips | deadline misses | p50 / raw | p99 / raw | p50 / cacheline | p99 / cacheline |\n\
-         |---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+        "| case | p50 µs | p90 µs | p99 µs | p99.9 µs | p99.99 µs | max µs | round trips | deadline misses | p50 / raw | p99 / raw | p50 / paced raw | p99 / paced raw | p50 / cacheline | p99 / cacheline |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for c in cases {
         let p = &c.pcts;
         s.push_str(&format!(
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
             c.name,
             us(p.p50),
             us(p.p90),
@@ -135,6 +138,8 @@ pub fn markdown_table(cases: &[CaseResult]) -> String {
             c.deadline_misses.map(|m| m.to_string()).unwrap_or_else(|| "—".into()),
             ratio(p.p50, raw.p50),
             ratio(p.p99, raw.p99),
+            ratio(p.p50, paced.p50),
+            ratio(p.p99, paced.p99),
             ratio(p.p50, floor.p50),
             ratio(p.p99, floor.p99),
         ));
@@ -151,11 +156,12 @@ pub struct Target {
     pub met: Option<bool>,
 }
 
-/// The latency targets of issue 4 (the step-cost and throughput targets are checked by
-/// `steps-table` and the throughput section).
+/// The latency targets of issues 4 and 11 (the step-cost and throughput targets are
+/// checked by `steps-table` and the throughput section).
 pub fn latency_targets(cases: &[CaseResult]) -> Vec<Target> {
     let get = |n: &str| find(cases, n).map(|c| c.pcts).filter(|p| p.count > 0);
     let (stack, raw, uds) = (get("stack-spin"), get("iceoryx2-raw"), get("uds"));
+    let (paced, default) = (get("iceoryx2-paced"), get("stack-default"));
     let mut t = vec![];
     let mut push = |what: &str, limit: &str, v: Option<f64>, ok: fn(f64) -> bool| {
         t.push(Target {
@@ -172,10 +178,22 @@ pub fn latency_targets(cases: &[CaseResult]) -> Vec<Target> {
         |v| v <= 1.25,
     );
     push(
-        "stack-spin p99 / iceoryx2-raw p99",
+        "stack-spin p99 / iceoryx2-paced p99",
         "≤ 1.5×",
-        stack.zip(raw).map(|(s, r)| s.p99 as f64 / r.p99 as f64),
+        stack.zip(paced).map(|(s, r)| s.p99 as f64 / r.p99 as f64),
         |v| v <= 1.5,
+    );
+    push(
+        "stack-spin p99 / iceoryx2-raw p99",
+        "≤ 5×",
+        stack.zip(raw).map(|(s, r)| s.p99 as f64 / r.p99 as f64),
+        |v| v <= 5.0,
+    );
+    push(
+        "stack-default p99 / stack-spin p99",
+        "≤ 2×",
+        default.zip(stack).map(|(d, s)| d.p99 as f64 / s.p99 as f64),
+        |v| v <= 2.0,
     );
     push("uds p50 / stack-spin p50", "≥ 20×", stack.zip(uds).map(|(s, u)| u.p50 as f64 / s.p50 as f64), |v| {
         v >= 20.0

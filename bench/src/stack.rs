@@ -1,4 +1,4 @@
-//! The stack cases (`stack-spin`, `stack-event`) and the throughput runs: the real
+//! The stack cases (`stack-spin`, `stack-event`, `stack-default`, …) and the throughput runs: the real
 //! three-process stack through the library's launcher (`smiarc::stack_run::run_stack`),
 //! the children being this executable's `plant-sim`, `controller` and `identifier` roles
 //! (the same code as the `smiarc` binary's subcommands).
@@ -55,6 +55,8 @@ pub struct StackRun {
     pub overruns: u64,
     pub round_trip: Pcts,
     pub plant_wake_late: Pcts,
+    /// `--wait paced`: how late the controller woke before each sample (empty otherwise).
+    pub controller_wake_late: Pcts,
     pub controller_compute: Pcts,
     pub sample_to_command: Pcts,
     /// The launcher's error, if the run did not end cleanly (its results are still used).
@@ -72,6 +74,8 @@ pub struct StackCase {
     pub rt_priority: Option<i32>,
     /// Extra `plant-sim` options.
     pub plant_args: Vec<String>,
+    /// Extra `controller` options.
+    pub controller_args: Vec<String>,
 }
 
 /// Runs the paper scenario on the stack in real time for `duration_s` and reads the
@@ -90,6 +94,7 @@ pub fn stack_round(
     opts.wait = how.wait;
     opts.record = smiarc::record::Recording::every(1);
     opts.plant_args = how.plant_args.clone();
+    opts.controller_args = how.controller_args.clone();
     opts.rt_priority = how.rt_priority;
     let r = run_stack(&sc, &opts, dir);
     // the launcher ran in this process: its node is gone only now
@@ -115,6 +120,7 @@ pub fn stack_round(
         overruns: u("overruns"),
         round_trip: exact,
         plant_wake_late: pcts_of(&plant["wake_late"]),
+        controller_wake_late: pcts_of(&ctl["wake_late"]),
         controller_compute: pcts_of(&ctl["compute"]),
         sample_to_command: pcts_of(&ctl["sample_to_command"]),
         error,

@@ -1,5 +1,5 @@
-//! CI check that the latency benchmark works: `latency --quick --json` runs the six cases
-//! (two short real-time stack runs included) and the throughput runs, and prints one JSON
+//! CI check that the latency benchmark works: `latency --quick --json` runs the eight cases
+//! (three short real-time stack runs included) and the throughput runs, and prints one JSON
 //! object with sane percentiles. No timing is asserted. One test function: it spins on
 //! both cores and must not overlap other spinning tests.
 
@@ -7,7 +7,7 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 #[test]
-fn quick_mode_reports_the_six_cases() {
+fn quick_mode_reports_the_eight_cases() {
     let pid = std::process::id();
     let out = std::env::temp_dir().join(format!("smiarc-bench-quick-{pid}"));
     let _ = std::fs::remove_dir_all(&out);
@@ -46,7 +46,20 @@ fn quick_mode_reports_the_six_cases() {
     let v: serde_json::Value = serde_json::from_str(lines[0]).expect("stdout is JSON");
     let cases = v["cases"].as_array().expect("cases");
     let names: Vec<&str> = cases.iter().map(|c| c["name"].as_str().unwrap()).collect();
-    assert_eq!(names, ["stack-spin", "iceoryx2-raw", "uds", "crossbeam", "stack-event", "cacheline"], "{log}");
+    assert_eq!(
+        names,
+        [
+            "stack-spin",
+            "iceoryx2-raw",
+            "uds",
+            "crossbeam",
+            "stack-event",
+            "cacheline",
+            "iceoryx2-paced",
+            "stack-default"
+        ],
+        "{log}"
+    );
     for c in cases {
         let g = |k: &str| c[k].as_u64().unwrap_or_else(|| panic!("{k} in {c}"));
         assert!(g("round_trips") > 0, "{c}\n{log}");

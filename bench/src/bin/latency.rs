@@ -95,8 +95,8 @@ enum Pong {
 #[derive(Debug, Clone, Copy)]
 enum Kind {
     /// The stack with this wait mode; `true`: the plant spins through the whole period;
-    /// the controller's SCHED_FIFO priority.
-    Stack(WaitMode, bool, Option<i32>),
+    /// the controller's SCHED_FIFO priority; the controller's `--pace-margin-us`.
+    Stack(WaitMode, bool, Option<i32>, Option<u64>),
     Iox(IoxVariant),
     Uds,
     Crossbeam,
@@ -106,11 +106,16 @@ enum Kind {
 fn kind_of(name: &str) -> Option<Kind> {
     let paced = Some(100_000);
     Some(match name {
-        "stack-spin" => Kind::Stack(WaitMode::Spin, false, None),
-        "stack-event" => Kind::Stack(WaitMode::Event, false, None),
-        "stack-spin-plantspin" => Kind::Stack(WaitMode::Spin, true, None),
-        // what `smiarc run` does by default: paced controller at SCHED_FIFO 70
-        "stack-paced" => Kind::Stack(WaitMode::Paced, false, Some(70)),
+        "stack-spin" => Kind::Stack(WaitMode::Spin, false, None, None),
+        "stack-event" => Kind::Stack(WaitMode::Event, false, None, None),
+        "stack-spin-plantspin" => Kind::Stack(WaitMode::Spin, true, None, None),
+        // what `smiarc run` does by default (src/main.rs: --wait, --rt-priority)
+        "stack-default" => Kind::Stack(WaitMode::Paced, false, Some(70), None),
+        "stack-paced" => Kind::Stack(WaitMode::Paced, false, Some(70), None),
+        // the paced controller waking 90 µs instead of 60 µs before the sample
+        "stack-paced-m90" => Kind::Stack(WaitMode::Paced, false, Some(70), Some(90)),
+        // spinning at SCHED_FIFO 70 (the kernel's RT throttling applies)
+        "stack-spin-fifo" => Kind::Stack(WaitMode::Spin, false, Some(70), None),
         "iceoryx2-raw" => Kind::Iox(IoxVariant::default()),
         "iceoryx2-paced" => Kind::Iox(IoxVariant { pace_ns: paced, ..Default::default() }),
         "iceoryx2-paced-spin" => Kind::Iox(IoxVariant { pace_ns: paced, pace_spin_all: true, ..Default::default() }),
@@ -223,11 +228,13 @@ fn run(cli: &Cli) -> Result<(), String> {
             let tag = format!("{}-r{}", a.name, r + 1);
             let t0 = std::time::Instant::now();
             let res: Result<Histogram<u64>, String> = match a.kind {
-                Kind::Stack(wait, spin_all, rt_priority) => {
+                Kind::Stack(wait, spin_all, rt_priority, margin) => {
                     let prefix = format!("{base}-s{i}r{r}");
                     let plant_args: Vec<String> =
                         if spin_all { vec!["--spin-us".into(), "100".into()] } else { vec![] };
-                    let how = stack::StackCase { wait, rt_priority, plant_args };
+                    let controller_args: Vec<String> =
+                        margin.map(|m| vec!["--pace-margin-us".into(), m.to_string()]).unwrap_or_default();
+                    let how = stack::StackCase { wait, rt_priority, plant_args, controller_args };
                     let dir = runs_dir.join(&tag);
                     match stack::stack_round(&a.name, r + 1, &prefix, &how, stack_round_s, &dir) {
                         Ok(mut sr) => {
@@ -337,13 +344,20 @@ fn throughput_table(t: &[Throughput]) -> String {
 
 fn stack_runs_table(runs: &[StackRun]) -> String {
     let mut s = String::from(
-        "| run | samples | round trips | deadline misses | safe stops | plant overruns | round trip p50 / p99 µs | controller compute p50 / p99 µs | plant wake-up late p50 / p99 µs | error |\n\
-         |---|---|---|---|---|---|---|---|---|---|\n",
+        "| run | samples | round trips | deadline misses | safe stops | plant overruns | round trip p50 / p99 / p99.9 µs | controller compute p50 / p99 µs | plant wake-up late p50 / p99 / p99.9 µs | controller wake-up late p50 / p99 / p99.9 µs | error |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     use report::us;
+    let wake = |p: &Pcts| {
+        if p.count == 0 {
+            "—".to_string()
+        } else {
+            format!("{} / {} / {}", us(p.p50), us(p.p99), us(p.p999))
+        }
+    };
     for r in runs {
         s.push_str(&format!(
-            "| {} r{} | {} | {} | {} | {} | {} | {} / {} | {} / {} | {} / {} | {} |\n",
+            "| {} r{} | {} | {} | {} | {} | {} | {} / {} / {} | {} / {} | {} | {} | {} |\n",
             r.case,
             r.round,
             r.samples_published,
@@ -353,10 +367,11 @@ fn stack_runs_table(runs: &[StackRun]) -> String {
             r.overruns,
             us(r.round_trip.p50),
             us(r.round_trip.p99),
+            us(r.round_trip.p999),
             us(r.controller_compute.p50),
             us(r.controller_compute.p99),
-            us(r.plant_wake_late.p50),
-            us(r.plant_wake_late.p99),
+            wake(&r.plant_wake_late),
+            wake(&r.controller_wake_late),
             r.error.as_deref().unwrap_or("")
         ));
     }
