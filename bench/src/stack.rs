@@ -53,6 +53,9 @@ pub struct StackRun {
     pub deadline_misses: u64,
     pub safe_stops: u64,
     pub overruns: u64,
+    /// The longest run of consecutive deadline misses (periods): ~500 at 10 kHz is the
+    /// kernel's RT throttling (50 ms of every second) stopping a SCHED_FIFO controller.
+    pub max_consecutive_misses: u64,
     pub round_trip: Pcts,
     pub plant_wake_late: Pcts,
     /// `--wait paced`: how late the controller woke before each sample (empty otherwise).
@@ -118,6 +121,7 @@ pub fn stack_round(
         deadline_misses: u("deadline_misses"),
         safe_stops: u("safe_stops"),
         overruns: u("overruns"),
+        max_consecutive_misses: u("max_consecutive_misses"),
         round_trip: exact,
         plant_wake_late: pcts_of(&plant["wake_late"]),
         controller_wake_late: pcts_of(&ctl["wake_late"]),

@@ -65,8 +65,12 @@ pub struct ControllerArgs {
     #[arg(long, default_value_t = 0.2)]
     pub bounds_stale_s: f64,
     /// `--wait paced`: wake this long before the next sample is due (µs; waking a halted
-    /// virtual CPU takes tens of µs).
-    #[arg(long, default_value_t = 60)]
+    /// virtual CPU takes tens of µs: 19 µs late at p50, 65–100 µs at p99 on the project's
+    /// machine). 80 gave the lowest round-trip p99 there (issue 11, docs/performance.md:
+    /// 60 → 54.5 µs, 70 → 44.5, 80 → 35.5); 90 leaves less than the few µs the work after
+    /// the command takes, so the controller never sleeps and SCHED_FIFO meets the kernel's
+    /// RT throttling (50 ms stalls, measured).
+    #[arg(long, default_value_t = 80)]
     pub pace_margin_us: u64,
     /// Nice value under the default scheduler (ignored with --rt-priority).
     #[arg(long, default_value_t = -20, allow_hyphen_values = true)]

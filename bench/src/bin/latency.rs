@@ -112,8 +112,6 @@ fn kind_of(name: &str) -> Option<Kind> {
         // what `smiarc run` does by default (src/main.rs: --wait, --rt-priority)
         "stack-default" => Kind::Stack(WaitMode::Paced, false, Some(70), None),
         "stack-paced" => Kind::Stack(WaitMode::Paced, false, Some(70), None),
-        // the paced controller waking 90 µs instead of 60 µs before the sample
-        "stack-paced-m90" => Kind::Stack(WaitMode::Paced, false, Some(70), Some(90)),
         // spinning at SCHED_FIFO 70 (the kernel's RT throttling applies)
         "stack-spin-fifo" => Kind::Stack(WaitMode::Spin, false, Some(70), None),
         "iceoryx2-raw" => Kind::Iox(IoxVariant::default()),
@@ -129,6 +127,11 @@ fn kind_of(name: &str) -> Option<Kind> {
         "uds" => Kind::Uds,
         "crossbeam" => Kind::Crossbeam,
         "cacheline" => Kind::Cacheline,
+        // the paced controller waking N µs (instead of 60) before the sample is due
+        n if n.starts_with("stack-paced-m") => {
+            let m = n["stack-paced-m".len()..].parse().ok()?;
+            Kind::Stack(WaitMode::Paced, false, Some(70), Some(m))
+        }
         _ => return None,
     })
 }
@@ -344,8 +347,8 @@ fn throughput_table(t: &[Throughput]) -> String {
 
 fn stack_runs_table(runs: &[StackRun]) -> String {
     let mut s = String::from(
-        "| run | samples | round trips | deadline misses | safe stops | plant overruns | round trip p50 / p99 / p99.9 µs | controller compute p50 / p99 µs | plant wake-up late p50 / p99 / p99.9 µs | controller wake-up late p50 / p99 / p99.9 µs | error |\n\
-         |---|---|---|---|---|---|---|---|---|---|---|\n",
+        "| run | samples | round trips | deadline misses | safe stops | plant overruns | longest miss run | round trip p50 / p99 / p99.9 µs | controller compute p50 / p99 µs | plant wake-up late p50 / p99 / p99.9 µs | controller wake-up late p50 / p99 / p99.9 µs | error |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     use report::us;
     let wake = |p: &Pcts| {
@@ -357,7 +360,7 @@ fn stack_runs_table(runs: &[StackRun]) -> String {
     };
     for r in runs {
         s.push_str(&format!(
-            "| {} r{} | {} | {} | {} | {} | {} | {} / {} / {} | {} / {} | {} | {} | {} |\n",
+            "| {} r{} | {} | {} | {} | {} | {} | {} | {} / {} / {} | {} / {} | {} | {} | {} |\n",
             r.case,
             r.round,
             r.samples_published,
@@ -365,6 +368,7 @@ fn stack_runs_table(runs: &[StackRun]) -> String {
             r.deadline_misses,
             r.safe_stops,
             r.overruns,
+            r.max_consecutive_misses,
             us(r.round_trip.p50),
             us(r.round_trip.p99),
             us(r.round_trip.p999),
