@@ -66,7 +66,8 @@ mod tests {
             for (i, v) in out.iter().enumerate() {
                 let want = d.amplitude * d.omega.powi(i as i32) * (arg + i as f64 * FRAC_PI_2).sin()
                     + if i == 0 { d.offset } else { 0.0 };
-                let tol = 1e-14 * d.omega.powi(i as i32).max(1.0);
+                // the reference rounds arg + iπ/2 (arg up to 251 rad here: ulp 2.8e−14)
+                let tol = 2e-13 * d.amplitude * d.omega.powi(i as i32) + 1e-15;
                 assert!((v - want).abs() <= tol, "derivative {i} at t = {t}: {v} vs {want}");
             }
             assert_eq!(out[0], d.position(t));
