@@ -100,7 +100,8 @@ fn two_runs_give_the_same_trace() {
 fn one_plant_substep_gives_the_figures_of_four_to_one_percent() {
     let sc = load_scenario("paper", &[]).expect("scenario");
     assert_eq!(sc.rates.plant_substeps, 1, "the paper scenario's default");
-    let one = run("paper", &[], ControllerKind::SmiArc, 0);
+    // explicit, so the run folder's tag differs from the other tests' default run
+    let one = run("paper", &["rates.plant_substeps=1"], ControllerKind::SmiArc, 0);
     let four = run("paper", &["rates.plant_substeps=4"], ControllerKind::SmiArc, 0);
     let close = |what: &str, a: f64, b: f64| {
         assert!((a - b).abs() <= 0.01 * b.abs(), "{what}: {a} with one sub-step, {b} with four");
