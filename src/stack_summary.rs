@@ -27,6 +27,8 @@ pub struct StackLatency {
     pub round_trip: Percentiles,
     /// How late the plant woke for its periods.
     pub plant_wake_late: Percentiles,
+    /// How late the paced controller woke before each sample (`--wait paced`).
+    pub controller_wake_late: Percentiles,
     /// The horizon's prediction, after the command (off the critical path).
     pub controller_predict: Percentiles,
 }

@@ -1,4 +1,4 @@
-//! The stack cases (`stack-spin`, `stack-event`) and the throughput runs: the real
+//! The stack cases (`stack-spin`, `stack-event`, `stack-default`, …) and the throughput runs: the real
 //! three-process stack through the library's launcher (`smiarc::stack_run::run_stack`),
 //! the children being this executable's `plant-sim`, `controller` and `identifier` roles
 //! (the same code as the `smiarc` binary's subcommands).
@@ -44,8 +44,13 @@ pub struct StackRun {
     pub deadline_misses: u64,
     pub safe_stops: u64,
     pub overruns: u64,
+    /// The longest run of consecutive deadline misses (periods): ~500 at 10 kHz is the
+    /// kernel's RT throttling (50 ms of every second) stopping a SCHED_FIFO controller.
+    pub max_consecutive_misses: u64,
     pub round_trip: Pcts,
     pub plant_wake_late: Pcts,
+    /// `--wait paced`: how late the controller woke before each sample (empty otherwise).
+    pub controller_wake_late: Pcts,
     pub controller_compute: Pcts,
     pub sample_to_command: Pcts,
     /// The launcher's error, if the run did not end cleanly (its results are still used).
@@ -68,6 +73,8 @@ pub struct StackCase {
     pub plant_args: Vec<String>,
     /// `smiarc top` attached during the run ([`crate::monitor`]).
     pub top: bool,
+    /// Extra `controller` options.
+    pub controller_args: Vec<String>,
 }
 
 /// Runs the paper scenario on the stack in real time for `duration_s` and reads the
@@ -86,6 +93,7 @@ pub fn stack_round(
     opts.wait = how.wait;
     opts.record = smiarc::record::Recording::every(1);
     opts.plant_args = how.plant_args.clone();
+    opts.controller_args = how.controller_args.clone();
     opts.rt_priority = how.rt_priority;
     // the monitor gets the run's length and a margin for the start-up; it leaves when the
     // stack is gone
@@ -120,8 +128,10 @@ pub fn stack_round(
         deadline_misses: plant.safe_stop.deadline_misses,
         safe_stops: plant.safe_stop.safe_stops,
         overruns: plant.overruns,
+        max_consecutive_misses: plant.safe_stop.max_consecutive_misses,
         round_trip: exact,
         plant_wake_late: plant.wake_late,
+        controller_wake_late: ctl.wake_late,
         controller_compute: ctl.compute,
         sample_to_command: ctl.sample_to_command,
         error,

@@ -1,5 +1,5 @@
-//! CI check that the latency benchmark works: `latency --quick --json` runs the seven cases
-//! (two short real-time stack runs included) and the throughput runs, and prints one JSON
+//! CI check that the latency benchmark works: `latency --quick --json` runs the nine cases
+//! (four short real-time stack runs included) and the throughput runs, and prints one JSON
 //! object with sane percentiles. No timing is asserted. One test function: it spins on
 //! both cores and must not overlap other spinning tests.
 
@@ -7,7 +7,7 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 #[test]
-fn quick_mode_reports_the_seven_cases() {
+fn quick_mode_reports_the_nine_cases() {
     let pid = std::process::id();
     let out = std::env::temp_dir().join(format!("smiarc-bench-quick-{pid}"));
     let _ = std::fs::remove_dir_all(&out);
@@ -48,7 +48,17 @@ fn quick_mode_reports_the_seven_cases() {
     let names: Vec<&str> = cases.iter().map(|c| c["name"].as_str().unwrap()).collect();
     assert_eq!(
         names,
-        ["stack-spin", "iceoryx2-raw", "uds", "crossbeam", "stack-event", "cacheline", "stack-spin-top"],
+        [
+            "stack-spin",
+            "iceoryx2-raw",
+            "uds",
+            "crossbeam",
+            "stack-event",
+            "cacheline",
+            "iceoryx2-paced",
+            "stack-default",
+            "stack-spin-top"
+        ],
         "{log}"
     );
     for c in cases {

@@ -10,7 +10,8 @@
 //!
 //! * `controller_compute`: sample received → command published;
 //! * `sample_to_command`: sample timestamp (plant, CLOCK_MONOTONIC) → command published;
-//! * `controller_predict`: the horizon's prediction and publication (after the command).
+//! * `controller_predict`: the horizon's prediction and publication (after the command);
+//! * `controller_wake_late`: `--wait paced`, how late each sleep before a sample ended.
 //!
 //! **lockstep**: at every SMI instant (k = jT/h, j ≥ 1) the controller waits (bounded) for
 //! the identifier's β of that instant before computing u_k, as `simulate` does; no horizon.
@@ -64,8 +65,12 @@ pub struct ControllerArgs {
     #[arg(long, default_value_t = 0.2)]
     pub bounds_stale_s: f64,
     /// `--wait paced`: wake this long before the next sample is due (µs; waking a halted
-    /// virtual CPU takes tens of µs).
-    #[arg(long, default_value_t = 60)]
+    /// virtual CPU takes tens of µs: 19 µs late at p50, 65–100 µs at p99 on the project's
+    /// machine). 80 gave the lowest round-trip p99 there (issue 11, docs/performance.md:
+    /// 60 → 54.5 µs, 70 → 44.5, 80 → 35.5); 90 leaves less than the few µs the work after
+    /// the command takes, so the controller never sleeps and SCHED_FIFO meets the kernel's
+    /// RT throttling (50 ms stalls, measured).
+    #[arg(long, default_value_t = 80)]
     pub pace_margin_us: u64,
     /// Nice value under the default scheduler (ignored with --rt-priority).
     #[arg(long, default_value_t = -20, allow_hyphen_values = true)]
@@ -117,6 +122,9 @@ pub struct ControllerReport {
     pub sample_to_command: Percentiles,
     /// Horizon prediction and publication, after the command (off the critical path).
     pub predict: Percentiles,
+    /// `--wait paced`: how late the controller woke before each sample (empty otherwise).
+    #[serde(default)]
+    pub wake_late: Percentiles,
     pub theta_hat_final: Vec<f64>,
     pub rho_lower_final: Vec<f64>,
     pub rho_upper_final: Vec<f64>,
@@ -174,6 +182,7 @@ impl RoleStep for ControlLoop {
         rep.compute = self.compute.percentiles();
         rep.sample_to_command = self.s2c.percentiles();
         rep.predict = self.predict.percentiles();
+        rep.wake_late = self.wake_late.percentiles();
         rep.theta_hat_final = core.theta_hat().to_vec();
         let (l, u) = core.rho();
         rep.rho_lower_final = l.to_vec();
@@ -191,7 +200,7 @@ impl RoleStep for ControlLoop {
     }
 
     fn histograms(&self) -> Vec<&Latency> {
-        vec![&self.compute, &self.s2c, &self.predict]
+        vec![&self.compute, &self.s2c, &self.predict, &self.wake_late]
     }
 
     fn log_lines(&self, rep: &ControllerReport) -> Vec<String> {

@@ -125,6 +125,7 @@ pub fn stack_summary(
             sample_to_command: ctl.sample_to_command,
             round_trip: plant.round_trip,
             plant_wake_late: plant.wake_late,
+            controller_wake_late: ctl.wake_late,
             controller_predict: ctl.predict,
         },
         controller_core: ctl.core,
