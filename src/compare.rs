@@ -65,17 +65,22 @@ pub fn folder(out: Option<&Path>, scenario: &str) -> std::io::Result<PathBuf> {
 
 /// Runs the comparison's runs ([`plan`]) on `sc` into `dir/<folder>/` and draws each run's
 /// figures.
-pub fn run_all(sc: &Scenario, dir: &Path, rec: &Recording, bar: &mut Progress) -> Result<Vec<CompareRun>, String> {
+pub fn run_all(
+    sc: &Scenario,
+    dir: &Path,
+    rec: &Recording,
+    bar: &mut Progress,
+) -> Result<Vec<CompareRun>, crate::Error> {
     let steps = sc.steps();
     let plan = plan(sc);
     let mut runs = Vec::with_capacity(plan.len());
     for (i, (label, folder, kind, run_sc)) in plan.into_iter().enumerate() {
         let d = dir.join(&folder);
-        std::fs::create_dir_all(&d).map_err(|e| format!("cannot create {}: {e}", d.display()))?;
+        std::fs::create_dir_all(&d).map_err(crate::Error::io(format!("cannot create {}", d.display())))?;
         bar.stage(&label, i as u64 * steps);
         tracing::info!(controller = label.as_str(), dir = %d.display(), "compare: simulating");
         let summary = simulate_with_progress(&run_sc, kind, &d, rec, &mut |k, _| bar.update(k))
-            .map_err(|e| format!("simulate ({label}) failed: {e}"))?;
+            .map_err(crate::Error::io(format!("simulate ({label}) failed")))?;
         figures::after_run(&d, &run_sc);
         runs.push(CompareRun { label, kind, dir: d, summary });
     }
@@ -151,7 +156,7 @@ fn heading(sc: &Scenario, sets: &[String]) -> String {
 /// Writes `compare.md` and `overlay.png` into `dir`; returns the table's text (heading +
 /// table). An overlay that cannot be drawn is a warning; runs without trace rows
 /// (`--trace-every 0`) get none.
-pub fn write(dir: &Path, sc: &Scenario, sets: &[String], runs: &[CompareRun]) -> Result<String, String> {
+pub fn write(dir: &Path, sc: &Scenario, sets: &[String], runs: &[CompareRun]) -> Result<String, crate::Error> {
     let text = format!("{}\n\n{}", heading(sc, sets), table(runs));
     let md = format!(
         "# {}\n\n{}\nEach controller's run folder is beside this file ({}), with `run.mcap` \
@@ -164,7 +169,7 @@ pub fn write(dir: &Path, sc: &Scenario, sets: &[String], runs: &[CompareRun]) ->
             .join(", ")
     );
     let f = dir.join(TABLE_FILE);
-    std::fs::write(&f, md).map_err(|e| format!("cannot write {}: {e}", f.display()))?;
+    std::fs::write(&f, md).map_err(crate::Error::io(format!("cannot write {}", f.display())))?;
     let labelled: Vec<(String, PathBuf)> = runs.iter().map(|r| (r.label.clone(), r.dir.clone())).collect();
     if runs.iter().any(|r| r.summary.trace_rows == 0) {
         // --trace-every 0: no trace, so no overlay (as a run gets no figures)

@@ -13,13 +13,13 @@ pub const SCENARIO_FILE: &str = "scenario.toml";
 
 /// Writes `<dir>/scenario.toml` unless it is there (so `smiarc plot` finds u_max, and the
 /// run folder says what ran).
-pub fn keep_scenario(dir: &Path, sc: &Scenario) -> Result<(), String> {
+pub fn keep_scenario(dir: &Path, sc: &Scenario) -> Result<(), crate::Error> {
     let f = dir.join(SCENARIO_FILE);
     if f.exists() {
         return Ok(());
     }
-    let text = toml::to_string(sc).map_err(|e| format!("cannot write the scenario: {e}"))?;
-    std::fs::write(&f, text).map_err(|e| format!("cannot write {}: {e}", f.display()))
+    let text = toml::to_string(sc)?;
+    std::fs::write(&f, text).map_err(crate::Error::io(format!("cannot write {}", f.display())))
 }
 
 /// The run's u_max, from its `scenario.toml`; for a folder written before runs kept it,
@@ -37,25 +37,25 @@ fn u_max_of(dir: &Path) -> Option<f64> {
 /// The trace of a run folder, the columns `keep` accepts: from `run.mcap` where there is
 /// one (its model order and parameter names from the folder's `scenario.toml`), else from
 /// `trace.csv`.
-pub fn load_trace(dir: &Path, keep: impl Fn(&str) -> bool) -> Result<smiarc_plots::Trace, String> {
+pub fn load_trace(dir: &Path, keep: impl Fn(&str) -> bool) -> Result<smiarc_plots::Trace, crate::Error> {
     let mcap = dir.join(crate::record::mcap::FILE);
     if !mcap.is_file() {
-        return smiarc_plots::Trace::read_columns(&dir.join("trace.csv"), keep).map_err(|e| e.to_string());
+        return Ok(smiarc_plots::Trace::read_columns(&dir.join("trace.csv"), keep)?);
     }
     let f = dir.join(SCENARIO_FILE);
-    let text =
-        std::fs::read_to_string(&f).map_err(|e| format!("cannot read {} (to read run.mcap): {e}", f.display()))?;
-    let sc = parse_scenario(&text, &[]).map_err(|e| format!("{}: {e}", f.display()))?;
+    let text = std::fs::read_to_string(&f)
+        .map_err(crate::Error::io(format!("cannot read {} (to read run.mcap)", f.display())))?;
+    let sc = parse_scenario(&text, &[]).map_err(|source| crate::Error::ScenarioFile { path: f.clone(), source })?;
     let c = crate::record::read::read_trace(&mcap, sc.model.order, &sc.model.parameter_names)?;
     let cols = c.names.into_iter().zip(c.cols).filter(|(n, _)| keep(n)).collect();
     Ok(smiarc_plots::Trace::from_columns(cols))
 }
 
 /// Draws every figure of a run folder; returns the files written.
-pub fn render(dir: &Path) -> Result<Vec<PathBuf>, String> {
+pub fn render(dir: &Path) -> Result<Vec<PathBuf>, crate::Error> {
     let started = Instant::now();
     let trace = load_trace(dir, smiarc_plots::figure_column)?;
-    let files = smiarc_plots::render_run_from(dir, trace, u_max_of(dir)).map_err(|e| e.to_string())?;
+    let files = smiarc_plots::render_run_from(dir, trace, u_max_of(dir))?;
     tracing::debug!(dir = %dir.display(), files = files.len(), secs = started.elapsed().as_secs_f64(), "figures drawn");
     Ok(files)
 }
@@ -92,27 +92,27 @@ pub fn after_run(dir: &Path, sc: &Scenario) -> Vec<PathBuf> {
 }
 
 /// The |e|(t) overlay of the runs in `runs` (label, run folder) into `out`.
-pub fn render_overlay(runs: &[(String, PathBuf)], title: &str, out: &Path) -> Result<(), String> {
+pub fn render_overlay(runs: &[(String, PathBuf)], title: &str, out: &Path) -> Result<(), crate::Error> {
     let mut traces = Vec::with_capacity(runs.len());
     for (label, dir) in runs {
         let tr = load_trace(dir, |c| c == "t" || c == "e")?;
         traces.push((label.clone(), tr));
     }
-    smiarc_plots::overlay(&traces, title, out).map_err(|e| e.to_string())
+    Ok(smiarc_plots::overlay(&traces, title, out)?)
 }
 
 /// `smiarc plot DIR`: re-renders a run folder, or a comparison folder (its runs and the
 /// overlay). Returns the files written.
-pub fn plot_dir(dir: &Path) -> Result<Vec<PathBuf>, String> {
+pub fn plot_dir(dir: &Path) -> Result<Vec<PathBuf>, crate::Error> {
     if !dir.is_dir() {
-        return Err(format!("{} is not a folder", dir.display()));
+        return Err(format!("{} is not a folder", dir.display()).into());
     }
     if dir.join("summary.json").exists() {
         return render(dir);
     }
     let runs = crate::compare::runs_in(dir);
     if runs.is_empty() {
-        return Err(format!("{} holds neither a run (summary.json) nor a comparison", dir.display()));
+        return Err(format!("{} holds neither a run (summary.json) nor a comparison", dir.display()).into());
     }
     let mut files = vec![];
     for (_, d) in &runs {

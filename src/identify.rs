@@ -36,6 +36,9 @@
 //! a sample on receipt): it is left out before any derivative or integral, counted
 //! (`non_finite_rows`) and reported; it never reaches the filters.
 
+mod error;
+
+pub use error::{CsvError, IdentifyError, OptionError};
 use serde::Serialize;
 use smiarc_contract::Scenario;
 use smiarc_identifier::smi::{SmiCounters, SmiStatus};
@@ -52,12 +55,12 @@ pub enum UTiming {
 }
 
 impl std::str::FromStr for UTiming {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = OptionError;
+    fn from_str(s: &str) -> Result<Self, OptionError> {
         match s {
             "forward" => Ok(UTiming::Forward),
             "held" => Ok(UTiming::Held),
-            _ => Err(format!("--u-timing must be `forward` or `held`, got `{s}`")),
+            _ => Err(OptionError::UTiming(s.into())),
         }
     }
 }
@@ -73,23 +76,23 @@ pub struct ColumnMap {
 
 impl ColumnMap {
     /// Parses `t=time,x=pos,xdot=vel,u=force` (x or xdot may be left out, not both).
-    pub fn parse(s: &str) -> Result<Self, String> {
+    pub fn parse(s: &str) -> Result<Self, OptionError> {
         let (mut t, mut x, mut xdot, mut u) = (None, None, None, None);
         for part in s.split(',').map(str::trim).filter(|p| !p.is_empty()) {
-            let (k, v) = part.split_once('=').ok_or_else(|| format!("--columns: `{part}` is not KEY=COLUMN"))?;
+            let (k, v) = part.split_once('=').ok_or_else(|| OptionError::NotKeyValue(part.into()))?;
             let v = v.trim().to_string();
             match k.trim() {
                 "t" => t = Some(v),
                 "x" => x = Some(v),
                 "xdot" => xdot = Some(v),
                 "u" => u = Some(v),
-                other => return Err(format!("--columns: unknown key `{other}` (t, x, xdot, u)")),
+                other => return Err(OptionError::UnknownKey(other.into())),
             }
         }
-        let t = t.ok_or("--columns: `t=COLUMN` is required")?;
-        let u = u.ok_or("--columns: `u=COLUMN` is required")?;
+        let t = t.ok_or(OptionError::Required("t"))?;
+        let u = u.ok_or(OptionError::Required("u"))?;
         if x.is_none() && xdot.is_none() {
-            return Err("--columns: give `x=COLUMN`, `xdot=COLUMN` or both".into());
+            return Err(OptionError::NoState);
         }
         Ok(ColumnMap { t, x, xdot, u })
     }
@@ -178,21 +181,23 @@ struct Csv {
     rows: Vec<Vec<f64>>,
 }
 
-fn read_csv(text: &str) -> Result<Csv, String> {
+fn read_csv(text: &str) -> Result<Csv, CsvError> {
     let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty() && !l.starts_with('#'));
-    let (_, head) = lines.next().ok_or("the file is empty")?;
+    let (_, head) = lines.next().ok_or(CsvError::Empty)?;
     let header: Vec<String> = head.split(',').map(|s| s.trim().trim_matches('"').to_string()).collect();
     let mut rows = Vec::new();
     for (i, l) in lines {
         let mut row = Vec::with_capacity(header.len());
         for (j, f) in l.split(',').enumerate() {
-            let v: f64 = f.trim().parse().map_err(|_| {
-                format!("line {}: column `{}`: `{}` is not a number", i + 1, header.get(j).map_or("?", |s| s), f.trim())
+            let v: f64 = f.trim().parse().map_err(|_| CsvError::NotANumber {
+                line: i + 1,
+                column: header.get(j).map_or("?", |s| s).into(),
+                text: f.trim().into(),
             })?;
             row.push(v);
         }
         if row.len() != header.len() {
-            return Err(format!("line {}: {} fields, the header has {}", i + 1, row.len(), header.len()));
+            return Err(CsvError::FieldCount { line: i + 1, got: row.len(), want: header.len() });
         }
         rows.push(row);
     }
@@ -200,11 +205,11 @@ fn read_csv(text: &str) -> Result<Csv, String> {
 }
 
 impl Csv {
-    fn col(&self, name: &str) -> Result<usize, String> {
+    fn col(&self, name: &str) -> Result<usize, CsvError> {
         self.header
             .iter()
             .position(|h| h == name)
-            .ok_or_else(|| format!("no column `{name}` (the header has: {})", self.header.join(", ")))
+            .ok_or_else(|| CsvError::NoColumn { name: name.into(), header: self.header.join(", ") })
     }
 }
 
@@ -268,39 +273,49 @@ pub fn input_of(path: &Path) -> std::path::PathBuf {
 }
 
 /// Runs the identifier on a recorded trace: a CSV, a run's `run.mcap`, or a run folder.
-pub fn identify(path: &Path, sc: &Scenario, opts: &IdentifyOptions) -> Result<IdentifyReport, String> {
+pub fn identify(path: &Path, sc: &Scenario, opts: &IdentifyOptions) -> Result<IdentifyReport, IdentifyError> {
     let path = input_of(path);
     let name = path.display().to_string();
     if crate::record::read::is_mcap(&path) {
         if opts.columns.is_some() {
-            return Err(format!("{name}: --columns is for a plain CSV, not for run.mcap"));
+            return Err(IdentifyError::ColumnsOnMcap { name });
         }
         let c = crate::record::read::read_trace(&path, sc.model.order, &sc.model.parameter_names)?;
         let csv = Csv { rows: c.to_rows(), header: c.names };
         return identify_csv(csv, &name, sc, opts);
     }
-    let text = std::fs::read_to_string(&path).map_err(|e| format!("cannot read {name}: {e}"))?;
+    let text = std::fs::read_to_string(&path).map_err(|source| IdentifyError::Read { name: name.clone(), source })?;
     identify_text(&text, &name, sc, opts)
 }
 
 /// [`identify`] on the text of a trace.
-pub fn identify_text(text: &str, name: &str, sc: &Scenario, opts: &IdentifyOptions) -> Result<IdentifyReport, String> {
-    let csv = read_csv(text).map_err(|e| format!("{name}: {e}"))?;
+pub fn identify_text(
+    text: &str,
+    name: &str,
+    sc: &Scenario,
+    opts: &IdentifyOptions,
+) -> Result<IdentifyReport, IdentifyError> {
+    let csv = read_csv(text).map_err(|source| IdentifyError::Csv { name: name.into(), source })?;
     identify_csv(csv, name, sc, opts)
 }
 
 /// [`identify`] on a trace read into columns: its signals, the SMI replayed over them,
 /// the report.
-fn identify_csv(mut csv: Csv, name: &str, sc: &Scenario, opts: &IdentifyOptions) -> Result<IdentifyReport, String> {
+fn identify_csv(
+    mut csv: Csv,
+    name: &str,
+    sc: &Scenario,
+    opts: &IdentifyOptions,
+) -> Result<IdentifyReport, IdentifyError> {
     let order = sc.model.order;
     let rows_read = csv.rows.len();
     if rows_read == 0 {
-        return Err(format!("{name}: no data rows"));
+        return Err(IdentifyError::NoRows { name: name.into() });
     }
-    let used = used_columns(&csv, opts, order).map_err(|e| format!("{name}: {e}"))?;
+    let used = used_columns(&csv, opts, order).map_err(|source| IdentifyError::Csv { name: name.into(), source })?;
     let non_finite = drop_non_finite_rows(&mut csv, &used);
     if csv.rows.is_empty() {
-        return Err(format!("{name}: no row has finite values in the columns used ({rows_read} rows read)"));
+        return Err(IdentifyError::NoFiniteRows { name: name.into(), rows: rows_read });
     }
     let sig = match &opts.columns {
         None => stack_signals(&csv, name, order)?,
@@ -357,12 +372,9 @@ struct Signals {
 }
 
 /// The signals of a smiarc trace (its own header).
-fn stack_signals(csv: &Csv, name: &str, order: usize) -> Result<Signals, String> {
+fn stack_signals(csv: &Csv, name: &str, order: usize) -> Result<Signals, IdentifyError> {
     if !is_stack_trace(&csv.header, order) {
-        return Err(format!(
-            "{name}: not a smiarc trace for a model of order {order} (header `{}`); for a plain CSV give --columns t=…,x=…,xdot=…,u=…",
-            csv.header.join(",")
-        ));
+        return Err(IdentifyError::NotStackTrace { name: name.into(), order, header: csv.header.join(",") });
     }
     // the input the plant applied, where the trace has it (it differs from the command
     // during safe stops and on horizon entries); older traces: the command
@@ -383,16 +395,23 @@ fn stack_signals(csv: &Csv, name: &str, order: usize) -> Result<Signals, String>
 
 /// The signals of a plain CSV (`--columns`): x and ẋ measured, or one of them derived
 /// (central difference of x; trapezoidal integral of ẋ from `--x0`).
-fn plain_signals(csv: &Csv, map: &ColumnMap, opts: &IdentifyOptions, order: usize, h: f64) -> Result<Signals, String> {
+fn plain_signals(
+    csv: &Csv,
+    map: &ColumnMap,
+    opts: &IdentifyOptions,
+    order: usize,
+    h: f64,
+) -> Result<Signals, IdentifyError> {
     if order != 2 {
-        return Err(format!("a plain CSV is supported for second-order models (x, xdot); the model has order {order}"));
+        return Err(IdentifyError::PlainOrder(order));
     }
     let column = |i: usize| csv.rows.iter().map(|r| r[i]).collect::<Vec<f64>>();
-    let t = column(csv.col(&map.t)?);
-    let u = column(csv.col(&map.u)?);
-    let xi = map.x.as_deref().map(|c| csv.col(c)).transpose()?;
-    let vi = map.xdot.as_deref().map(|c| csv.col(c)).transpose()?;
-    let gaps = gap_flags(&t, t[0], h)?;
+    let col = |name: &str| csv.col(name).map_err(IdentifyError::Column);
+    let t = column(col(&map.t)?);
+    let u = column(col(&map.u)?);
+    let xi = map.x.as_deref().map(col).transpose()?;
+    let vi = map.xdot.as_deref().map(col).transpose()?;
+    let gaps = gap_flags(&t, t[0], h);
     let (x, v, velocity_source, position_source) = match (xi, vi) {
         (Some(xi), Some(vi)) => (column(xi), column(vi), "measured", "measured"),
         (Some(xi), None) => {
@@ -404,7 +423,7 @@ fn plain_signals(csv: &Csv, map: &ColumnMap, opts: &IdentifyOptions, order: usiz
             let v = column(vi);
             (trapezoid(&t, &v, opts.x0), v, "measured", "trapezoidal integral of xdot")
         }
-        (None, None) => return Err("--columns needs x or xdot".into()),
+        (None, None) => return Err(OptionError::NoState.into()),
     };
     let states = x.iter().zip(&v).map(|(a, b)| vec![*a, *b]).collect();
     Ok(Signals { format: "csv", t, states, u, u_timing: opts.u_timing, velocity_source, position_source })
@@ -420,7 +439,7 @@ struct Replayed {
 
 /// Feeds the samples of `sig` to `smi` on the scenario's grid h (missing samples are gaps:
 /// the SMI restarts its filters).
-fn replay(sig: &Signals, smi: &mut SmiCore, h: f64, every: u64, name: &str) -> Result<Replayed, String> {
+fn replay(sig: &Signals, smi: &mut SmiCore, h: f64, every: u64, name: &str) -> Result<Replayed, IdentifyError> {
     let t0 = sig.t[0];
     let mut r = Replayed { history: vec![], full_history: vec![], missing: 0, smi_steps: 0 };
     let mut prev_index: Option<u64> = None;
@@ -428,15 +447,12 @@ fn replay(sig: &Signals, smi: &mut SmiCore, h: f64, every: u64, name: &str) -> R
         let rel = t - t0;
         let idx_f = (rel / h).round();
         if !rel.is_finite() || idx_f < 0.0 || (rel - idx_f * h).abs() > h / 100.0 {
-            return Err(format!(
-                "{name}: row {} (t = {t}) is not on the scenario's grid h = {h} s; give the recording's period with --set rates.control_period_s=…",
-                i + 1
-            ));
+            return Err(IdentifyError::OffGrid { name: name.into(), row: i + 1, t, h });
         }
         let index = idx_f as u64;
         if let Some(p) = prev_index {
             if index <= p {
-                return Err(format!("{name}: row {}: time does not increase (t = {t})", i + 1));
+                return Err(IdentifyError::TimeNotIncreasing { name: name.into(), row: i + 1, t });
             }
             r.missing += index - p - 1;
         }
@@ -479,7 +495,7 @@ fn replay(sig: &Signals, smi: &mut SmiCore, h: f64, every: u64, name: &str) -> R
 /// The columns the identification reads (t, the states, u), for the finiteness check.
 /// A header that does not fit is reported later, with its own message: here it gives
 /// no columns.
-fn used_columns(csv: &Csv, opts: &IdentifyOptions, order: usize) -> Result<Vec<usize>, String> {
+fn used_columns(csv: &Csv, opts: &IdentifyOptions, order: usize) -> Result<Vec<usize>, CsvError> {
     match &opts.columns {
         None if is_stack_trace(&csv.header, order) => {
             let u = stack_u_applied(&csv.header).unwrap_or(order + 3);
@@ -504,19 +520,19 @@ fn drop_non_finite_rows(csv: &mut Csv, used: &[usize]) -> u64 {
 }
 
 /// `gap[i]`: samples are missing between row i − 1 and row i.
-fn gap_flags(t: &[f64], t0: f64, h: f64) -> Result<Vec<bool>, String> {
+fn gap_flags(t: &[f64], t0: f64, h: f64) -> Vec<bool> {
     let mut g = vec![false; t.len()];
     for i in 1..t.len() {
         let a = ((t[i - 1] - t0) / h).round();
         let b = ((t[i] - t0) / h).round();
         g[i] = b - a > 1.5;
     }
-    Ok(g)
+    g
 }
 
 impl IdentifyReport {
     /// A Fig. 2-style PNG of β over the SMI steps (drawn by smiarc-plots).
-    pub fn plot(&self, path: &Path) -> Result<(), String> {
+    pub fn plot(&self, path: &Path) -> Result<(), IdentifyError> {
         let h = &self.full_history;
         let history = smiarc_plots::BetaHistory {
             title: format!("SMI bounds β from {}", self.trace),
@@ -526,7 +542,7 @@ impl IdentifyReport {
             upper: h.iter().map(|b| b.beta_u.clone()).collect(),
             theta: self.theta_scenario.clone(),
         };
-        smiarc_plots::beta_history(&history, path).map_err(|e| format!("plot {}: {e}", path.display()))
+        smiarc_plots::beta_history(&history, path).map_err(|source| IdentifyError::Plot { path: path.into(), source })
     }
 
     /// The human table: β at the kept SMI steps, then the final bounds.
@@ -593,9 +609,11 @@ mod tests {
         assert_eq!(m.t, "time");
         assert_eq!(m.x.as_deref(), Some("pos"));
         assert_eq!(m.xdot, None);
-        assert!(ColumnMap::parse("t=time,u=force").is_err());
-        assert!(ColumnMap::parse("t=time,x=a,u=b,q=c").is_err());
-        assert!(ColumnMap::parse("x=a,u=b").is_err());
+        assert_eq!(ColumnMap::parse("t=time,u=force"), Err(OptionError::NoState));
+        assert_eq!(ColumnMap::parse("t=time,x=a,u=b,q=c"), Err(OptionError::UnknownKey("q".into())));
+        assert_eq!(ColumnMap::parse("x=a,u=b"), Err(OptionError::Required("t")));
+        assert_eq!(ColumnMap::parse("t=a,x"), Err(OptionError::NotKeyValue("x".into())));
+        assert_eq!("fwd".parse::<UTiming>(), Err(OptionError::UTiming("fwd".into())));
     }
 
     #[test]

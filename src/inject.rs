@@ -42,7 +42,7 @@ pub fn inject(
     fault: Fault,
     count: u64,
     interval_us: u64,
-) -> Result<u64, String> {
+) -> Result<u64, crate::Error> {
     let d = Domain::open(prefix, "injector")?;
     let ports = StackPorts::open(&d, sc)?;
     let p = sc.n_params();

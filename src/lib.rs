@@ -15,12 +15,14 @@
 //! * [`figures`]: the run's PNG figures (crate `smiarc-plots`); [`compare`]: the four
 //!   controllers side by side; [`catalog`]: the embedded scenarios; [`progress`]: the
 //!   progress bar and the logs;
-//! * [`doctor`]: `smiarc doctor`, how fit this machine is for real-time work.
+//! * [`doctor`]: `smiarc doctor`, how fit this machine is for real-time work;
+//! * [`error`]: [`Error`], what a command failed on (typed, one variant per kind).
 
 pub mod catalog;
 pub mod compare;
 pub mod conformance;
 pub mod doctor;
+pub mod error;
 pub mod feasibility_check;
 pub mod figures;
 pub mod identify;
@@ -39,3 +41,5 @@ pub mod stack_summary;
 pub mod summary;
 pub mod top;
 pub mod trace;
+
+pub use error::Error;

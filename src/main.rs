@@ -3,7 +3,7 @@
 use clap::{Parser, Subcommand};
 use smiarc::progress::{self, Progress};
 use smiarc::stack_run::{run_stack_with_progress, StackOptions};
-use smiarc::{compare, figures, run_dir, simulate};
+use smiarc::{compare, figures, run_dir, simulate, Error};
 use smiarc_contract::{load_scenario, Scenario};
 use smiarc_controller::ControllerKind;
 use smiarc_ipc::{Mode, WaitMode};
@@ -108,6 +108,13 @@ struct StackRunArgs {
     /// a leading `smiarc` is this executable, any other program is a path or on PATH).
     #[arg(long)]
     plant_cmd: Option<String>,
+    /// The identifier runs on another host, over Zenoh: start `smiarc zenoh-bridge --side
+    /// stack` with the --zenoh-* options in place of a local identifier; on the other host
+    /// run `smiarc zenoh-bridge --side identifier --spawn-identifier` (docs/distributed.md).
+    #[arg(long)]
+    remote: bool,
+    #[command(flatten)]
+    zenoh: smiarc_remote::ZenohArgs,
     /// Serve the run live over the Foxglove WebSocket protocol on ADDR:PORT (default
     /// 127.0.0.1:8765; port 0 picks a free one), decimated to at most 1 kHz; open it in
     /// Foxglove as a Foxglove WebSocket connection. Needs a build with `--features live`.
@@ -224,6 +231,10 @@ enum Command {
         /// With --once: how long to wait for the stack's health message, s.
         #[arg(long, default_value_t = 5.0)]
         wait: f64,
+        /// Watch over Zenoh (stacks whose `smiarc run --remote` bridge forwards their
+        /// health): with --once, every stack seen, or the one --prefix names.
+        #[command(flatten)]
+        zenoh: smiarc_remote::ZenohArgs,
     },
     /// Test tool: publish deliberately bad messages into a running stack.
     Inject {
@@ -265,6 +276,11 @@ enum Command {
     /// The CiA 402 drive emulator (the paper's linear motor behind UDP).
     #[command(name = "drive-emu")]
     DriveEmu(smiarc_drive::emu_process::EmuArgs),
+    /// Forward a stack's identifier traffic between iceoryx2 and Zenoh (docs/distributed.md):
+    /// `--side stack` next to the plant (started by `smiarc run --remote`), `--side
+    /// identifier` on the identifier's host.
+    #[command(name = "zenoh-bridge")]
+    ZenohBridge(smiarc_remote::BridgeArgs),
     /// An emulated EtherCAT CiA 402 drive on a raw socket (the far end of a veth pair):
     /// `smiarc drive-bridge --ethercat IFACE` is its master.
     #[command(name = "ecat-emu")]
@@ -308,11 +324,11 @@ enum Command {
 }
 
 /// The `--set` overrides of a run, `--duration` last.
-fn sets_of(a: &RunArgs) -> Result<Vec<String>, String> {
+fn sets_of(a: &RunArgs) -> Result<Vec<String>, Error> {
     let mut sets = a.set.clone();
     if let Some(d) = a.duration {
         if !(d.is_finite() && d > 0.0) {
-            return Err(format!("--duration: must be a finite number of seconds > 0 (got {d})"));
+            return Err(format!("--duration: must be a finite number of seconds > 0 (got {d})").into());
         }
         sets.push(format!("duration_s={d:?}"));
     }
@@ -324,13 +340,13 @@ fn recording_of(a: &RunArgs) -> smiarc::record::Recording {
     smiarc::record::Recording { every: a.trace_every, mcap: !a.no_mcap, csv: a.csv, encoding: a.mcap_encoding }
 }
 
-fn scenario_of(a: &RunArgs) -> Result<Scenario, String> {
-    load_scenario(&a.scenario, &sets_of(a)?).map_err(|e| e.to_string())
+fn scenario_of(a: &RunArgs) -> Result<Scenario, Error> {
+    Ok(load_scenario(&a.scenario, &sets_of(a)?)?)
 }
 
-fn print_summary(s: &smiarc::summary::Summary, json: bool) -> Result<(), String> {
+fn print_summary(s: &smiarc::summary::Summary, json: bool) -> Result<(), Error> {
     if json {
-        println!("{}", serde_json::to_string(s).map_err(|e| e.to_string())?);
+        println!("{}", serde_json::to_string(s)?);
     } else {
         print!("{}", s.human());
     }
@@ -338,7 +354,7 @@ fn print_summary(s: &smiarc::summary::Summary, json: bool) -> Result<(), String>
 }
 
 /// `smiarc simulate`; `Ok(false)` when SIGINT or SIGTERM stopped it (partial results).
-fn cmd_simulate(run: &RunArgs, controller: &str) -> Result<bool, String> {
+fn cmd_simulate(run: &RunArgs, controller: &str) -> Result<bool, Error> {
     let kind: ControllerKind = controller.parse()?;
     let sc = scenario_of(run)?;
     let default = run_dir::default_dir(&sc.name, kind.as_str());
@@ -348,7 +364,7 @@ fn cmd_simulate(run: &RunArgs, controller: &str) -> Result<bool, String> {
     let mut bar = Progress::new(kind.as_str(), sc.steps(), progress::wanted(run.json, run.quiet));
     let stop = smiarc_ipc::signals::stop_requested;
     let (s, stopped) = simulate::simulate_until(&sc, kind, &dir, &recording_of(run), &mut |k, _| bar.update(k), &stop)
-        .map_err(|e| format!("simulate failed ({}): {e}", dir.display()))?;
+        .map_err(Error::io(format!("simulate failed ({})", dir.display())))?;
     bar.finish();
     let figs = figures::after_run(&dir, &sc);
     if stopped {
@@ -368,7 +384,7 @@ fn print_figures(files: &[PathBuf], json: bool) {
     }
 }
 
-fn cmd_compare(run: &RunArgs) -> Result<(), String> {
+fn cmd_compare(run: &RunArgs) -> Result<(), Error> {
     let sc = scenario_of(run)?;
     if let Some(o) = run.out.as_deref() {
         run_dir::check_out(o, run_dir::Kind::Compare, run.force)?;
@@ -401,7 +417,7 @@ fn cmd_compare(run: &RunArgs) -> Result<(), String> {
     Ok(())
 }
 
-fn cmd_run(run: &RunArgs, st: &StackRunArgs) -> Result<(), String> {
+fn cmd_run(run: &RunArgs, st: &StackRunArgs) -> Result<(), Error> {
     let kind: ControllerKind = st.controller.parse()?;
     let sc = scenario_of(run)?;
     if let Some(cmd) = &st.plant_cmd {
@@ -420,6 +436,7 @@ fn cmd_run(run: &RunArgs, st: &StackRunArgs) -> Result<(), String> {
     opts.keep_going = st.keep_going;
     opts.stop_on_identifier_loss = st.stop_on_identifier_loss;
     opts.plant_cmd = st.plant_cmd.clone();
+    opts.remote = st.remote.then(|| st.zenoh.to_args());
     opts.live = st.live.clone();
     let mut bar = Progress::new(kind.as_str(), sc.steps(), progress::wanted(run.json, run.quiet));
     let result = run_stack_with_progress(&sc, &opts, &dir, &mut |k, _| bar.update(k));
@@ -438,7 +455,7 @@ fn cmd_run(run: &RunArgs, st: &StackRunArgs) -> Result<(), String> {
                 (Some(s), _) => print_summary(s, run.json)?,
                 (None, true) => println!(
                     "{}",
-                    serde_json::json!({ "status": "failed", "error": f.error, "run_dir": dir.display().to_string() })
+                    serde_json::json!({ "status": "failed", "error": f.error.to_string(), "run_dir": dir.display().to_string() })
                 ),
                 (None, false) => {}
             }
@@ -448,7 +465,7 @@ fn cmd_run(run: &RunArgs, st: &StackRunArgs) -> Result<(), String> {
     }
 }
 
-fn cmd_identify(a: &IdentifyArgs) -> Result<(), String> {
+fn cmd_identify(a: &IdentifyArgs) -> Result<(), Error> {
     let name = match &a.scenario {
         Some(s) => s.clone(),
         None => {
@@ -460,7 +477,7 @@ fn cmd_identify(a: &IdentifyArgs) -> Result<(), String> {
             }
         }
     };
-    let sc = load_scenario(&name, &a.set).map_err(|e| e.to_string())?;
+    let sc = load_scenario(&name, &a.set)?;
     let opts = smiarc::identify::IdentifyOptions {
         columns: a.columns.as_deref().map(smiarc::identify::ColumnMap::parse).transpose()?,
         u_timing: a.u_timing.parse()?,
@@ -479,15 +496,15 @@ fn cmd_identify(a: &IdentifyArgs) -> Result<(), String> {
         rep.plot(p)?;
     }
     if a.json {
-        println!("{}", serde_json::to_string(&rep).map_err(|e| e.to_string())?);
+        println!("{}", serde_json::to_string(&rep)?);
     } else {
         print!("{}", rep.human());
     }
     Ok(())
 }
 
-fn cmd_conformance(a: &ConformanceArgs) -> Result<bool, String> {
-    let mut sc = load_scenario(&a.scenario, &a.set).map_err(|e| e.to_string())?;
+fn cmd_conformance(a: &ConformanceArgs) -> Result<bool, Error> {
+    let mut sc = load_scenario(&a.scenario, &a.set)?;
     smiarc::conformance::prepare_scenario(&mut sc);
     smiarc::plant_cmd::resolve(&a.plant, "--plant")?; // before anything is written
     if let Some(o) = a.out.as_deref() {
@@ -507,11 +524,11 @@ fn cmd_conformance(a: &ConformanceArgs) -> Result<bool, String> {
         peer_timeout: a.peer_timeout,
     };
     let rep = smiarc::conformance::run(&sc, &opts, &dir)?;
-    let json = serde_json::to_string_pretty(&rep).map_err(|e| e.to_string())?;
+    let json = serde_json::to_string_pretty(&rep)?;
     let file = dir.join(run_dir::files::CONFORMANCE);
-    std::fs::write(&file, json + "\n").map_err(|e| format!("cannot write {}: {e}", file.display()))?;
+    std::fs::write(&file, json + "\n").map_err(Error::io(format!("cannot write {}", file.display())))?;
     if a.json {
-        println!("{}", serde_json::to_string(&rep).map_err(|e| e.to_string())?);
+        println!("{}", serde_json::to_string(&rep)?);
     } else {
         print!("{}", rep.table());
     }
@@ -547,37 +564,54 @@ fn main() -> ExitCode {
         },
         Some(Command::Inject { prefix, run_id, scenario, set, target, fault, count, interval_us }) => {
             load_scenario(&scenario, &set)
-                .map_err(|e| e.to_string())
+                .map_err(Error::from)
                 .and_then(|sc| smiarc::inject::inject(&prefix, &sc, run_id, target, fault, count, interval_us))
                 .map(|n| println!("{n}"))
         }
         Some(Command::Cleanup { prefix: Some(prefix) }) => {
-            smiarc_ipc::domain::config(&prefix).and_then(|c| smiarc_ipc::domain::cleanup_dead_nodes(&c)).and_then(|c| {
-                let removed = smiarc_ipc::domain::remove_leftovers(&prefix)?;
-                println!("dead nodes cleaned: {}; live nodes: {}; leftovers removed: {removed}", c.dead_found, c.alive);
-                Ok(())
+            let r = smiarc_ipc::domain::config(&prefix)
+                .and_then(|c| smiarc_ipc::domain::cleanup_dead_nodes(&c))
+                .and_then(|c| {
+                    let removed = smiarc_ipc::domain::remove_leftovers(&prefix)?;
+                    println!(
+                        "dead nodes cleaned: {}; live nodes: {}; leftovers removed: {removed}",
+                        c.dead_found, c.alive
+                    );
+                    Ok(())
+                });
+            r.map_err(Error::from)
+        }
+        Some(Command::Top { prefix, once, json, wait, zenoh }) => {
+            let remote = !zenoh.connect.is_empty() || !zenoh.listen.is_empty() || zenoh.scout;
+            smiarc::top::run(&smiarc::top::TopOptions {
+                prefix,
+                once,
+                json,
+                wait_s: wait,
+                zenoh: remote.then_some(zenoh),
+            })
+            .map_err(Error::from)
+        }
+        Some(Command::Cleanup { prefix: None }) => {
+            smiarc_ipc::domain::remove_dead_prefixes().map_err(Error::from).map(|r| {
+                for p in &r.removed {
+                    println!("removed dead prefix {p}");
+                }
+                let locks = smiarc_ipc::prefix_lock::remove_stale_locks();
+                println!(
+                    "dead prefixes removed: {}; prefixes in use: {}; stale launcher locks removed: {locks}",
+                    r.removed.len(),
+                    r.in_use.len()
+                );
             })
         }
-        Some(Command::Top { prefix, once, json, wait }) => {
-            smiarc::top::run(&smiarc::top::TopOptions { prefix, once, json, wait_s: wait })
-        }
-        Some(Command::Cleanup { prefix: None }) => smiarc_ipc::domain::remove_dead_prefixes().map(|r| {
-            for p in &r.removed {
-                println!("removed dead prefix {p}");
-            }
-            let locks = smiarc_ipc::prefix_lock::remove_stale_locks();
-            println!(
-                "dead prefixes removed: {}; prefixes in use: {}; stale launcher locks removed: {locks}",
-                r.removed.len(),
-                r.in_use.len()
-            );
-        }),
-        Some(Command::PlantSim(a)) => return ExitCode::from(smiarc_plant::process::run(a) as u8),
-        Some(Command::Controller(a)) => return ExitCode::from(smiarc_controller::process::run(a) as u8),
-        Some(Command::Identifier(a)) => return ExitCode::from(smiarc_identifier::process::run(a) as u8),
-        Some(Command::DriveBridge(a)) => return ExitCode::from(smiarc_drive::bridge::run(a) as u8),
-        Some(Command::DriveEmu(a)) => return ExitCode::from(smiarc_drive::emu_process::run(a) as u8),
-        Some(Command::EcatEmu(a)) => return ExitCode::from(smiarc_drive::ecat_emu::process::run(a) as u8),
+        Some(Command::PlantSim(a)) => return smiarc_plant::process::run(a).into(),
+        Some(Command::Controller(a)) => return smiarc_controller::process::run(a).into(),
+        Some(Command::ZenohBridge(a)) => return ExitCode::from(smiarc_remote::run(&a) as u8),
+        Some(Command::Identifier(a)) => return smiarc_identifier::process::run(a).into(),
+        Some(Command::DriveBridge(a)) => return smiarc_drive::bridge::run(a).into(),
+        Some(Command::DriveEmu(a)) => return smiarc_drive::emu_process::run(a).into(),
+        Some(Command::EcatEmu(a)) => return smiarc_drive::ecat_emu::process::run(a).into(),
         None => {
             // no arguments: `smiarc run` with its defaults (the paper scenario on the
             // three-process stack, in real time; SMIARC_PREFIX as for `run`)

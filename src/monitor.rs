@@ -7,8 +7,9 @@
 //! windows' buffers are allocated once; a window is sorted in place when it is published.
 
 use smiarc_contract::health::{name_bytes, LatencyWindow, RoleHealth, StackHealth, HEALTH_ROLES};
-use smiarc_contract::messages::{role, sample_status, Bounds, Header, ProcessStatus, Telemetry, MAX_PARAMS};
+use smiarc_contract::messages::{sample_status, Bounds, Header, ProcessStatus, Telemetry, MAX_PARAMS};
 use smiarc_contract::scenario::Scenario;
+use smiarc_contract::Role;
 use smiarc_ipc::args::Mode;
 use smiarc_ipc::domain::Domain;
 use smiarc_ipc::ports::{open_health, publisher, send, Pub};
@@ -33,7 +34,7 @@ pub struct HealthMonitor {
 }
 
 impl HealthMonitor {
-    pub fn new(d: &Domain, sc: &Scenario, mode: Mode, run_id: u64) -> Result<Self, String> {
+    pub fn new(d: &Domain, sc: &Scenario, mode: Mode, run_id: u64) -> Result<Self, smiarc_ipc::IpcError> {
         let publisher = publisher(&open_health(d)?)?;
         Ok(HealthMonitor {
             publisher,
@@ -84,9 +85,11 @@ impl HealthMonitor {
     }
 
     pub fn status(&mut self, st: &ProcessStatus, now: u64) {
-        let Some(i) = slot(st.role) else { return };
+        // a role or state that names none is not shown
+        let (Ok(role), Ok(state)) = (st.role(), st.state()) else { return };
+        let Some(i) = slot(role) else { return };
         let r = &mut self.msg.roles[i];
-        r.state = st.state;
+        r.state = state.wire();
         r.pid = st.pid;
         self.last_status_ns[i] = now;
     }
@@ -136,7 +139,7 @@ fn template(sc: &Scenario, mode: Mode, run_id: u64) -> StackHealth {
     };
     for (i, r) in m.roles.iter_mut().enumerate() {
         *r = RoleHealth {
-            role: [role::PLANT, role::CONTROLLER, role::IDENTIFIER][i],
+            role: [Role::Plant, Role::Controller, Role::Identifier][i].wire(),
             silent_ns: u64::MAX,
             ..Default::default()
         };
@@ -153,12 +156,13 @@ fn template(sc: &Scenario, mode: Mode, run_id: u64) -> StackHealth {
     m
 }
 
-fn slot(r: u32) -> Option<usize> {
+fn slot(r: Role) -> Option<usize> {
     match r {
-        role::PLANT => Some(0),
-        role::CONTROLLER => Some(1),
-        role::IDENTIFIER => Some(2),
-        _ => None,
+        Role::Plant => Some(0),
+        Role::Controller => Some(1),
+        Role::Identifier => Some(2),
+        // the stack-side Zenoh bridge: the identifier's own status comes over it
+        Role::Launcher | Role::Bridge => None,
     }
 }
 

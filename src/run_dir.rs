@@ -1,6 +1,9 @@
 //! Run folders: `runs/<id>/` by default (`--out DIR` picks another), id =
 //! `<UTC date>-<time>-<scenario>-<controller>-<pid>` so runs never collide.
 
+mod error;
+
+pub use error::RunDirError;
 use std::path::{Path, PathBuf};
 use std::time::{SystemTime, UNIX_EPOCH};
 
@@ -42,10 +45,11 @@ pub mod files {
     }
 
     /// Reads `summary.json`.
-    pub fn read_summary(dir: &Path) -> Result<crate::summary::Summary, String> {
-        let p = dir.join(SUMMARY);
-        let text = std::fs::read_to_string(&p).map_err(|e| format!("cannot read {}: {e}", p.display()))?;
-        serde_json::from_str(&text).map_err(|e| format!("{}: {e}", p.display()))
+    pub fn read_summary(dir: &Path) -> Result<crate::summary::Summary, super::RunDirError> {
+        let path = dir.join(SUMMARY);
+        let text = std::fs::read_to_string(&path)
+            .map_err(|source| super::RunDirError::ReadSummary { path: path.clone(), source })?;
+        serde_json::from_str(&text).map_err(|source| super::RunDirError::ParseSummary { path, source })
     }
 }
 
@@ -106,7 +110,7 @@ pub fn kind_of(dir: &Path) -> Option<Kind> {
     {
         return Some(Kind::Compare);
     }
-    if dir.join(files::log(smiarc_contract::messages::Role::CONTROLLER)).is_file() {
+    if dir.join(files::log(smiarc_contract::messages::Role::Controller)).is_file() {
         return Some(Kind::Run);
     }
     if dir.join(files::SUMMARY).is_file() {
@@ -118,36 +122,29 @@ pub fn kind_of(dir: &Path) -> Option<Kind> {
 
 /// Checks that a run of `kind` may write into `--out dir`: a new or empty folder, a run
 /// folder of the same kind (written again), or anything with `force`.
-pub fn check_out(dir: &Path, kind: Kind, force: bool) -> Result<(), String> {
+pub fn check_out(dir: &Path, kind: Kind, force: bool) -> Result<(), RunDirError> {
     let mut entries = match std::fs::read_dir(dir) {
         Ok(e) => e,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
-        Err(_) if dir.exists() && !dir.is_dir() => return Err(format!("--out {}: not a folder", dir.display())),
-        Err(e) => return Err(format!("--out {}: {e}", dir.display())),
+        Err(_) if dir.exists() && !dir.is_dir() => return Err(RunDirError::NotAFolder { dir: dir.into() }),
+        Err(source) => return Err(RunDirError::Unreadable { dir: dir.into(), source }),
     };
     if force || entries.next().is_none() {
         return Ok(());
     }
     match kind_of(dir) {
         Some(k) if k == kind => Ok(()),
-        found => Err(format!(
-            "--out {}: the folder is not empty and {}; give a new or empty folder, or --force",
-            dir.display(),
-            match found {
-                Some(k) => format!("holds a `{}` run, not a `{}` one", k.name(), kind.name()),
-                None => "is not a run folder".into(),
-            }
-        )),
+        found => Err(RunDirError::Occupied { dir: dir.into(), found, want: kind }),
     }
 }
 
 /// Checks `out` (see [`check_out`]) and creates the folder: `out`, or `default`.
-pub fn prepare(out: Option<&Path>, default: PathBuf, kind: Kind, force: bool) -> Result<PathBuf, String> {
+pub fn prepare(out: Option<&Path>, default: PathBuf, kind: Kind, force: bool) -> Result<PathBuf, RunDirError> {
     if let Some(o) = out {
         check_out(o, kind, force)?;
     }
     let dir = out.map(Path::to_path_buf).unwrap_or(default);
-    std::fs::create_dir_all(&dir).map_err(|e| format!("cannot create the run folder {}: {e}", dir.display()))?;
+    std::fs::create_dir_all(&dir).map_err(|source| RunDirError::Create { dir: dir.clone(), source })?;
     Ok(dir)
 }
 

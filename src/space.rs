@@ -39,18 +39,30 @@ pub fn free_bytes(dir: &Path) -> Option<u64> {
 /// docs/recording.md; an estimate on the low side).
 const MCAP_BYTES_PER_PERIOD: u64 = 16;
 
+/// A recording that surely does not fit on the disk of `dir` (bytes).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error(
+    "the recording of duration_s = {duration_s} s would need at least {} ({rows} rows) and {} has {} free; give --trace-every N, a shorter --duration or another --out",
+    human(*need),
+    dir.display(),
+    human(*free)
+)]
+pub struct NoSpace {
+    pub duration_s: f64,
+    pub need: u64,
+    pub rows: u64,
+    pub dir: std::path::PathBuf,
+    pub free: u64,
+}
+
 /// An error (one line) when the recording surely does not fit on the disk of `dir`.
-pub fn check_trace(dir: &Path, sc: &Scenario, rec: &crate::record::Recording) -> Result<(), String> {
+pub fn check_trace(dir: &Path, sc: &Scenario, rec: &crate::record::Recording) -> Result<(), NoSpace> {
     let (rows, csv) = trace_bytes(sc, rec.every);
     let need = if rec.csv { csv } else { 0 } + if rec.mcap { rows.saturating_mul(MCAP_BYTES_PER_PERIOD) } else { 0 };
     match free_bytes(dir) {
-        Some(free) if need > free => Err(format!(
-            "the recording of duration_s = {} s would need at least {} ({rows} rows) and {} has {} free; give --trace-every N, a shorter --duration or another --out",
-            sc.duration_s,
-            human(need),
-            dir.display(),
-            human(free)
-        )),
+        Some(free) if need > free => {
+            Err(NoSpace { duration_s: sc.duration_s, need, rows, dir: dir.to_path_buf(), free })
+        }
         _ => Ok(()),
     }
 }

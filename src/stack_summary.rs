@@ -31,6 +31,10 @@ pub struct StackLatency {
     pub controller_wake_late: Percentiles,
     /// The horizon's prediction, after the command (off the critical path).
     pub controller_predict: Percentiles,
+    /// β's latency: the SMI instant (its last sample published) → β received by the
+    /// controller, on the controller host's clock (over Zenoh with `--remote`).
+    #[serde(default)]
+    pub bounds: Percentiles,
 }
 
 /// The stack's fields of `summary.json` (flattened into it beside the run's results).
@@ -65,6 +69,10 @@ pub struct StackSummary {
     pub invalid_messages: u64,
     pub invalid_by_process: InvalidByProcess,
     pub identifier_lost_events: u64,
+    /// The controller's plant outages (silences beyond its `--stale-ms`, ridden out) and
+    /// the longest silence; `plant_stale`: silent for `--dead-s`, the run ended.
+    pub plant_outages: u64,
+    pub longest_plant_silence_ms: f64,
     pub plant_stale: bool,
     pub inconsistent_with_initial_bounds_steps: u64,
     pub center_outside_initial_bounds: Vec<bool>,
@@ -84,6 +92,13 @@ pub struct StackSummary {
     pub dead_nodes_cleaned_at_start: u32,
     pub dead_nodes_cleaned_at_end: u32,
     pub iceoryx2_leftovers_removed: bool,
+    /// β the controller could not time (their SMI instant no longer in its ring).
+    #[serde(default)]
+    pub bounds_untimed: u64,
+    /// `--remote`: the stack-side Zenoh bridge's report (`bridge.json`; its counters, link
+    /// events, and the identifier side's last heartbeat as `far`). docs/distributed.md.
+    #[serde(default)]
+    pub remote: Option<smiarc_remote::report::BridgeReport>,
     /// The command horizon and the supervision (docs/faults.md).
     #[serde(flatten)]
     pub supervision: Supervision,

@@ -70,6 +70,41 @@ fn drive_bridge_with_the_emulator_conforms() {
     }
 }
 
+#[test]
+fn the_echo_holds_when_the_test_controller_is_held_up() {
+    let _g = spin_lock();
+    // the host holding up the controller side (here: SIGSTOP of the conformance process for
+    // a few ms, six times, around the re-arm and the horizon phases) makes misses, safe
+    // stops and late re-arms, and rows that depend on the controller's timing may fail;
+    // what the bridge reports it applied must still be what the contract says it applies
+    // (a re-arm on a missed period once applied an old command, issue 14)
+    for (round, pause_ms) in [(1u64, [3u64, 6, 2, 5, 7, 4]), (2, [5, 2, 7, 3, 6, 4])] {
+        let dir = TempDir::new(&format!("drive-held{round}"));
+        let mut emu = DriveEmu::start(None, "127.0.0.1:0", &[], &dir.join("emu.json"));
+        let prefix = prefix(&format!("drive_held{round}"));
+        let plant = format!("{} drive-bridge --drive {}", smiarc(), emu.addr);
+        let out = dir.join("run");
+        let conf =
+            spawn(&["conformance", "--plant", &plant, "--prefix", &prefix, "--out", out.to_str().unwrap(), "--json"]);
+        let pid = conf.id() as i32;
+        std::thread::sleep(Duration::from_millis(550 + 60 * round));
+        for ms in pause_ms {
+            unsafe { libc::kill(pid, libc::SIGSTOP) };
+            std::thread::sleep(Duration::from_millis(ms));
+            unsafe { libc::kill(pid, libc::SIGCONT) };
+            std::thread::sleep(Duration::from_millis(10 + 3 * ms));
+        }
+        let o = wait_output(conf, Duration::from_secs(60), &["conformance"]);
+        kill_prefix(&prefix);
+        emu.stop();
+        let v = json(&o);
+        let echo = v["checks"].as_array().unwrap().iter().find(|r| r["name"] == "u_applied echoes the command applied");
+        let echo = echo.expect("the echo row");
+        eprintln!("held-up conformance {round}: echo {} · failed rows {:?}", echo["detail"], row_pass(&v));
+        assert_eq!(echo["pass"], true, "{echo}");
+    }
+}
+
 /// Runs `smiarc run` with the bridge (and `bridge_flags`) to the emulator at `emu_addr`;
 /// returns (summary, plant.json).
 fn run_through_bridge_with(

@@ -94,15 +94,8 @@ fn conformance_passes_for_the_ethercat_bridge() {
         let only_gaps = failed.len() == 1
             && failed[0].contains("consecutive k")
             && p["samples_skipped_feedback_lost"].as_u64().unwrap_or(0) > 0;
-        // an open defect (issue 14's note): on a loaded host one sample in ~1000 has
-        // reported a u_applied one period off; an attempt with that single mismatch is
-        // repeated, and one of the three must conform in every row
-        let one_echo = failed.len() == 1 && failed[0].contains("1 mismatches");
-        assert!(
-            (only_gaps || one_echo) && attempt < 3,
-            "the EtherCAT bridge does not conform: {failed:?}\n{v:#}\n{p:#}"
-        );
-        eprintln!("ethercat conformance: ONE ROW FAILED ({failed:?}); again");
+        assert!(only_gaps && attempt < 3, "the EtherCAT bridge does not conform: {failed:?}\n{v:#}\n{p:#}");
+        eprintln!("ethercat conformance: a late frame made a counted gap ({failed:?}); again");
     }
 }
 
@@ -184,7 +177,18 @@ fn the_paper_scenario_through_ethercat_tracks_as_in_simulation() {
             p["datagrams_lost"],
             p["wkc_errors"]
         );
-        // the loop closed through the drive, whatever the host did
+        assert_eq!(s["theta_inside_bounds_always"], true);
+        assert_eq!(e["drive"]["trips"], 0);
+        if e["sm_watchdog_trips"] != 0 {
+            // the host stalled the master past the drive's SM watchdog (100 ms): the drive
+            // faulted and the bridge safe-stopped for good, as it must (its own test is
+            // frames_stopped_longer_than_the_watchdog_…); such a run is repeated too
+            assert!(p["drive_faults"].as_u64().unwrap() >= 1, "a watchdog trip is a drive fault: {p:#}");
+            assert!(attempt < 3, "three runs through EtherCAT, each stalled past the watchdog: {s:#}\n{p:#}");
+            eprintln!("through EtherCAT (run {attempt}): the host stalled the master past the drive's watchdog; again");
+            continue;
+        }
+        // the loop closed through the drive, whatever else the host did
         let steps = p["steps_planned"].as_u64().unwrap();
         assert!(p["samples_published"].as_u64().unwrap() >= steps * 9 / 10, "{p:#}");
         assert_eq!(
@@ -192,8 +196,6 @@ fn the_paper_scenario_through_ethercat_tracks_as_in_simulation() {
             steps,
             "every sample is published or counted as skipped"
         );
-        assert_eq!(s["theta_inside_bounds_always"], true);
-        assert_eq!(e["drive"]["trips"], 0);
         if safe_stops == 0 {
             assert_eq!(p["drive_faults"], 0, "{p:#}");
             assert!(e2 <= 3.0 * sim, "max|e| last 2 s = {e2} > 3 × simulate's {sim}");
@@ -252,9 +254,9 @@ fn stall_bridge(prefix: &str, after: Duration, ms: u64) {
 fn frames_stopped_longer_than_the_watchdog_fault_the_drive_and_the_bridge_stays_stopped() {
     let _g = spin_lock();
     let Some(n) = netns("ethercat watchdog") else { return };
-    // the drive's watchdog at 30 ms here and the master stalled for 60 ms: the controller
-    // declares a plant stale after 100 ms without a sample (which would end the run), so
-    // with the default 100 ms watchdog the bridge's staying stopped could not be watched
+    // the drive's watchdog at 30 ms here and the master stalled for 60 ms: with the default
+    // 100 ms watchdog the stall would also be one of the controller's plant outages (over
+    // 100 ms without a sample), and this test watches the drive's fault alone
     let (_s, p, e) = run_stack(&n, "ecat_wd", "4", &["--sm-watchdog-ms", "30"], |pre| {
         stall_bridge(pre, Duration::from_millis(2500), 60)
     });
@@ -282,7 +284,7 @@ fn link_down_safe_stops_within_the_budget() {
     let _g = spin_lock();
     let Some(n) = netns("ethercat link down") else { return };
     // 60 ms down: longer than the bridge's budget (15 ms), shorter than the drive's
-    // watchdog (100 ms) and the controller's staleness limit (100 ms): the bridge stops,
+    // watchdog (100 ms) and the controller's outage limit (100 ms): the bridge stops,
     // and once frames come back the controller re-arms it
     let (s, p, e) = run_stack(&n, "ecat_link", "4", &["--link-down-at", "2.0", "--link-down-for", "0.06"], |_| {});
     let sc = smiarc_contract::load_scenario("paper-1khz", &[]).unwrap();
@@ -303,6 +305,6 @@ fn link_down_safe_stops_within_the_budget() {
         assert!(p["rearms"].as_u64().unwrap() >= 1, "{p:#}");
         assert_eq!(p["drive_faults"], 0, "{p:#}");
     } else {
-        eprintln!("ethercat link down: the host stalled past the watchdog or the staleness limit as well");
+        eprintln!("ethercat link down: the host stalled past the watchdog as well, or the run did not complete");
     }
 }

@@ -211,6 +211,36 @@ fn frozen_plant_is_detected_and_ends_the_run_non_zero() {
 }
 
 #[test]
+fn a_plant_stalled_for_half_a_second_is_ridden_out() {
+    let _g = spin_lock();
+    let p = prefix("fstall");
+    let _r = Reaper(p.clone());
+    let d = TempDir::new("fstall");
+    let out = d.join("run");
+    let args = ["run", "--scenario", "paper-1khz", "--duration", "4", "--prefix", &p, "--out"];
+    let stack = spawn(&[&args[..], &[out.to_str().unwrap(), "--json"]].concat());
+    assert!(wait_for_file(&out.join("run.mcap"), Duration::from_secs(20)));
+    std::thread::sleep(Duration::from_millis(1000));
+    let plant = pids_of(&p, "plant-sim");
+    signal(&plant, libc::SIGSTOP);
+    std::thread::sleep(Duration::from_millis(500));
+    signal(&plant, libc::SIGCONT);
+    let o = wait_output(stack, Duration::from_secs(30), &["run"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "a plant silent for 0.5 s (< --dead-s) must not end the run: {err}");
+    let s = read_json(&out.join("summary.json"));
+    assert_eq!(s["plant_stale"], false, "{s:#}");
+    // the controller saw the silence (a host stall may have added outages of its own)
+    assert!(s["plant_outages"].as_u64().unwrap() >= 1, "{s:#}");
+    let longest = s["longest_plant_silence_ms"].as_f64().unwrap();
+    assert!((400.0..2000.0).contains(&longest), "longest silence {longest} ms for a 500 ms stop: {s:#}");
+    let events: Vec<String> = serde_json::from_value(s["events"].clone()).unwrap();
+    assert!(events.iter().any(|e| e.contains("plant outage")), "{events:?}");
+    let ctl = read_json(&out.join("controller.json"));
+    assert_eq!(ctl["completed"], true, "{ctl:#}");
+}
+
+#[test]
 fn killed_plant_ends_the_run_non_zero() {
     let _g = spin_lock();
     let p = prefix("fkplant");

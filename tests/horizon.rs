@@ -166,14 +166,40 @@ fn controller_stalls_beyond_the_budget_safe_stop_and_re_arm() {
 #[test]
 fn losing_the_identifier_is_not_a_stop() {
     let _g = spin_lock();
-    let p = prefix("hzid");
+    // a host stall longer than the budget safe-stops the plant whatever the identifier
+    // does, and the transient that follows (its size set by the stall's length) is the
+    // host's: such a run is reported and repeated, at most three runs in all, and the
+    // tracking claim is checked on a run without one
+    for attempt in 1..=3 {
+        let s = run_and_kill_identifier(&format!("hzid{attempt}"));
+        let e = f(&s, "max_abs_error_last2s");
+        eprintln!(
+            "run {attempt}, identifier killed at 3 s: max |e| last 2 s = {e:.3e} m, {} safe stops, {} late periods, {} samples lost",
+            s["safe_stops"], s["late_periods"], s["samples_lost"]
+        );
+        if s["safe_stops"] != 0 {
+            // bounded well inside the trajectory's 0.5 m amplitude, as in the stall tests
+            assert!(e < 5e-3, "max |e| last 2 s = {e} with {} safe stops", s["safe_stops"]);
+            eprintln!("run {attempt} had a safe stop (a host stall beyond the budget): repeated");
+            continue;
+        }
+        assert_tracks_as_with_a_live_identifier(e);
+        return;
+    }
+    panic!("three runs, each with a host stall longer than the budget: the tracking claim was never checked");
+}
+
+/// The default run (without --keep-going) with its identifier SIGKILLed at 3 s of the
+/// run's own time; checks that the run went on and reported the loss, and returns its
+/// summary.
+fn run_and_kill_identifier(tag: &str) -> serde_json::Value {
+    let p = prefix(tag);
     let _r = Reaper(p.clone());
-    let d = TempDir::new("hzid");
+    let d = TempDir::new(tag);
     let out = d.join("run");
-    // the default run, without --keep-going
     let child = spawn(&["run", "--duration", "10", "--prefix", &p, "--out", out.to_str().unwrap(), "--json"]);
-    // at 3 s of the run's own time (the launcher's health message says where it is; a
-    // wall-clock wait from the folder's first file would kill it at a varying point)
+    // the launcher's health message says where the run is; a wall-clock wait from the
+    // folder's first file would kill it at a varying point
     wait_until_run_time(&p, 3.0);
     let id = pids_of(&p, "identifier");
     assert!(!id.is_empty(), "no identifier process");
@@ -185,31 +211,39 @@ fn losing_the_identifier_is_not_a_stop() {
     assert!(s["events"].to_string().contains("identifier lost"), "{}", s["events"]);
     assert!(n(&s, "identifier_lost_events") >= 1, "the controller did not notice: {s}");
     assert_eq!(s["theta_inside_bounds_always"], true);
-    let e = f(&s, "max_abs_error_last2s");
-    eprintln!(
-        "identifier killed at 3 s: max |e| last 2 s = {e:.3e} m, {} safe stops, {} late periods, {} samples lost",
-        s["safe_stops"], s["late_periods"], s["samples_lost"]
-    );
-    // held bounds track as well as live ones: on a healthy host within 1e-5 m (the live
-    // identifier's run gives ~5e-6 m); a safe stop (a host stall longer than the budget,
-    // not the identifier's loss) costs its own transient: then the paper's claim
-    if s["safe_stops"] != 0 {
-        assert!(e <= 5e-4, "max |e| last 2 s = {e} with {} safe stops", s["safe_stops"]);
-    } else if e > 1e-5 {
-        // a noisy host (late periods) costs tracking with a live identifier too: compare
-        // with the same run without the kill, made now
-        let base = run_10s_baseline();
-        let e0 = f(&base, "max_abs_error_last2s");
-        eprintln!("baseline without the kill: {e0:.3e} m, {} late periods", base["late_periods"]);
-        assert!(e <= 1.5 * e0.max(1e-5 / 1.5), "max |e| last 2 s = {e}, the same run without the kill {e0}");
+    s
+}
+
+/// Held bounds track as well as live ones: on a healthy host within 1e-5 m (the live
+/// identifier's run gives ~5e-6 m); a noisy host (late periods) costs tracking with a live
+/// identifier too, so a larger error is compared with the same run without the kill,
+/// made now.
+fn assert_tracks_as_with_a_live_identifier(e: f64) {
+    if e <= 1e-5 {
+        return;
     }
+    // a baseline with a safe stop would make any error pass: such a one is repeated too
+    for attempt in 1..=3 {
+        let base = run_10s_baseline(attempt);
+        let e0 = f(&base, "max_abs_error_last2s");
+        eprintln!(
+            "baseline {attempt} without the kill: {e0:.3e} m, {} late periods, {} safe stops",
+            base["late_periods"], base["safe_stops"]
+        );
+        if base["safe_stops"] == 0 {
+            assert!(e <= 1.5 * e0.max(1e-5 / 1.5), "max |e| last 2 s = {e}, the same run without the kill {e0}");
+            return;
+        }
+    }
+    panic!("three baselines, each with a host stall longer than the budget: nothing to compare with");
 }
 
 /// The run of [`losing_the_identifier_is_not_a_stop`] with its identifier alive.
-fn run_10s_baseline() -> serde_json::Value {
-    let p = prefix("hzid_base");
+fn run_10s_baseline(attempt: u32) -> serde_json::Value {
+    let tag = format!("hzid_base{attempt}");
+    let p = prefix(&tag);
     let _r = Reaper(p.clone());
-    let d = TempDir::new("hzid_base");
+    let d = TempDir::new(&tag);
     let out = d.join("run");
     let o = run(
         &["run", "--duration", "10", "--prefix", &p, "--out", out.to_str().unwrap(), "--json"],

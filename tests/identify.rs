@@ -2,7 +2,7 @@
 //! Acceptance: on a full-rate trace of a `simulate` run it reproduces that run's final β
 //! (`summary.json` `beta_final`) — here exactly, since the trace's floats round-trip.
 
-use smiarc::identify::{identify, ColumnMap, IdentifyOptions, UTiming};
+use smiarc::identify::{identify, ColumnMap, IdentifyError, IdentifyOptions, UTiming};
 use smiarc::record::Recording;
 use smiarc::simulate::simulate;
 use smiarc_contract::load_scenario;
@@ -139,9 +139,11 @@ fn wrong_files_fail_with_one_clear_line() {
     let p = d.0.join("x.csv");
     std::fs::write(&p, "a,b\n1,2\n").unwrap();
     let e = identify(&p, &sc, &IdentifyOptions::default()).unwrap_err();
-    assert!(e.contains("not a smiarc trace"), "{e}");
+    assert!(matches!(e, IdentifyError::NotStackTrace { order: 2, .. }), "{e:?}");
+    assert!(e.to_string().contains("not a smiarc trace"), "{e}");
     std::fs::write(&p, "time,pos,force\n0,0,0\n0.00015,0,0\n").unwrap();
     let o = IdentifyOptions { columns: Some(ColumnMap::parse("t=time,x=pos,u=force").unwrap()), ..Default::default() };
     let e = identify(&p, &sc, &o).unwrap_err();
-    assert!(e.contains("not on the scenario's grid"), "{e}");
+    assert!(matches!(e, IdentifyError::OffGrid { .. }), "{e:?}");
+    assert!(e.to_string().contains("not on the scenario's grid"), "{e}");
 }

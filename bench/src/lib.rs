@@ -6,6 +6,7 @@
 //! * `benches/steps.rs` (criterion): the cost of each algorithm step for p = 4 … 32
 //!   ([`fixtures`]), tabulated by the `steps-table` binary.
 
+pub mod error;
 pub mod fixtures;
 pub mod hist;
 pub mod monitor;

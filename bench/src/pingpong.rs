@@ -15,13 +15,14 @@
 //! The ping records `now_ns()` after the reply minus `now_ns()` before the request
 //! (CLOCK_MONOTONIC, as the plant does), after a warm-up. Every wait is bounded.
 
+use crate::error::BenchError;
 use crate::hist::{new_hist, record};
 use hdrhistogram::Histogram;
 use smiarc_contract::messages::{Command, Header, PlantSample};
 use smiarc_ipc::clock::{nap, now_ns, sleep_until};
 use smiarc_ipc::domain::{self, Domain};
 use smiarc_ipc::ports::{open_pubsub, publisher, recv, send, subscriber, Sizing};
-use smiarc_ipc::{rt, signals};
+use smiarc_ipc::{rt, signals, IpcError};
 use std::io::{Read, Write};
 use std::os::unix::net::{UnixListener, UnixStream};
 use std::process::Child;
@@ -95,19 +96,19 @@ pub const ICEORYX2_DEFAULT_EXPIRED_BUFFER: usize = 128;
 
 /// The stack's domain for `prefix` (`smiarc_ipc::Domain::open`) with the
 /// `subscriber_expired_connection_buffer` given (`None`: iceoryx2's default, 128).
-pub fn open_domain(prefix: &str, node: &str, expired_buffer: Option<usize>) -> Result<Domain, String> {
+pub fn open_domain(prefix: &str, node: &str, expired_buffer: Option<usize>) -> Result<Domain, BenchError> {
     let b = expired_buffer.unwrap_or(ICEORYX2_DEFAULT_EXPIRED_BUFFER);
     use iceoryx2::prelude::*;
     let mut config = domain::config(prefix)?;
     config.defaults.publish_subscribe.subscriber_expired_connection_buffer = b;
     let cleaned_at_open = domain::cleanup_dead_nodes(&config).unwrap_or_default();
-    let name = NodeName::new(node).map_err(|e| format!("node name `{node}`: {e:?}"))?;
+    let name = NodeName::new(node).map_err(|e| IpcError::name("node name", node, e))?;
     let node = NodeBuilder::new()
         .name(&name)
         .config(&config)
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<ipc::Service>()
-        .map_err(|e| format!("cannot create iceoryx2 node for prefix `{prefix}`: {e:?}"))?;
+        .map_err(|e| IpcError::Node { node: node.into(), prefix: prefix.into(), detail: format!("{e:?}") })?;
     signals::install();
     Ok(Domain {
         prefix: prefix.to_string(),
@@ -163,8 +164,8 @@ pub struct RoleChild(Option<Child>);
 impl RoleChild {
     /// Starts `<this exe> pong <args>`, stdout silenced, SIGTERM if this process dies
     /// ([`smiarc_ipc::launch::spawn`], as the stack's launcher starts its children).
-    pub fn spawn(args: &[String]) -> Result<RoleChild, String> {
-        let exe = std::env::current_exe().map_err(|e| format!("cannot find this executable: {e}"))?;
+    pub fn spawn(args: &[String]) -> Result<RoleChild, BenchError> {
+        let exe = std::env::current_exe().map_err(BenchError::io("cannot find this executable"))?;
         let mut words = vec!["pong".to_string()];
         words.extend(args.iter().cloned());
         let child = smiarc_ipc::launch::spawn(&exe, &words, smiarc_ipc::launch::Output::Quiet)?;
@@ -218,7 +219,7 @@ fn iox_services(
     d: &Domain,
     prefix: &str,
     v: &IoxVariant,
-) -> Result<(smiarc_ipc::ports::Factory<PlantSample>, smiarc_ipc::ports::Factory<Command>, usize, usize), String> {
+) -> Result<(smiarc_ipc::ports::Factory<PlantSample>, smiarc_ipc::ports::Factory<Command>, usize, usize), BenchError> {
     let s = stack_sizing();
     let (rb, cb) = match v.buffer {
         Some(b) => (b, b),
@@ -244,13 +245,13 @@ fn iox_send<T: std::fmt::Debug + Copy + iceoryx2::prelude::ZeroCopySend + 'stati
 
 /// The iceoryx2 ping-pong: this thread pings from [`PING_CORE`], a child process pongs
 /// from [`PONG_CORE`]. `prefix` must be unused (an isolated iceoryx2 domain).
-pub fn iox_case(prefix: &str, plan: Plan, v: IoxVariant) -> Result<Histogram<u64>, String> {
+pub fn iox_case(prefix: &str, plan: Plan, v: IoxVariant) -> Result<Histogram<u64>, BenchError> {
     let r = iox_case_inner(prefix, plan, v);
     let _ = domain::remove_leftovers(prefix);
     r
 }
 
-fn iox_case_inner(prefix: &str, plan: Plan, v: IoxVariant) -> Result<Histogram<u64>, String> {
+fn iox_case_inner(prefix: &str, plan: Plan, v: IoxVariant) -> Result<Histogram<u64>, BenchError> {
     let d = open_domain(prefix, "ping", v.expired_buffer)?;
     let (req_f, rep_f, rb, cb) = iox_services(&d, prefix, &v)?;
     let publ = publisher(&req_f)?;
@@ -283,7 +284,7 @@ fn iox_case_inner(prefix: &str, plan: Plan, v: IoxVariant) -> Result<Histogram<u
         while let Ok(Some(_)) = recv(s) {}
     }
 
-    let h = on_core(PING_CORE, || -> Result<Histogram<u64>, String> {
+    let h = on_core(PING_CORE, || -> Result<Histogram<u64>, BenchError> {
         let mut h = new_hist();
         let spin_ns = if v.pace_spin_all { u64::MAX } else { 60_000 };
         let t_start = now_ns() + 1_000_000;
@@ -294,18 +295,18 @@ fn iox_case_inner(prefix: &str, plan: Plan, v: IoxVariant) -> Result<Histogram<u
             }
             let t0 = now_ns();
             if iox_send(&publ, request(k, t0), v.copy).is_none() {
-                return Err(format!("iceoryx2 send failed at round trip {i}"));
+                return Err(format!("iceoryx2 send failed at round trip {i}").into());
             }
             let mut spins = 0u32;
             loop {
                 match recv(&sub) {
                     Ok(Some(c)) if c.sample_k == k => break,
                     Ok(_) => {}
-                    Err(_) => return Err(format!("iceoryx2 receive failed at round trip {i}")),
+                    Err(_) => return Err(format!("iceoryx2 receive failed at round trip {i}").into()),
                 }
                 spins = spins.wrapping_add(1);
                 if spins.is_multiple_of(1 << 16) && now_ns() - t0 > PEER_TIMEOUT_NS {
-                    return Err(format!("no reply from the iceoryx2 pong within 10 s (round trip {i})"));
+                    return Err(format!("no reply from the iceoryx2 pong within 10 s (round trip {i})").into());
                 }
                 std::hint::spin_loop();
             }
@@ -325,14 +326,14 @@ fn iox_case_inner(prefix: &str, plan: Plan, v: IoxVariant) -> Result<Histogram<u
     let code = child.finish(Duration::from_secs(5));
     let h = h?;
     if code != Some(0) {
-        return Err(format!("the iceoryx2 pong ended with {code:?}"));
+        return Err(format!("the iceoryx2 pong ended with {code:?}").into());
     }
     Ok(h)
 }
 
 /// The iceoryx2 pong (a child process): answers every request until STOP, or until no
 /// request came for 10 s.
-pub fn iox_pong(prefix: &str, core: usize, v: IoxVariant) -> Result<(), String> {
+pub fn iox_pong(prefix: &str, core: usize, v: IoxVariant) -> Result<(), BenchError> {
     rt::pin_to_core(core);
     let d = open_domain(prefix, "pong", v.expired_buffer)?;
     let (req_f, rep_f, rb, _) = iox_services(&d, prefix, &v)?;
@@ -380,16 +381,16 @@ fn decode_k(buf: &[u8]) -> u64 {
 
 /// The Unix-socket ping-pong: this thread pings from [`PING_CORE`] over a stream socket
 /// at `path`, a child process pongs from [`PONG_CORE`]; both block in read.
-pub fn uds_case(path: &str, plan: Plan) -> Result<Histogram<u64>, String> {
+pub fn uds_case(path: &str, plan: Plan) -> Result<Histogram<u64>, BenchError> {
     let _ = std::fs::remove_file(path);
     let r = uds_case_inner(path, plan);
     let _ = std::fs::remove_file(path);
     r
 }
 
-fn uds_case_inner(path: &str, plan: Plan) -> Result<Histogram<u64>, String> {
-    let listener = UnixListener::bind(path).map_err(|e| format!("cannot bind {path}: {e}"))?;
-    listener.set_nonblocking(true).map_err(|e| e.to_string())?;
+fn uds_case_inner(path: &str, plan: Plan) -> Result<Histogram<u64>, BenchError> {
+    let listener = UnixListener::bind(path).map_err(BenchError::io(format!("cannot bind {path}")))?;
+    listener.set_nonblocking(true).map_err(BenchError::io("socket set-up"))?;
     let mut child =
         RoleChild::spawn(&["uds".into(), "--path".into(), path.into(), "--core".into(), PONG_CORE.to_string()])?;
     let until = now_ns() + PEER_TIMEOUT_NS;
@@ -405,12 +406,12 @@ fn uds_case_inner(path: &str, plan: Plan) -> Result<Histogram<u64>, String> {
                 }
                 nap(1_000_000);
             }
-            Err(e) => return Err(format!("accept: {e}")),
+            Err(e) => return Err(format!("accept: {e}").into()),
         }
     };
-    stream.set_nonblocking(false).map_err(|e| e.to_string())?;
-    stream.set_read_timeout(Some(Duration::from_secs(10))).map_err(|e| e.to_string())?;
-    let h = on_core(PING_CORE, || -> Result<Histogram<u64>, String> {
+    stream.set_nonblocking(false).map_err(BenchError::io("socket set-up"))?;
+    stream.set_read_timeout(Some(Duration::from_secs(10))).map_err(BenchError::io("socket set-up"))?;
+    let h = on_core(PING_CORE, || -> Result<Histogram<u64>, BenchError> {
         let mut h = new_hist();
         let mut out = [0u8; REQUEST_BYTES];
         let mut back = [0u8; REPLY_BYTES];
@@ -418,11 +419,11 @@ fn uds_case_inner(path: &str, plan: Plan) -> Result<Histogram<u64>, String> {
             let k = i as u64;
             let t0 = now_ns();
             encode_k(&mut out, k);
-            stream.write_all(&out).map_err(|e| format!("socket write: {e}"))?;
-            stream.read_exact(&mut back).map_err(|e| format!("socket read (round trip {i}): {e}"))?;
+            stream.write_all(&out).map_err(BenchError::io("socket write"))?;
+            stream.read_exact(&mut back).map_err(BenchError::io(format!("socket read (round trip {i})")))?;
             let t1 = now_ns();
             if decode_k(&back) != k {
-                return Err(format!("socket reply out of order at round trip {i}"));
+                return Err(format!("socket reply out of order at round trip {i}").into());
             }
             if i >= plan.warmup {
                 record(&mut h, t1 - t0);
@@ -436,33 +437,33 @@ fn uds_case_inner(path: &str, plan: Plan) -> Result<Histogram<u64>, String> {
     let code = child.finish(Duration::from_secs(5));
     let h = h?;
     if code != Some(0) {
-        return Err(format!("the socket pong ended with {code:?}"));
+        return Err(format!("the socket pong ended with {code:?}").into());
     }
     Ok(h)
 }
 
 /// The Unix-socket pong (a child process).
-pub fn uds_pong(path: &str, core: usize) -> Result<(), String> {
+pub fn uds_pong(path: &str, core: usize) -> Result<(), BenchError> {
     rt::pin_to_core(core);
     let until = now_ns() + PEER_TIMEOUT_NS;
     let mut s = loop {
         match UnixStream::connect(path) {
             Ok(s) => break s,
-            Err(e) if now_ns() > until => return Err(format!("cannot connect to {path}: {e}")),
+            Err(e) if now_ns() > until => return Err(format!("cannot connect to {path}: {e}").into()),
             Err(_) => nap(1_000_000),
         }
     };
-    s.set_read_timeout(Some(Duration::from_secs(10))).map_err(|e| e.to_string())?;
+    s.set_read_timeout(Some(Duration::from_secs(10))).map_err(BenchError::io("socket set-up"))?;
     let mut buf = [0u8; REQUEST_BYTES];
     let mut back = [0u8; REPLY_BYTES];
     loop {
-        s.read_exact(&mut buf).map_err(|e| format!("socket read: {e}"))?;
+        s.read_exact(&mut buf).map_err(BenchError::io("socket read"))?;
         let k = decode_k(&buf);
         if k == STOP_K {
             return Ok(());
         }
         encode_k(&mut back, k);
-        s.write_all(&back).map_err(|e| format!("socket write: {e}"))?;
+        s.write_all(&back).map_err(BenchError::io("socket write"))?;
     }
 }
 
@@ -470,7 +471,7 @@ pub fn uds_pong(path: &str, core: usize) -> Result<(), String> {
 
 /// Two threads pinned to [`PING_CORE`] and [`PONG_CORE`], bounded(1) crossbeam channels
 /// carrying the stack's message types, blocking `recv` on both sides.
-pub fn crossbeam_case(plan: Plan) -> Result<Histogram<u64>, String> {
+pub fn crossbeam_case(plan: Plan) -> Result<Histogram<u64>, BenchError> {
     let (tx_s, rx_s) = crossbeam_channel::bounded::<PlantSample>(1);
     let (tx_c, rx_c) = crossbeam_channel::bounded::<Command>(1);
     let pong = std::thread::spawn(move || {
@@ -486,7 +487,7 @@ pub fn crossbeam_case(plan: Plan) -> Result<Histogram<u64>, String> {
             }
         }
     });
-    let ping = std::thread::spawn(move || -> Result<Histogram<u64>, String> {
+    let ping = std::thread::spawn(move || -> Result<Histogram<u64>, BenchError> {
         rt::pin_to_core(PING_CORE);
         let mut h = new_hist();
         for i in 0..plan.warmup + plan.n {
@@ -498,7 +499,7 @@ pub fn crossbeam_case(plan: Plan) -> Result<Histogram<u64>, String> {
                 .map_err(|e| format!("crossbeam reply (round trip {i}): {e}"))?;
             let t1 = now_ns();
             if c.sample_k != k {
-                return Err(format!("crossbeam reply out of order at round trip {i}"));
+                return Err(format!("crossbeam reply out of order at round trip {i}").into());
             }
             if i >= plan.warmup {
                 record(&mut h, t1 - t0);
@@ -521,7 +522,7 @@ struct Line {
 /// The physical floor: two threads pinned to [`PING_CORE`] and [`PONG_CORE`] bouncing a
 /// counter through one cache line. The ping stores 2i+1 (release) and spins until it
 /// reads 2i+2 (acquire); the pong spins until it reads an odd value and stores it + 1.
-pub fn cacheline_case(plan: Plan) -> Result<Histogram<u64>, String> {
+pub fn cacheline_case(plan: Plan) -> Result<Histogram<u64>, BenchError> {
     let line = Arc::new(Line { v: AtomicU64::new(0) });
     let l2 = line.clone();
     let pong = std::thread::spawn(move || {
@@ -554,7 +555,7 @@ pub fn cacheline_case(plan: Plan) -> Result<Histogram<u64>, String> {
             std::hint::spin_loop();
         }
     });
-    let ping = std::thread::spawn(move || -> Result<Histogram<u64>, String> {
+    let ping = std::thread::spawn(move || -> Result<Histogram<u64>, BenchError> {
         rt::pin_to_core(PING_CORE);
         let mut h = new_hist();
         for i in 0..plan.warmup + plan.n {
@@ -566,7 +567,7 @@ pub fn cacheline_case(plan: Plan) -> Result<Histogram<u64>, String> {
                 spins = spins.wrapping_add(1);
                 if spins.is_multiple_of(1 << 16) && now_ns() - t0 > PEER_TIMEOUT_NS {
                     line.v.store(STOP_K, Ordering::Release);
-                    return Err(format!("the cache-line pong did not answer (round trip {i})"));
+                    return Err(format!("the cache-line pong did not answer (round trip {i})").into());
                 }
                 std::hint::spin_loop();
             }

@@ -10,6 +10,7 @@
 //! reported beside it. The plant records from its first sample on: its histogram has no
 //! warm-up cut (the first milliseconds of each run are in it).
 
+use crate::error::BenchError;
 use crate::hist::{from_cdf_points, stack_run_points, Pcts};
 use crate::pingpong::allow_all_cores;
 use hdrhistogram::Histogram;
@@ -86,8 +87,8 @@ pub fn stack_round(
     how: &StackCase,
     duration_s: f64,
     dir: &Path,
-) -> Result<StackRun, String> {
-    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+) -> Result<StackRun, BenchError> {
+    std::fs::create_dir_all(dir).map_err(BenchError::io(format!("cannot create {}", dir.display())))?;
     let sc = paper(duration_s);
     let mut opts = StackOptions::new(Mode::Realtime, prefix, ControllerKind::SmiArc);
     opts.wait = how.wait;
@@ -103,18 +104,18 @@ pub fn stack_round(
     // the launcher ran in this process: its node is gone only now
     let _ = smiarc_ipc::domain::remove_leftovers(&opts.prefix);
     allow_all_cores();
-    let mut error = r.err().map(|f| f.error);
+    let mut error = r.err().map(|f| f.error.to_string());
     let monitor_received = match watched {
         Some(Ok(n)) => Some(n),
         Some(Err(e)) => {
-            error = error.or(Some(e));
+            error = error.or(Some(e.to_string())); // the row's text
             Some(0)
         }
         None => None,
     };
-    let plant: PlantReport = files::read_report(dir, Role::PLANT)
+    let plant: PlantReport = files::read_report(dir, Role::Plant)
         .ok_or_else(|| format!("no plant report in {} ({})", dir.display(), error.clone().unwrap_or_default()))?;
-    let ctl: ControllerReport = files::read_report(dir, Role::CONTROLLER).unwrap_or_default();
+    let ctl: ControllerReport = files::read_report(dir, Role::Controller).unwrap_or_default();
     let exact = plant.round_trip;
     let hgrm = std::fs::read_to_string(dir.join("plant_round_trip.hgrm")).unwrap_or_default();
     let hist = from_cdf_points(&stack_run_points(&hgrm, &exact));
@@ -178,14 +179,14 @@ pub fn simulate_throughput(
     (label, rec, note): (&str, smiarc::record::Recording, &str),
     reps: usize,
     dir: &Path,
-) -> Result<Throughput, String> {
+) -> Result<Throughput, BenchError> {
     let sc = paper(duration_s);
     let mut wall = vec![];
     for i in 0..reps.max(1) {
         let d = dir.join(format!("simulate-{label}-{}", i + 1));
-        std::fs::create_dir_all(&d).map_err(|e| format!("cannot create {}: {e}", d.display()))?;
+        std::fs::create_dir_all(&d).map_err(BenchError::io(format!("cannot create {}", d.display())))?;
         let t = Instant::now();
-        simulate(&sc, ControllerKind::SmiArc, &d, &rec).map_err(|e| format!("simulate: {e}"))?;
+        simulate(&sc, ControllerKind::SmiArc, &d, &rec).map_err(BenchError::io("simulate"))?;
         wall.push(t.elapsed().as_secs_f64());
     }
     let m = median(&wall);
@@ -201,17 +202,17 @@ pub fn simulate_throughput(
 /// A lock-step three-process run (bit-identical to simulate): the launcher's run time
 /// (START → last telemetry, `summary.wall_time_s`) and the whole call with start-up and
 /// shutdown.
-pub fn lockstep_throughput(prefix: &str, duration_s: f64, dir: &Path) -> Result<Throughput, String> {
+pub fn lockstep_throughput(prefix: &str, duration_s: f64, dir: &Path) -> Result<Throughput, BenchError> {
     let sc = paper(duration_s);
     let d = dir.join("lockstep");
-    std::fs::create_dir_all(&d).map_err(|e| format!("cannot create {}: {e}", d.display()))?;
+    std::fs::create_dir_all(&d).map_err(BenchError::io(format!("cannot create {}", d.display())))?;
     let opts = StackOptions::new(Mode::Lockstep, prefix, ControllerKind::SmiArc);
     let t = Instant::now();
     let r = run_stack(&sc, &opts, &d);
     let _ = smiarc_ipc::domain::remove_leftovers(prefix);
     let total = t.elapsed().as_secs_f64();
     allow_all_cores();
-    let s = r.map_err(|f| f.error)?;
+    let s = r.map_err(|f| f.error.to_string())?;
     Ok(Throughput {
         what: "lock-step stack (3 processes), trace_every 1".into(),
         simulated_s: duration_s,

@@ -1,6 +1,6 @@
 //! The exit codes of the stack's processes (plant side, controller, identifier), as
-//! docs/plant-contract.md ("Exit codes") lists them: the launcher and `smiarc
-//! conformance` read a child's status through [`ExitCode::from_code`].
+//! docs/plant-contract.md ("Exit codes") lists them: every process's `run()` returns one,
+//! `smiarc conformance` reads the plant's status back through [`ExitCode::from_code`].
 
 /// How a stack process ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -34,6 +34,12 @@ impl ExitCode {
     /// Whether the process ended normally (FINISHED, not FAILED).
     pub fn is_ok(self) -> bool {
         self == ExitCode::Ok
+    }
+}
+
+impl From<ExitCode> for std::process::ExitCode {
+    fn from(c: ExitCode) -> std::process::ExitCode {
+        std::process::ExitCode::from(c as u8)
     }
 }
 

@@ -11,6 +11,7 @@ use iceoryx2_bb_derive_macros::ZeroCopySend;
 use iceoryx2_bb_elementary_traits::zero_copy_send::ZeroCopySend;
 
 use crate::messages::{Header, MAX_PARAMS};
+use crate::states::{ProcessState, Role, UnknownWire};
 
 /// The processes a health message describes: plant, controller, identifier.
 pub const HEALTH_ROLES: usize = 3;
@@ -29,6 +30,22 @@ pub struct RoleHealth {
     pub pid: u64,
     /// Since its last status message, ns (u64::MAX: never).
     pub silent_ns: u64,
+}
+
+impl RoleHealth {
+    /// The process's role; an error for a value that names none.
+    pub fn role(&self) -> Result<Role, UnknownWire> {
+        Role::from_wire(self.role)
+    }
+
+    /// The process's last state: `None` if it was never heard of (0), an error for a
+    /// value that names no state.
+    pub fn state(&self) -> Result<Option<ProcessState>, UnknownWire> {
+        match self.state {
+            0 => Ok(None),
+            v => ProcessState::from_wire(v).map(Some),
+        }
+    }
 }
 
 /// Latency percentiles over the last window, ns.

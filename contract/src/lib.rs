@@ -6,6 +6,7 @@
 //!   functions φ(x̄, t), the bound δ of the lumped uncertainty (2).
 //! * [`messages`], [`services`], [`validate`]: the messages between the processes, their
 //!   service names (all from one prefix) and their validation on receipt;
+//! * [`states`]: a process's role and life-cycle state, typed (`u32` on the wire);
 //! * [`exit`]: the processes' exit codes.
 //!
 //! Nothing here knows about clocks, threads or IPC; it is plain data and pure functions
@@ -17,9 +18,10 @@ pub mod messages;
 pub mod model;
 pub mod scenario;
 pub mod services;
+pub mod states;
 pub mod validate;
 
 pub use exit::ExitCode;
-pub use messages::{ProcessState, Role};
 pub use model::{Basis, ModelStructure};
 pub use scenario::{load_scenario, ConfigError, Scenario};
+pub use states::{ProcessState, Role, UnknownWire};

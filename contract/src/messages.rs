@@ -239,36 +239,17 @@ pub struct Telemetry {
 }
 
 /// Roles of the processes: the wire values of [`ProcessStatus::role`]. Code takes and
-/// returns a [`Role`]; the constants are its values.
+/// returns a [`Role`]; these are its wire values.
 pub mod role {
     pub const PLANT: u32 = 1;
     pub const CONTROLLER: u32 = 2;
     pub const IDENTIFIER: u32 = 3;
     pub const LAUNCHER: u32 = 4;
+    /// `smiarc zenoh-bridge` on the stack's host (in place of a local identifier).
+    pub const BRIDGE: u32 = 5;
+    /// The name of a wire value (`"unknown"` for one that names no role).
     pub fn name(r: u32) -> &'static str {
-        super::Role(r).name()
-    }
-}
-
-/// A process's role ([`ProcessStatus::role`] on the wire, a `u32`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub struct Role(pub u32);
-
-impl Role {
-    pub const PLANT: Role = Role(role::PLANT);
-    pub const CONTROLLER: Role = Role(role::CONTROLLER);
-    pub const IDENTIFIER: Role = Role(role::IDENTIFIER);
-    pub const LAUNCHER: Role = Role(role::LAUNCHER);
-
-    /// The role's name: its report is `<name>.json`, its log `<name>.log`.
-    pub fn name(self) -> &'static str {
-        match self {
-            Role::PLANT => "plant",
-            Role::CONTROLLER => "controller",
-            Role::IDENTIFIER => "identifier",
-            Role::LAUNCHER => "launcher",
-            _ => "unknown",
-        }
+        super::Role::from_wire(r).map_or("unknown", super::Role::name)
     }
 }
 
@@ -286,21 +267,7 @@ pub mod process_state {
     pub const SAFE_STOPPED: u32 = 5;
 }
 
-/// A process's life-cycle state ([`ProcessStatus::state`] on the wire, a `u32`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub struct ProcessState(pub u32);
-
-impl ProcessState {
-    /// Ports created, waiting for START.
-    pub const READY: ProcessState = ProcessState(process_state::READY);
-    pub const RUNNING: ProcessState = ProcessState(process_state::RUNNING);
-    /// Finished its run normally (its report is written).
-    pub const FINISHED: ProcessState = ProcessState(process_state::FINISHED);
-    /// Gave up (detail says why; see the process log).
-    pub const FAILED: ProcessState = ProcessState(process_state::FAILED);
-    /// Plant only: safe-stopped, waiting for a re-arm.
-    pub const SAFE_STOPPED: ProcessState = ProcessState(process_state::SAFE_STOPPED);
-}
+pub use crate::states::{ProcessState, Role, UnknownWire};
 
 /// Reasons in [`ProcessStatus::detail`] when FAILED.
 pub mod fail_reason {
@@ -325,14 +292,19 @@ pub struct ProcessStatus {
 }
 
 impl ProcessStatus {
-    /// The sender's role.
-    pub fn role(&self) -> Role {
-        Role(self.role)
+    /// A status message from typed values.
+    pub fn new(header: Header, role: Role, state: ProcessState, detail: u64, pid: u64) -> Self {
+        ProcessStatus { header, role: role.wire(), state: state.wire(), detail, pid }
     }
 
-    /// The sender's state.
-    pub fn state(&self) -> ProcessState {
-        ProcessState(self.state)
+    /// The sender's role; an error for a value that names none.
+    pub fn role(&self) -> Result<Role, UnknownWire> {
+        Role::from_wire(self.role)
+    }
+
+    /// The sender's state; an error for a value that names none.
+    pub fn state(&self) -> Result<ProcessState, UnknownWire> {
+        ProcessState::from_wire(self.state)
     }
 }
 
@@ -399,5 +371,22 @@ mod tests {
         assert_eq!(type_names()[0], "smiarc::PlantSample");
         let d = Bounds::default();
         assert_eq!(d.beta_l, [0.0; MAX_PARAMS]);
+    }
+
+    #[test]
+    fn status_accessors_convert_and_refuse_unknown_wire_values() {
+        let h = Header { seq: 1, stamp_ns: 2, run_id: 3 };
+        let mut st = ProcessStatus::new(h, Role::Identifier, ProcessState::SafeStopped, 0, 42);
+        assert_eq!((st.role, st.state), (role::IDENTIFIER, process_state::SAFE_STOPPED));
+        assert_eq!((st.role(), st.state()), (Ok(Role::Identifier), Ok(ProcessState::SafeStopped)));
+        st.role = 9;
+        st.state = 0;
+        assert_eq!(st.role(), Err(UnknownWire { what: "role", value: 9 }));
+        assert_eq!(st.state(), Err(UnknownWire { what: "process state", value: 0 }));
+        assert_eq!(role::name(9), "unknown");
+        let rh = crate::health::RoleHealth { role: role::PLANT, state: 0, ..Default::default() };
+        assert_eq!((rh.role(), rh.state()), (Ok(Role::Plant), Ok(None)));
+        let rh = crate::health::RoleHealth { state: 77, ..rh };
+        assert!(rh.state().is_err());
     }
 }

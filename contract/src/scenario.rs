@@ -19,7 +19,7 @@ pub const EMBEDDED: &[(&str, &str)] = &[
 ];
 
 /// A configuration error: the offending field (dotted path) and the rule it breaks.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Eq)]
 pub struct ConfigError {
     pub field: String,
     pub rule: String,

@@ -36,13 +36,35 @@ pub struct ServiceNames {
     pub health: String,
 }
 
-/// Checks a prefix: 1–48 characters of `[A-Za-z0-9_-]` (it also names files in /dev/shm).
-pub fn check_prefix(prefix: &str) -> Result<(), String> {
-    if prefix.is_empty() || prefix.len() > 48 {
-        return Err(format!("prefix `{prefix}` must have 1 to 48 characters"));
+/// Why a stack prefix is refused.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum PrefixError {
+    /// Empty or longer than 48 characters.
+    Length { prefix: String },
+    /// A character other than `[A-Za-z0-9_-]`.
+    Character { prefix: String, found: char },
+}
+
+impl std::fmt::Display for PrefixError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            PrefixError::Length { prefix } => write!(f, "prefix `{prefix}` must have 1 to 48 characters"),
+            PrefixError::Character { prefix, found } => {
+                write!(f, "prefix `{prefix}` may only hold letters, digits, `_` and `-` (found `{found}`)")
+            }
+        }
     }
-    if let Some(c) = prefix.chars().find(|c| !(c.is_ascii_alphanumeric() || *c == '_' || *c == '-')) {
-        return Err(format!("prefix `{prefix}` may only hold letters, digits, `_` and `-` (found `{c}`)"));
+}
+
+impl std::error::Error for PrefixError {}
+
+/// Checks a prefix: 1–48 characters of `[A-Za-z0-9_-]` (it also names files in /dev/shm).
+pub fn check_prefix(prefix: &str) -> Result<(), PrefixError> {
+    if prefix.is_empty() || prefix.len() > 48 {
+        return Err(PrefixError::Length { prefix: prefix.into() });
+    }
+    if let Some(found) = prefix.chars().find(|c| !(c.is_ascii_alphanumeric() || *c == '_' || *c == '-')) {
+        return Err(PrefixError::Character { prefix: prefix.into(), found });
     }
     Ok(())
 }
@@ -76,7 +98,7 @@ mod tests {
         assert_eq!(n.command, "t42/controller/command");
         assert_ne!(ServiceNames::new("a").bounds, ServiceNames::new("b").bounds);
         assert!(check_prefix("ok_1-x").is_ok());
-        assert!(check_prefix("bad/one").is_err());
-        assert!(check_prefix("").is_err());
+        assert_eq!(check_prefix("bad/one"), Err(PrefixError::Character { prefix: "bad/one".into(), found: '/' }));
+        assert_eq!(check_prefix("").unwrap_err().to_string(), "prefix `` must have 1 to 48 characters");
     }
 }

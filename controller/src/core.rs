@@ -56,13 +56,22 @@ impl fmt::Display for ControllerKind {
     }
 }
 
+/// A controller name that is none of [`ControllerKind::ALL`].
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct UnknownController(pub String);
+
+impl fmt::Display for UnknownController {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "unknown controller `{}` (expected smi-arc, fixed-arc, drc or pid)", self.0)
+    }
+}
+
+impl std::error::Error for UnknownController {}
+
 impl FromStr for ControllerKind {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        ControllerKind::ALL
-            .into_iter()
-            .find(|k| k.as_str() == s)
-            .ok_or_else(|| format!("unknown controller `{s}` (expected smi-arc, fixed-arc, drc or pid)"))
+    type Err = UnknownController;
+    fn from_str(s: &str) -> Result<Self, UnknownController> {
+        ControllerKind::ALL.into_iter().find(|k| k.as_str() == s).ok_or_else(|| UnknownController(s.into()))
     }
 }
 

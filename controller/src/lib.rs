@@ -19,6 +19,7 @@
 pub mod arc_law;
 pub mod bound_relocate;
 pub mod bound_shrink;
+pub mod bounds_latency;
 pub mod core;
 pub mod dpvb;
 pub mod error_dynamics;
@@ -27,7 +28,7 @@ pub mod horizon;
 pub mod pid;
 pub mod trajectory;
 
-pub use crate::core::{ControlOutput, ControllerCore, ControllerKind};
+pub use crate::core::{ControlOutput, ControllerCore, ControllerKind, UnknownController};
 pub use bound_shrink::BoundShrink;
 pub use horizon::HorizonPlanner;
 

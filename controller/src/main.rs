@@ -3,5 +3,5 @@ use clap::Parser;
 
 fn main() {
     let args = smiarc_controller::process::ControllerArgs::parse();
-    std::process::exit(smiarc_controller::process::run(args));
+    std::process::exit(smiarc_controller::process::run(args).code());
 }

@@ -17,14 +17,18 @@
 //! the identifier's β of that instant before computing u_k, as `simulate` does; no horizon.
 //! **realtime**: β is applied from the sample after it arrived; if none comes for
 //! `--bounds-stale-s`, ρ̂ is held (the shrink rule never widens) and this is reported.
-//! A plant that stops publishing for `--stale-ms` is reported stale; the controller then
-//! stops publishing commands and exits non-zero (4).
+//! A plant that stops publishing for `--stale-ms` is a **plant outage**: counted
+//! (`plant_outages`, the longest in `longest_plant_silence_ms`), and the controller waits on
+//! (it has nothing to answer; the plant side safe-stops on its own budget, and once samples
+//! come back the re-arm handshake resumes control). A host that stalls the plant for a
+//! fraction of a second degrades the run, it does not end it. Silent for `--dead-s`, the
+//! plant is taken for dead: the controller reports it stale and exits non-zero (4).
 
 use crate::shell::{ControlLoop, LoopEnd};
 use crate::{ControllerCore, ControllerKind};
 use clap::Parser;
 use serde::{Deserialize, Serialize};
-use smiarc_contract::Role;
+use smiarc_contract::{ExitCode, Role};
 use smiarc_ipc::latency::{Latency, Percentiles};
 use smiarc_ipc::lifecycle::Lifecycle;
 use smiarc_ipc::shell::{self, by_reason, Context, Failure, Flow, Outcome, RoleStep, ShellError};
@@ -56,11 +60,14 @@ pub struct ControllerArgs {
     /// paced (it never sleeps between samples).
     #[arg(long, value_enum, default_value_t = WaitMode::Spin)]
     pub wait: WaitMode,
-    /// The plant is stale after this long without a sample (ms). The default leaves room
-    /// for the multi-millisecond stalls of virtual machines; the plant side has its own,
-    /// faster safe-stop rule.
+    /// A silence of the plant longer than this (ms) is a plant outage: counted and
+    /// reported, the controller waits on. The default leaves room for the multi-millisecond
+    /// stalls of virtual machines; the plant side has its own, faster safe-stop rule.
     #[arg(long, default_value_t = 100.0)]
     pub stale_ms: f64,
+    /// The plant is dead after this long without a sample (s): the run ends (exit 4).
+    #[arg(long, default_value_t = 2.0)]
+    pub dead_s: f64,
     /// Realtime: the identifier is reported lost after this long without bounds (s).
     #[arg(long, default_value_t = 0.2)]
     pub bounds_stale_s: f64,
@@ -105,6 +112,12 @@ pub struct ControllerReport {
     pub publish_failures: u64,
     pub bounds_applied: u64,
     pub identifier_lost_events: u64,
+    /// Silences of the plant longer than `--stale-ms` that it came back from (or ended in).
+    #[serde(default)]
+    pub plant_outages: u64,
+    #[serde(default)]
+    pub longest_plant_silence_ms: f64,
+    /// Silent for `--dead-s`: the run ended.
     pub plant_stale: bool,
     pub invalid_messages: u64,
     pub invalid_by_reason: std::collections::BTreeMap<String, u64>,
@@ -122,6 +135,13 @@ pub struct ControllerReport {
     pub sample_to_command: Percentiles,
     /// Horizon prediction and publication, after the command (off the critical path).
     pub predict: Percentiles,
+    /// β's latency: SMI instant (its sample published) → received here, on this host's
+    /// clock alone (controller/src/bounds_latency.rs).
+    #[serde(default)]
+    pub bounds_latency: Percentiles,
+    /// β not timed (its SMI instant older than the ring, or never received).
+    #[serde(default)]
+    pub bounds_untimed: u64,
     /// `--wait paced`: how late the controller woke before each sample (empty otherwise).
     #[serde(default)]
     pub wake_late: Percentiles,
@@ -172,6 +192,7 @@ impl RoleStep for ControlLoop {
     }
 
     fn report(&mut self, outcome: &Outcome) -> ControllerReport {
+        let untimed = self.bounds_untimed();
         let core = &self.core;
         let rep = &mut self.rep;
         if rep.failure.is_none() {
@@ -182,6 +203,8 @@ impl RoleStep for ControlLoop {
         rep.compute = self.compute.percentiles();
         rep.sample_to_command = self.s2c.percentiles();
         rep.predict = self.predict.percentiles();
+        rep.bounds_latency = self.bounds_latency.percentiles();
+        rep.bounds_untimed = untimed;
         rep.wake_late = self.wake_late.percentiles();
         rep.theta_hat_final = core.theta_hat().to_vec();
         let (l, u) = core.rho();
@@ -200,7 +223,7 @@ impl RoleStep for ControlLoop {
     }
 
     fn histograms(&self) -> Vec<&Latency> {
-        vec![&self.compute, &self.s2c, &self.predict, &self.wake_late]
+        vec![&self.compute, &self.s2c, &self.predict, &self.wake_late, &self.bounds_latency]
     }
 
     fn log_lines(&self, rep: &ControllerReport) -> Vec<String> {
@@ -220,14 +243,14 @@ impl RoleStep for ControlLoop {
     }
 }
 
-/// Runs the controller process; returns the process exit code.
-pub fn run(args: ControllerArgs) -> i32 {
-    shell::run("controller", Role::CONTROLLER, &args.stack, |ctx| build(&args, ctx))
+/// Runs the controller process; returns its exit code.
+pub fn run(args: ControllerArgs) -> ExitCode {
+    shell::run("controller", Role::Controller, &args.stack, |ctx| build(&args, ctx))
 }
 
 /// The controller's step on the opened ports, pinned and scheduled.
 fn build(args: &ControllerArgs, ctx: &Context) -> Result<ControlLoop, ShellError> {
-    let kind: ControllerKind = args.controller.parse().map_err(ShellError::Config)?;
+    let kind: ControllerKind = args.controller.parse().map_err(ShellError::role)?;
     let mut rep = ControllerReport {
         role: "controller".into(),
         controller: kind.to_string(),

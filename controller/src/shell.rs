@@ -14,6 +14,7 @@
 //!
 //! Nothing here allocates, locks or logs.
 
+use crate::bounds_latency::SmiInstants;
 use crate::process::{ControllerArgs, ControllerReport};
 use crate::{ControlOutput, ControllerCore, HorizonPlanner};
 use smiarc_contract::messages::{
@@ -50,6 +51,7 @@ struct Settings {
     run_id: u64,
     h_ns: u64,
     stale_ns: u64,
+    dead_ns: u64,
     bounds_stale_ns: u64,
     peer_ns: u64,
     lockstep: bool,
@@ -82,6 +84,9 @@ pub struct ControlLoop {
     pub compute: Latency,
     pub s2c: Latency,
     pub predict: Latency,
+    /// SMI instant (the β's sample published) → β received ([`SmiInstants`]).
+    pub bounds_latency: Latency,
+    smi_instants: SmiInstants,
     /// `--wait paced`: how late the controller woke from its sleep before a sample.
     pub wake_late: Latency,
     cmd_seq: u64,
@@ -123,6 +128,7 @@ impl ControlLoop {
         let (sa, sc, ports) = (ctx.args, &ctx.sc, &ctx.ports);
         let h_ns = (sc.rates.control_period_s * 1e9).round() as u64;
         let lockstep = sa.mode == Mode::Lockstep;
+        let stale_ns = ((args.stale_ms * 1e6) as u64).max(h_ns);
         let cfg = Settings {
             n: sc.model.order,
             p: sc.n_params(),
@@ -130,7 +136,8 @@ impl ControlLoop {
             lim: Limits { state: 1e6, input: sc.controller.u_max * (1.0 + 1e-9), bound: 1e9 },
             run_id: ctx.run_id,
             h_ns,
-            stale_ns: ((args.stale_ms * 1e6) as u64).max(h_ns),
+            stale_ns,
+            dead_ns: ((args.dead_s * 1e9) as u64).max(stale_ns),
             bounds_stale_ns: (args.bounds_stale_s * 1e9) as u64,
             peer_ns: (sa.peer_timeout * 1e9) as u64,
             lockstep,
@@ -139,19 +146,13 @@ impl ControlLoop {
             wait_for_identifier: lockstep && !args.no_identifier,
             rearm_after: args.rearm_after,
         };
-        let listener = if args.wait == WaitMode::Event {
-            let l = ports.sample_ready.listener_builder().create();
-            Some(l.map_err(|e| ShellError::Ports(format!("cannot create listener: {e:?}")))?)
-        } else {
-            None
-        };
+        let listener = if args.wait == WaitMode::Event { Some(ports.sample_listener()?) } else { None };
         let ports = Ports {
-            sample: subscriber(&ports.sample, ports.sizing.stream).map_err(ShellError::Ports)?,
-            bounds: subscriber(&ports.bounds, ports.sizing.bounds).map_err(ShellError::Ports)?,
-            command: publisher(&ports.command).map_err(ShellError::Ports)?,
-            horizon: publisher(&ports.horizon).map_err(ShellError::Ports)?,
-            telemetry: if cfg.lockstep { publisher_lossless(&ports.telemetry) } else { publisher(&ports.telemetry) }
-                .map_err(ShellError::Ports)?,
+            sample: subscriber(&ports.sample, ports.sizing.stream)?,
+            bounds: subscriber(&ports.bounds, ports.sizing.bounds)?,
+            command: publisher(&ports.command)?,
+            horizon: publisher(&ports.horizon)?,
+            telemetry: if cfg.lockstep { publisher_lossless(&ports.telemetry) } else { publisher(&ports.telemetry) }?,
             listener,
         };
         // lock-step never misses a deadline: no horizon there
@@ -170,6 +171,8 @@ impl ControlLoop {
             compute: Latency::new("controller_compute"),
             s2c: Latency::new("sample_to_command"),
             predict: Latency::new("controller_predict"),
+            bounds_latency: Latency::new("bounds_latency"),
+            smi_instants: SmiInstants::new(sc.smi_ratio()),
             wake_late: Latency::new("controller_wake_late"),
             cmd_seq: seq,
             tel_seq: seq,
@@ -255,11 +258,15 @@ impl ControlLoop {
         }
         let s = sample?;
         self.count_sample(&s, superseded, now);
+        self.smi_instants.sample(s.k, s.header.stamp_ns);
         Some((s, now))
     }
 
     /// Received, superseded (a newer one was waiting) and lost (never received) samples.
     fn count_sample(&mut self, s: &PlantSample, superseded: u64, now: u64) {
+        if self.got_any {
+            self.note_silence(now);
+        }
         self.last_sample_ns = now;
         self.rep.samples_received += 1;
         self.rep.samples_superseded += superseded;
@@ -290,9 +297,10 @@ impl ControlLoop {
         }
         let now = now_ns();
         let silent = now.saturating_sub(self.last_sample_ns);
-        let limit = if self.got_any { self.cfg.stale_ns } else { self.cfg.peer_ns };
+        let limit = if self.got_any { self.cfg.dead_ns } else { self.cfg.peer_ns };
         let lockstep_grace = self.cfg.lockstep && self.got_any && silent < self.cfg.peer_ns;
         if silent > limit && !lockstep_grace {
+            self.note_silence(now);
             self.rep.plant_stale = true;
             self.rep.failure = Some(format!(
                 "plant stale: no sample for {:.1} ms (limit {:.1} ms); commands stopped",
@@ -305,6 +313,16 @@ impl ControlLoop {
             life.poll();
         }
         Ok(())
+    }
+
+    /// The silence since the last sample, ending at `now`: in real time, one longer than
+    /// `--stale-ms` is a plant outage (counted, and the longest kept).
+    fn note_silence(&mut self, now: u64) {
+        let silent = now.saturating_sub(self.last_sample_ns);
+        if !self.cfg.lockstep && silent > self.cfg.stale_ns {
+            self.rep.plant_outages += 1;
+            self.rep.longest_plant_silence_ms = self.rep.longest_plant_silence_ms.max(silent as f64 / 1e6);
+        }
     }
 
     /// Phase 2: the control step.
@@ -383,6 +401,7 @@ impl ControlLoop {
             match check_bounds(&b, &self.bounds_check, self.cfg.p, &self.cfg.lim) {
                 Ok(()) => {
                     self.bounds_check.accept(&b.header);
+                    self.time_bounds(&b);
                     self.apply(s.t, &b);
                     flags |= telemetry_flags::BOUNDS_APPLIED;
                     self.last_bounds_ns = t_recv;
@@ -400,6 +419,18 @@ impl ControlLoop {
             flags |= telemetry_flags::BOUNDS_STALE;
         }
         flags
+    }
+
+    /// β not timed (their SMI instant was no longer in the ring).
+    pub fn bounds_untimed(&self) -> u64 {
+        self.smi_instants.untimed
+    }
+
+    /// The β's latency from its SMI instant ([`SmiInstants`]).
+    fn time_bounds(&mut self, b: &Bounds) {
+        if let Some(ns) = self.smi_instants.age(b.sample_k, now_ns()) {
+            self.bounds_latency.record(ns);
+        }
     }
 
     fn apply(&mut self, t: f64, b: &Bounds) {
@@ -442,6 +473,7 @@ impl ControlLoop {
         match check_bounds(&b, &self.bounds_check, self.cfg.p, &self.cfg.lim) {
             Ok(()) => {
                 self.bounds_check.accept(&b.header);
+                self.time_bounds(&b);
                 Some(b)
             }
             Err(r) => {

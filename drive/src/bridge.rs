@@ -34,12 +34,14 @@
 use crate::cia402::{cw, next_controlword, State, Target};
 use crate::cycle_time::CycleTime;
 use crate::ecat::pdo_map::PdoVariant;
+use crate::emu_args::UnitsArgs;
+use crate::error::DriveError;
 use crate::link::{udp::Udp, Link, Transport};
 use crate::units::Units;
 use clap::Parser;
 use serde::{Deserialize, Serialize};
 use smiarc_contract::messages::{sample_status, MAX_ORDER};
-use smiarc_contract::Role;
+use smiarc_contract::{ExitCode, Role};
 use smiarc_ipc::clock::{now_ns, sleep_until};
 use smiarc_ipc::latency::{Latency, Percentiles};
 use smiarc_ipc::lifecycle::Lifecycle;
@@ -75,15 +77,8 @@ pub struct BridgeArgs {
     /// Local address to bind, ADDR:PORT (port 0 = any).
     #[arg(long, default_value = "0.0.0.0:0")]
     pub bind: String,
-    /// Force constant, N/A.
-    #[arg(long, default_value_t = 10.0)]
-    pub force_constant: f64,
-    /// Rated current, A (1000 ‰ of target torque).
-    #[arg(long, default_value_t = 4.0)]
-    pub rated_current: f64,
-    /// Encoder increments per metre.
-    #[arg(long, default_value_t = 1e7)]
-    pub counts_per_m: f64,
+    #[command(flatten)]
+    pub units: UnitsArgs,
     /// Reset drive faults (controlword bit 7). Without it a fault stays until a command
     /// carries the FAULT_RESET status bit (8).
     #[arg(long)]
@@ -185,6 +180,7 @@ struct Bridge {
     /// Keep-alive cycles while waiting for START: the next one's time.
     next: u64,
     k: u64,
+    /// An ARM_REQUEST came while the drive was not yet enabled: the re-arm waits for it.
     want_arm: bool,
     encoder_latched: bool,
     fault_latched: bool,
@@ -209,19 +205,10 @@ impl Bridge {
                 "drive-bridge runs in --mode realtime only (a drive keeps its own time)".into(),
             ));
         }
-        let units = Units {
-            force_constant: args.force_constant,
-            rated_current: args.rated_current,
-            counts_per_m: args.counts_per_m,
-        };
-        units.validate().map_err(ShellError::Config)?;
+        let units = args.units.units().map_err(ShellError::role)?;
         args.plant.schedule();
         let h = sc.rates.control_period_s;
-        let cycle_time = CycleTime::from_seconds(h).ok_or_else(|| {
-            ShellError::Config(format!(
-                "rates.control_period_s = {h} s is not a drive cycle time (0x60C2: 1..=255 · 10^-9..0 s)"
-            ))
-        })?;
+        let cycle_time = CycleTime::from_seconds(h).ok_or_else(|| ShellError::role(DriveError::CycleTime(h)))?;
         let side = PlantSide::open(ctx, &args.plant, 10_000)?;
         let mut link = open_link(args, cycle_time)?;
         link.rep.force_resolution_n = units.force_resolution();
@@ -345,7 +332,8 @@ impl Bridge {
     }
 
     /// Sample k from the feedback, and the command answering it (or its stand-in).
-    fn publish_and_answer(&mut self, k: u64, t_k: u64, fb: &Feedback, life: &mut Lifecycle) {
+    /// Returns whether the command came in time.
+    fn publish_and_answer(&mut self, k: u64, t_k: u64, fb: &Feedback, life: &mut Lifecycle) -> bool {
         let drive_fault = self.drive_fault();
         let mut extra = if drive_fault { sample_status::DRIVE_FAULT } else { 0 };
         if fb.state == State::OperationEnabled {
@@ -359,7 +347,9 @@ impl Bridge {
         let before = self.side.rep.samples_published;
         let t_pub = self.side.publish(k, xbar, 2, u_applied, extra);
         self.published_any |= self.side.rep.samples_published > before;
-        match self.side.await_command(k, t_k, t_pub, life) {
+        let answer = self.side.await_command(k, t_k, t_pub, life);
+        let fresh = matches!(answer, Answer::Fresh { .. });
+        match answer {
             Answer::Fresh { cmd, rearm } => {
                 if cmd.status & FAULT_RESET != 0 {
                     self.reset_requested = true;
@@ -371,14 +361,17 @@ impl Bridge {
             Answer::Missed { stopped: true } => self.want_arm = false,
             Answer::Missed { stopped: false } | Answer::End(_) => {}
         }
+        fresh
     }
 
-    /// Re-arm once the drive is enabled again; reset a fault only when told; the master
-    /// image of the next cycle (controlword, target torque).
-    fn command_drive(&mut self, fb: &Feedback) {
+    /// Re-arm once the drive is enabled again, on a period whose command came in time (a
+    /// re-arm on a missed period would apply the held command of an earlier period that
+    /// was never applied); reset a fault only when told; the master image of the next cycle
+    /// (controlword, target torque). `fresh`: this period's command came in time.
+    fn command_drive(&mut self, fb: &Feedback, fresh: bool) {
         let drive_fault = self.drive_fault();
         let rule = &mut self.side.rule;
-        if self.want_arm && !rule.armed() && fb.state == State::OperationEnabled && !drive_fault {
+        if self.want_arm && fresh && !rule.armed() && fb.state == State::OperationEnabled && !drive_fault {
             rule.rearm();
             self.want_arm = false;
         }
@@ -463,14 +456,17 @@ impl RoleStep for Bridge {
             self.side.rule.force_safe_stop();
             self.want_arm = false;
         }
-        if fb.publish {
-            self.publish_and_answer(k, t_k, &fb, life);
-        } else if k > 0 {
-            // no sample, so no command for this period: a miss (the horizon stands in; a
-            // link that stays silent safe-stops within the budget)
-            self.side.rule.on_miss(k);
-        }
-        self.command_drive(&fb);
+        let fresh = if fb.publish {
+            self.publish_and_answer(k, t_k, &fb, life)
+        } else {
+            if k > 0 {
+                // no sample, so no command for this period: a miss (the horizon stands in;
+                // a link that stays silent safe-stops within the budget)
+                self.side.rule.on_miss(k);
+            }
+            false
+        };
+        self.command_drive(&fb, fresh);
         // off the critical path: the horizon that followed this period's command
         self.side.after_period(k, life);
         // the answer is the feedback of t_{k+1}
@@ -553,7 +549,7 @@ fn open_link(args: &BridgeArgs, ct: CycleTime) -> Result<Link, ShellError> {
     Ok(Link::new(t, DriveReport { drive, link: kind.into(), ..Default::default() }, ct))
 }
 
-/// Runs the bridge; returns the exit code.
-pub fn run(args: BridgeArgs) -> i32 {
-    shell::run("drive-bridge", Role::PLANT, &args.plant.stack, |ctx| Bridge::new(&args, ctx))
+/// Runs the bridge; returns its exit code.
+pub fn run(args: BridgeArgs) -> ExitCode {
+    shell::run("drive-bridge", Role::Plant, &args.plant.stack, |ctx| Bridge::new(&args, ctx))
 }

@@ -21,14 +21,14 @@ impl Default for Units {
 }
 
 impl Units {
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), crate::error::UnitsError> {
         for (n, v) in [
             ("force constant", self.force_constant),
             ("rated current", self.rated_current),
             ("encoder resolution", self.counts_per_m),
         ] {
             if !(v.is_finite() && v > 0.0) {
-                return Err(format!("{n} must be finite and > 0 (got {v})"));
+                return Err(crate::error::UnitsError { name: n, value: v });
             }
         }
         Ok(())

@@ -3,5 +3,5 @@ use clap::Parser;
 
 fn main() {
     let args = smiarc_identifier::process::IdentifierArgs::parse();
-    std::process::exit(smiarc_identifier::process::run(args));
+    std::process::exit(smiarc_identifier::process::run(args).code());
 }

@@ -18,12 +18,12 @@ use smiarc_contract::messages::{
     bounds_evidence, bounds_status, sample_status, Bounds, Header, PlantSample, MAX_PARAMS,
 };
 use smiarc_contract::validate::{check_sample, Limits, Reject, RejectCounts, SeqCheck};
-use smiarc_contract::{Role, Scenario};
+use smiarc_contract::{ExitCode, Role, Scenario};
 use smiarc_ipc::clock::{nap, now_ns, seq_base};
 use smiarc_ipc::lifecycle::Lifecycle;
 use smiarc_ipc::ports::{publisher, recv, send, subscriber, Pub, Sub};
 use smiarc_ipc::shell::{self, by_reason, Context, Failure, Flow, Outcome, RoleStep, ShellError};
-use smiarc_ipc::{rt, StackArgs};
+use smiarc_ipc::{rt, Mode, StackArgs};
 
 #[derive(Debug, Parser)]
 #[command(name = "identifier", about = "Set-membership identifier process of the smiarc stack")]
@@ -36,8 +36,17 @@ pub struct IdentifierArgs {
     /// Sleep between polls when no sample is waiting (µs).
     #[arg(long, default_value_t = 200)]
     pub poll_us: u64,
-    /// The plant is reported stale after this long without a sample (s).
-    #[arg(long, default_value_t = 1.0)]
+    /// SCHED_FIFO priority in real time (below the plant's 60 and the controller's 70; it
+    /// naps between polls, so it takes little of its core); 0 = the default scheduler at
+    /// nice 5. At the default scheduler a loaded host (a build beside the stack) held the
+    /// identifier off its core for 0.2–0.4 s at a time: bounds late, samples lost. Where
+    /// not permitted it warns once and goes on.
+    #[arg(long, default_value_t = 20)]
+    pub rt_priority: i32,
+    /// The plant is taken for dead after this long without a sample (s): the run ends
+    /// (exit 4). Shorter silences are gaps (the filters restart), as the controller rides
+    /// them out (its `--dead-s`, the same 2 s).
+    #[arg(long, default_value_t = 2.0)]
     pub stale_s: f64,
 }
 
@@ -106,15 +115,19 @@ impl Identifier {
     fn new(args: &IdentifierArgs, ctx: &Context) -> Result<Self, ShellError> {
         rt::restrict_to_shared_cores(&args.cores);
         rt::set_timer_slack_ns(1_000);
-        // below the plant and the launcher on the shared core: it has 0.5 s of buffer
-        // SAFETY: setpriority on this process.
-        unsafe {
-            libc::setpriority(libc::PRIO_PROCESS, 0, 5);
+        if args.rt_priority > 0 && ctx.args.mode == Mode::Realtime {
+            rt::realtime(args.rt_priority);
+        } else {
+            // below the plant and the launcher on the shared core: it has 0.5 s of buffer
+            // SAFETY: setpriority on this process.
+            unsafe {
+                libc::setpriority(libc::PRIO_PROCESS, 0, 5);
+            }
         }
         let (sc, ports) = (&ctx.sc, &ctx.ports);
         Ok(Identifier {
-            sample_sub: subscriber(&ports.sample, ports.sizing.stream).map_err(ShellError::Ports)?,
-            bounds_pub: publisher(&ports.bounds).map_err(ShellError::Ports)?,
+            sample_sub: subscriber(&ports.sample, ports.sizing.stream)?,
+            bounds_pub: publisher(&ports.bounds)?,
             smi: SmiCore::from_scenario(sc),
             lim: Limits { state: 1e6, input: sc.controller.u_max * (1.0 + 1e-9), bound: 1e9 },
             check: SeqCheck::new(ctx.run_id),
@@ -313,7 +326,7 @@ impl RoleStep for Identifier {
     }
 }
 
-/// Runs the identifier process; returns the process exit code.
-pub fn run(args: IdentifierArgs) -> i32 {
-    shell::run("identifier", Role::IDENTIFIER, &args.stack, |ctx| Identifier::new(&args, ctx))
+/// Runs the identifier process; returns its exit code.
+pub fn run(args: IdentifierArgs) -> ExitCode {
+    shell::run("identifier", Role::Identifier, &args.stack, |ctx| Identifier::new(&args, ctx))
 }

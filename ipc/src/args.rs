@@ -2,7 +2,7 @@
 //! starting a process alone gives them by hand (each process has `--help`).
 
 use clap::{Args, ValueEnum};
-use smiarc_contract::{load_scenario, Scenario};
+use smiarc_contract::{load_scenario, ConfigError, Scenario};
 use std::path::PathBuf;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -66,12 +66,12 @@ pub struct StackArgs {
 }
 
 impl StackArgs {
-    pub fn scenario(&self) -> Result<Scenario, String> {
+    pub fn scenario(&self) -> Result<Scenario, ConfigError> {
         let mut sets = self.set.clone();
         if let Some(d) = self.duration {
             sets.push(format!("duration_s={d}"));
         }
-        load_scenario(&self.scenario, &sets).map_err(|e| e.to_string())
+        load_scenario(&self.scenario, &sets)
     }
 
     pub fn out_dir(&self) -> PathBuf {

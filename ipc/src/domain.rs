@@ -6,6 +6,7 @@
 //! iceoryx2's own dead-node cleanup ([`Domain::cleanup_dead_nodes`], which every process
 //! runs when it starts), never by deleting files by hand (which breaks the services).
 
+use crate::error::IpcError;
 use iceoryx2::node::NodeView;
 use iceoryx2::prelude::*;
 use smiarc_contract::services::{check_prefix, ServiceNames};
@@ -25,14 +26,14 @@ pub fn root_dir(prefix: &str) -> String {
 pub const EXPIRED_CONNECTION_BUFFER: usize = 4;
 
 /// The isolated iceoryx2 configuration of a prefix.
-pub fn config(prefix: &str) -> Result<Config, String> {
+pub fn config(prefix: &str) -> Result<Config, IpcError> {
     check_prefix(prefix)?;
     let mut c = Config::default();
     c.defaults.publish_subscribe.subscriber_expired_connection_buffer = EXPIRED_CONNECTION_BUFFER;
     c.global.prefix =
-        FileName::new(format!("smiarc_{prefix}_").as_bytes()).map_err(|e| format!("prefix `{prefix}`: {e:?}"))?;
+        FileName::new(format!("smiarc_{prefix}_").as_bytes()).map_err(|e| IpcError::name("prefix", prefix, e))?;
     c.global.set_root_path(
-        &Path::new(root_dir(prefix).as_bytes()).map_err(|e| format!("root path for `{prefix}`: {e:?}"))?,
+        &Path::new(root_dir(prefix).as_bytes()).map_err(|e| IpcError::name("root path for", prefix, e))?,
     );
     Ok(c)
 }
@@ -58,16 +59,16 @@ pub struct Cleanup {
 
 impl Domain {
     /// Creates the node `node_name` in the domain of `prefix`, after cleaning dead nodes.
-    pub fn open(prefix: &str, node_name: &str) -> Result<Domain, String> {
+    pub fn open(prefix: &str, node_name: &str) -> Result<Domain, IpcError> {
         let config = config(prefix)?;
         let cleaned_at_open = cleanup_dead_nodes(&config).unwrap_or_default();
-        let name = NodeName::new(node_name).map_err(|e| format!("node name `{node_name}`: {e:?}"))?;
+        let name = NodeName::new(node_name).map_err(|e| IpcError::name("node name", node_name, e))?;
         let node = NodeBuilder::new()
             .name(&name)
             .config(&config)
             .signal_handling_mode(SignalHandlingMode::Disabled)
             .create::<ipc::Service>()
-            .map_err(|e| format!("cannot create iceoryx2 node `{node_name}` for prefix `{prefix}`: {e:?}"))?;
+            .map_err(|e| IpcError::Node { node: node_name.into(), prefix: prefix.into(), detail: format!("{e:?}") })?;
         crate::signals::install();
         Ok(Domain { prefix: prefix.to_string(), names: ServiceNames::new(prefix), config, node, cleaned_at_open })
     }
@@ -80,7 +81,7 @@ impl Domain {
 
 /// Lists the nodes of a domain and removes the resources of the dead ones
 /// (`DeadNodeView::try_remove_stale_resources`).
-pub fn cleanup_dead_nodes(config: &Config) -> Result<Cleanup, String> {
+pub fn cleanup_dead_nodes(config: &Config) -> Result<Cleanup, IpcError> {
     let mut c = Cleanup::default();
     Node::<ipc::Service>::list(config, |state| {
         match state {
@@ -95,12 +96,12 @@ pub fn cleanup_dead_nodes(config: &Config) -> Result<Cleanup, String> {
         }
         CallbackProgression::Continue
     })
-    .map_err(|e| format!("cannot list nodes: {e:?}"))?;
+    .map_err(|e| IpcError::ListNodes { detail: format!("{e:?}") })?;
     Ok(c)
 }
 
 /// Counts the live nodes of a domain (after cleaning dead ones).
-pub fn live_nodes(prefix: &str) -> Result<u32, String> {
+pub fn live_nodes(prefix: &str) -> Result<u32, IpcError> {
     let cfg = config(prefix)?;
     Ok(cleanup_dead_nodes(&cfg)?.alive)
 }
@@ -146,7 +147,7 @@ pub fn in_use_by(prefix: &str) -> Option<Vec<u32>> {
 
 /// Removes what a prefix leaves after every process of it has ended cleanly: the global
 /// management segment in /dev/shm and the root folder. Does nothing while a node lives.
-pub fn remove_leftovers(prefix: &str) -> Result<bool, String> {
+pub fn remove_leftovers(prefix: &str) -> Result<bool, IpcError> {
     let cfg = config(prefix)?;
     let c = cleanup_dead_nodes(&cfg)?;
     if c.alive > 0 {
@@ -223,7 +224,7 @@ fn remove_orphan_segments(prefix: &str) {
 /// `smiarc cleanup` without a prefix: removes the leftovers of every smiarc prefix that no
 /// live node uses (dead nodes' resources, the management segment, orphan segments, the
 /// root folder). A prefix that changed in the last 2 s is left alone (a stack starting).
-pub fn remove_dead_prefixes() -> Result<PrefixSweep, String> {
+pub fn remove_dead_prefixes() -> Result<PrefixSweep, IpcError> {
     let mut sweep = PrefixSweep::default();
     for p in known_prefixes() {
         // before the dead-node cleanup, which itself changes the node list

@@ -56,12 +56,6 @@ impl std::fmt::Display for LaunchError {
 
 impl std::error::Error for LaunchError {}
 
-impl From<LaunchError> for String {
-    fn from(e: LaunchError) -> String {
-        e.to_string()
-    }
-}
-
 /// The arguments of docs/plant-contract.md that every stack process gets from its launcher.
 #[derive(Debug, Clone)]
 pub struct ContractArgs {
@@ -273,8 +267,9 @@ pub fn await_ready(
     let until = now_ns() + (timeout_s * 1e9) as u64;
     while roles.iter().any(|r| !ready.contains(r)) {
         while let Ok(Some(st)) = recv::<ProcessStatus>(status) {
-            if st.header.run_id == run_id && ProcessState(st.state) == ProcessState::READY {
-                ready.push(Role(st.role));
+            // a status whose role or state names none is not a READY
+            if let (true, Ok(ProcessState::Ready), Ok(r)) = (st.header.run_id == run_id, st.state(), st.role()) {
+                ready.push(r);
             }
         }
         if let Some((r, st)) = kids.exited() {

@@ -2,6 +2,7 @@
 //! everything that touches the OS or iceoryx2, kept out of the algorithm crates.
 //!
 //! * [`domain`]: an isolated iceoryx2 domain per prefix, nodes, dead-node cleanup;
+//! * [`error`]: [`IpcError`], what could not be opened or claimed (it names it);
 //! * [`ports`]: the stack's services, sized for its rates, opened with retries;
 //! * [`clock`]: CLOCK_MONOTONIC and absolute-deadline sleeping;
 //! * [`rt`]: core pinning, SCHED_FIFO, mlockall (warn once when not permitted);
@@ -18,6 +19,7 @@
 pub mod args;
 pub mod clock;
 pub mod domain;
+pub mod error;
 pub mod latency;
 pub mod launch;
 pub mod lifecycle;
@@ -31,4 +33,5 @@ pub mod signals;
 
 pub use args::{Mode, StackArgs, WaitMode};
 pub use domain::Domain;
+pub use error::{IpcError, PortKind};
 pub use ports::StackPorts;

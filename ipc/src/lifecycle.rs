@@ -4,6 +4,7 @@
 //! messages of another run id are rejected and counted.
 
 use crate::clock::{nap, now_ns};
+use crate::error::IpcError;
 use crate::ports::{publisher, send, subscriber, Pub, StackPorts, Sub};
 use crate::signals;
 use smiarc_contract::messages::{control_command, Header, ProcessState, ProcessStatus, Role, RunControl};
@@ -34,7 +35,7 @@ pub enum StartOutcome {
 }
 
 impl Lifecycle {
-    pub fn new(ports: &StackPorts, role: Role, run_id: u64) -> Result<Self, String> {
+    pub fn new(ports: &StackPorts, role: Role, run_id: u64) -> Result<Self, IpcError> {
         Ok(Lifecycle {
             role,
             run_id,
@@ -50,13 +51,8 @@ impl Lifecycle {
     /// Publishes this process's state.
     pub fn announce(&mut self, state: ProcessState, detail: u64) {
         self.seq += 1;
-        let msg = ProcessStatus {
-            header: Header { seq: self.seq, stamp_ns: now_ns(), run_id: self.run_id },
-            role: self.role.0,
-            state: state.0,
-            detail,
-            pid: std::process::id() as u64,
-        };
+        let header = Header { seq: self.seq, stamp_ns: now_ns(), run_id: self.run_id };
+        let msg = ProcessStatus::new(header, self.role, state, detail, std::process::id() as u64);
         let _ = send(&self.status, msg);
     }
 
@@ -102,7 +98,7 @@ impl Lifecycle {
     /// [`Self::ready_and_wait_for_start`] with `idle` called between polls (it paces the
     /// wait: a drive bridge sends its keep-alive cycle there).
     pub fn ready_and_wait_for_start_with(&mut self, timeout_s: f64, mut idle: impl FnMut()) -> StartOutcome {
-        self.announce(ProcessState::READY, 0);
+        self.announce(ProcessState::Ready, 0);
         let until = now_ns() + (timeout_s * 1e9) as u64;
         let mut last_announce = now_ns();
         loop {
@@ -120,7 +116,7 @@ impl Lifecycle {
             }
             // re-announce now and then: a launcher that subscribed late still hears it
             if now - last_announce > 50_000_000 {
-                self.announce(ProcessState::READY, 0);
+                self.announce(ProcessState::Ready, 0);
                 last_announce = now;
             }
             idle();

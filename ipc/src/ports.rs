@@ -12,6 +12,7 @@
 //! * up to 4 publishers per service (the real one, a fault injector, spares), 8 subscribers.
 
 use crate::domain::Domain;
+use crate::error::{IpcError, PortKind};
 use iceoryx2::port::backpressure_strategy::BackpressureStrategy;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
@@ -21,6 +22,7 @@ use iceoryx2::service::builder::publish_subscribe::{
 };
 use iceoryx2::service::port_factory::event::PortFactory as EventFactory;
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory;
+use iceoryx2::service::port_factory::PortFactory as _;
 use smiarc_contract::health::StackHealth;
 use smiarc_contract::messages::{Bounds, Command, Horizon, PlantSample, ProcessStatus, RunControl, Telemetry};
 use smiarc_contract::Scenario;
@@ -31,6 +33,7 @@ pub type Pub<T> = Publisher<ipc::Service, T, ()>;
 pub type Sub<T> = Subscriber<ipc::Service, T, ()>;
 pub type Factory<T> = PortFactory<ipc::Service, T, ()>;
 pub type Listener = iceoryx2::port::listener::Listener<ipc::Service>;
+pub type Notifier = iceoryx2::port::notifier::Notifier<ipc::Service>;
 
 /// Seconds of samples a stream subscriber can buffer.
 pub const STREAM_BUFFER_S: f64 = 0.5;
@@ -80,7 +83,7 @@ pub fn open_pubsub<T: Debug + ZeroCopySend + 'static>(
     name: &str,
     buffer: usize,
     history: usize,
-) -> Result<Factory<T>, String> {
+) -> Result<Factory<T>, IpcError> {
     open_pubsub_with(d, name, buffer, history, true)
 }
 
@@ -95,8 +98,8 @@ pub fn open_pubsub_with<T: Debug + ZeroCopySend + 'static>(
     buffer: usize,
     history: usize,
     safe_overflow: bool,
-) -> Result<Factory<T>, String> {
-    let sname = ServiceName::new(name).map_err(|e| format!("service name `{name}`: {e:?}"))?;
+) -> Result<Factory<T>, IpcError> {
+    let sname = ServiceName::new(name).map_err(|e| IpcError::name("service name", name, e))?;
     let until = Instant::now() + Duration::from_secs(3);
     loop {
         let r = d
@@ -125,7 +128,7 @@ pub fn open_pubsub_with<T: Debug + ZeroCopySend + 'static>(
                 }
                 std::thread::sleep(Duration::from_millis(5));
             }
-            Err(e) => return Err(format!("cannot open service `{name}`: {e:?}")),
+            Err(e) => return Err(IpcError::Service { service: name.into(), detail: format!("{e:?}") }),
         }
     }
 }
@@ -156,8 +159,8 @@ pub fn remove_stuck_service_configs(d: &Domain, min_age: Duration) -> usize {
 }
 
 /// Opens (or creates) an event service.
-pub fn open_event(d: &Domain, name: &str) -> Result<EventFactory<ipc::Service>, String> {
-    let sname = ServiceName::new(name).map_err(|e| format!("service name `{name}`: {e:?}"))?;
+pub fn open_event(d: &Domain, name: &str) -> Result<EventFactory<ipc::Service>, IpcError> {
+    let sname = ServiceName::new(name).map_err(|e| IpcError::name("service name", name, e))?;
     let until = Instant::now() + Duration::from_secs(3);
     loop {
         let r = d
@@ -174,7 +177,7 @@ pub fn open_event(d: &Domain, name: &str) -> Result<EventFactory<ipc::Service>, 
                 let _ = d.cleanup_dead_nodes();
                 std::thread::sleep(Duration::from_millis(5));
             }
-            Err(e) => return Err(format!("cannot open event service `{name}`: {e:?}")),
+            Err(e) => return Err(IpcError::EventService { service: name.into(), detail: format!("{e:?}") }),
         }
     }
 }
@@ -195,7 +198,7 @@ pub struct StackPorts {
 impl StackPorts {
     /// The services of a real-time stack (every stream overwrites its oldest entry when a
     /// reader falls behind: the loop never waits for a reader).
-    pub fn open(d: &Domain, sc: &Scenario) -> Result<Self, String> {
+    pub fn open(d: &Domain, sc: &Scenario) -> Result<Self, IpcError> {
         Self::open_for(d, sc, false)
     }
 
@@ -203,7 +206,7 @@ impl StackPorts {
     /// controller waits for a recorder that fell a buffer behind, so the trace is the
     /// same as `simulate`'s whatever the host's load). Every process of a stack passes
     /// the same.
-    pub fn open_for(d: &Domain, sc: &Scenario, lockstep: bool) -> Result<Self, String> {
+    pub fn open_for(d: &Domain, sc: &Scenario, lockstep: bool) -> Result<Self, IpcError> {
         let s = Sizing::for_scenario(sc);
         let n = &d.names;
         Ok(StackPorts {
@@ -220,30 +223,44 @@ impl StackPorts {
     }
 }
 
+impl StackPorts {
+    /// A notifier on the sample-ready event (the plant side, `--notify-samples`).
+    pub fn sample_notifier(&self) -> Result<Notifier, IpcError> {
+        let n = self.sample_ready.notifier_builder().create();
+        n.map_err(|e| IpcError::port(PortKind::Notifier, self.sample_ready.name(), e))
+    }
+
+    /// A listener on the sample-ready event (the controller, `--wait event`).
+    pub fn sample_listener(&self) -> Result<Listener, IpcError> {
+        let l = self.sample_ready.listener_builder().create();
+        l.map_err(|e| IpcError::port(PortKind::Listener, self.sample_ready.name(), e))
+    }
+}
+
 /// The launcher's health service (history 1: a monitor that attaches gets the latest at
 /// once). Opened by the launcher and by monitors only, never by the loop's processes.
-pub fn open_health(d: &Domain) -> Result<Factory<StackHealth>, String> {
+pub fn open_health(d: &Domain) -> Result<Factory<StackHealth>, IpcError> {
     open_pubsub(d, &d.names.health, 2, 1)
 }
 
 /// A publisher for a factory.
-pub fn publisher<T: Debug + ZeroCopySend + 'static>(f: &Factory<T>) -> Result<Pub<T>, String> {
-    f.publisher_builder().max_loaned_samples(2).create().map_err(|e| format!("cannot create publisher: {e:?}"))
+pub fn publisher<T: Debug + ZeroCopySend + 'static>(f: &Factory<T>) -> Result<Pub<T>, IpcError> {
+    f.publisher_builder().max_loaned_samples(2).create().map_err(|e| IpcError::port(PortKind::Publisher, f.name(), e))
 }
 
 /// A publisher that waits for a subscriber whose buffer is full (on a service opened
 /// without safe overflow; see [`open_pubsub_with`]).
-pub fn publisher_lossless<T: Debug + ZeroCopySend + 'static>(f: &Factory<T>) -> Result<Pub<T>, String> {
+pub fn publisher_lossless<T: Debug + ZeroCopySend + 'static>(f: &Factory<T>) -> Result<Pub<T>, IpcError> {
     f.publisher_builder()
         .max_loaned_samples(2)
         .backpressure_strategy(BackpressureStrategy::RetryUntilDelivered)
         .create()
-        .map_err(|e| format!("cannot create publisher: {e:?}"))
+        .map_err(|e| IpcError::port(PortKind::Publisher, f.name(), e))
 }
 
 /// A subscriber with the service's full buffer.
-pub fn subscriber<T: Debug + ZeroCopySend + 'static>(f: &Factory<T>, buffer: usize) -> Result<Sub<T>, String> {
-    f.subscriber_builder().buffer_size(buffer).create().map_err(|e| format!("cannot create subscriber: {e:?}"))
+pub fn subscriber<T: Debug + ZeroCopySend + 'static>(f: &Factory<T>, buffer: usize) -> Result<Sub<T>, IpcError> {
+    f.subscriber_builder().buffer_size(buffer).create().map_err(|e| IpcError::port(PortKind::Subscriber, f.name(), e))
 }
 
 /// Sends a copy of `v` zero-copy (loan, write, send). Returns the number of receivers, or
@@ -268,5 +285,37 @@ pub fn recv<T: Debug + ZeroCopySend + Copy + 'static>(s: &Sub<T>) -> Result<Opti
         Ok(Some(smp)) => Ok(Some(*smp.payload())),
         Ok(None) => Ok(None),
         Err(_) => Err(ReceiveFailed),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_port_past_the_service_limit_is_an_error_naming_the_service() {
+        let prefix = format!("t{}_ipc_port_limit", std::process::id());
+        {
+            let d = Domain::open(&prefix, "test").expect("domain");
+            let name = format!("{prefix}/limit");
+            let f = open_pubsub::<Command>(&d, &name, 4, 0).expect("service");
+            let held: Vec<_> =
+                (0..MAX_PUBLISHERS).map(|_| publisher(&f).expect("a publisher within the limit")).collect();
+            let Err(e) = publisher(&f) else { panic!("one publisher too many was created") };
+            assert!(
+                matches!(&e, IpcError::Port { port: PortKind::Publisher, service, .. } if *service == name),
+                "{e:?}"
+            );
+            assert!(e.to_string().starts_with(&format!("cannot create publisher on `{name}`: ")), "{e}");
+            drop(held);
+        }
+        assert!(crate::domain::remove_leftovers(&prefix).expect("a valid prefix"), "no node of the test is left");
+    }
+
+    #[test]
+    fn a_bad_prefix_is_refused_before_iceoryx2_sees_it() {
+        let Err(e) = Domain::open("bad/prefix", "test") else { panic!("a bad prefix was accepted") };
+        assert!(matches!(e, IpcError::Prefix(_)), "{e:?}");
+        assert_eq!(e.to_string(), "prefix `bad/prefix` may only hold letters, digits, `_` and `-` (found `/`)");
     }
 }

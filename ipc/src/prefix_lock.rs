@@ -11,6 +11,7 @@
 //! that another one removed in between (open, then unlink by the old holder, then lock)
 //! checks that the path still names the inode it locked, and tries again if not.
 
+use crate::error::IpcError;
 use std::fs::{File, OpenOptions};
 use std::io::{Read, Seek, SeekFrom, Write};
 use std::os::unix::fs::MetadataExt;
@@ -43,6 +44,8 @@ impl std::fmt::Display for LockError {
         }
     }
 }
+
+impl std::error::Error for LockError {}
 
 /// The held lock of a prefix; released (and its file removed) on drop.
 #[derive(Debug)]
@@ -92,14 +95,13 @@ impl Drop for PrefixLock {
 /// Claims a prefix for a launcher: its lock, and no live process of a stack started by
 /// hand on it (monitors do not count). The error says who holds it, e.g.
 /// "prefix `smiarc` is in use by PID 42".
-pub fn claim(prefix: &str) -> Result<PrefixLock, String> {
-    let lock = PrefixLock::acquire(prefix).map_err(|e| format!("prefix `{prefix}` is {e}"))?;
+pub fn claim(prefix: &str) -> Result<PrefixLock, IpcError> {
+    // a bad prefix names no lock file: say so, not that the file cannot be opened
+    smiarc_contract::services::check_prefix(prefix)?;
+    let lock = PrefixLock::acquire(prefix).map_err(|lock| IpcError::PrefixLocked { prefix: prefix.into(), lock })?;
     match crate::domain::in_use_by(prefix) {
         None => Ok(lock),
-        Some(pids) => Err(match pids.first() {
-            Some(p) => format!("prefix `{prefix}` is in use by PID {p}"),
-            None => format!("prefix `{prefix}` is in use by live processes"),
-        }),
+        Some(pids) => Err(IpcError::PrefixInUse { prefix: prefix.into(), pids }),
     }
 }
 

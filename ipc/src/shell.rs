@@ -19,6 +19,7 @@
 //! of the stop flag per pass.
 
 use crate::clock::nap;
+use crate::error::IpcError;
 use crate::latency::Latency;
 use crate::lifecycle::{Lifecycle, StartOutcome};
 use crate::ports::StackPorts;
@@ -26,29 +27,35 @@ use crate::{Domain, StackArgs};
 use serde::Serialize;
 use smiarc_contract::messages::fail_reason;
 use smiarc_contract::validate::{Reject, RejectCounts};
-use smiarc_contract::{ExitCode, ProcessState, Role, Scenario};
+use smiarc_contract::{ConfigError, ExitCode, ProcessState, Role, Scenario};
 use std::collections::BTreeMap;
 
 /// Why a process could not run at all (exit [`ExitCode::Error`]).
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, thiserror::Error)]
 pub enum ShellError {
-    /// An argument or the scenario is invalid (the message names it).
+    /// An argument is invalid (the message names it).
+    #[error("{0}")]
     Config(String),
+    /// The scenario is invalid (the error names the field).
+    #[error(transparent)]
+    Scenario(#[from] ConfigError),
     /// The iceoryx2 domain, a service or a port could not be opened.
-    Ports(String),
+    #[error(transparent)]
+    Ports(#[from] IpcError),
     /// A device or the OS refused something (a socket, a drive link).
+    #[error("{0}")]
     Device(String),
+    /// The role's own typed error (e.g. the drive crate's `DriveError`), kept as it is.
+    #[error(transparent)]
+    Role(Box<dyn std::error::Error + Send + Sync>),
 }
 
-impl std::fmt::Display for ShellError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            ShellError::Config(e) | ShellError::Ports(e) | ShellError::Device(e) => f.write_str(e),
-        }
+impl ShellError {
+    /// A role's own error.
+    pub fn role(e: impl std::error::Error + Send + Sync + 'static) -> ShellError {
+        ShellError::Role(Box::new(e))
     }
 }
-
-impl std::error::Error for ShellError {}
 
 /// A role gave up: its exit code and the reason (into the report's `failure`).
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -168,18 +175,18 @@ pub trait RoleStep {
 }
 
 /// Runs a role as a process: `process` names it in its messages, `role` in its status and
-/// its report; `build` makes its step on the opened ports. Returns the exit status.
+/// its report; `build` makes its step on the opened ports. Returns the exit code.
 pub fn run<R: RoleStep>(
     process: &str,
     role: Role,
     args: &StackArgs,
     build: impl FnOnce(&Context) -> Result<R, ShellError>,
-) -> i32 {
+) -> ExitCode {
     match run_role(process, role, args, build) {
-        Ok(code) => code.code(),
+        Ok(code) => code,
         Err(e) => {
             eprintln!("{process}: error: {e}");
-            ExitCode::Error.code()
+            ExitCode::Error
         }
     }
 }
@@ -190,13 +197,13 @@ fn run_role<R: RoleStep>(
     args: &StackArgs,
     build: impl FnOnce(&Context) -> Result<R, ShellError>,
 ) -> Result<ExitCode, ShellError> {
-    let sc = args.scenario().map_err(ShellError::Config)?;
-    let domain = Domain::open(&args.prefix, role.name()).map_err(ShellError::Ports)?;
+    let sc = args.scenario()?;
+    let domain = Domain::open(&args.prefix, role.name())?;
     let lockstep = args.mode == crate::args::Mode::Lockstep;
-    let ports = StackPorts::open_for(&domain, &sc, lockstep).map_err(ShellError::Ports)?;
+    let ports = StackPorts::open_for(&domain, &sc, lockstep)?;
     let ctx = Context { args, sc, run_id: args.effective_run_id(), ports };
     let mut step = build(&ctx)?;
-    let mut life = Lifecycle::new(&ctx.ports, role, ctx.run_id).map_err(ShellError::Ports)?;
+    let mut life = Lifecycle::new(&ctx.ports, role, ctx.run_id)?;
     let flow = match step.before_ready(&mut life) {
         Err(f) => {
             eprintln!("{process}: {}", f.why);
@@ -204,7 +211,7 @@ fn run_role<R: RoleStep>(
         }
         Ok(()) => match life.ready_and_wait_for_start_with(args.peer_timeout, || step.while_waiting()) {
             StartOutcome::Start(t) => {
-                life.announce(ProcessState::RUNNING, 0);
+                life.announce(ProcessState::Running, 0);
                 step.started(t);
                 run_loop(&mut step, &mut life)
             }
@@ -254,10 +261,10 @@ fn finish<R: RoleStep>(
         eprintln!("{process}: {line}");
     }
     let (state, detail) = match outcome.exit {
-        ExitCode::Ok => (ProcessState::FINISHED, 0),
-        ExitCode::PeerStale => (ProcessState::FAILED, fail_reason::PEER_STALE),
-        ExitCode::NoPeer => (ProcessState::FAILED, fail_reason::PEER_TIMEOUT),
-        ExitCode::Error => (ProcessState::FAILED, 0),
+        ExitCode::Ok => (ProcessState::Finished, 0),
+        ExitCode::PeerStale => (ProcessState::Failed, fail_reason::PEER_STALE),
+        ExitCode::NoPeer => (ProcessState::Failed, fail_reason::PEER_TIMEOUT),
+        ExitCode::Error => (ProcessState::Failed, 0),
     };
     life.announce(state, detail);
 }

@@ -3,5 +3,5 @@ use clap::Parser;
 
 fn main() {
     let args = smiarc_plant::process::PlantArgs::parse();
-    std::process::exit(smiarc_plant::process::run(args));
+    std::process::exit(smiarc_plant::process::run(args).code());
 }

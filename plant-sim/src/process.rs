@@ -23,7 +23,7 @@
 use crate::{ClassOnePlant, Outliers};
 use clap::Parser;
 use smiarc_contract::messages::{sample_status, MAX_ORDER};
-use smiarc_contract::Role;
+use smiarc_contract::{ExitCode, Role};
 use smiarc_ipc::latency::Latency;
 use smiarc_ipc::lifecycle::Lifecycle;
 use smiarc_ipc::plant_side::{Answer, PlantReport, PlantSide, PlantSideArgs};
@@ -85,15 +85,11 @@ impl RoleStep for PlantSim {
         if k >= self.side.steps() {
             return Flow::Completed;
         }
-        let t_k = self.side.wait_for_instant(k);
         let mut xbar = [0.0; MAX_ORDER];
         self.outliers.measure(k, self.plant.state(), &mut xbar[..self.order]);
         let extra = if self.outliers.is_outlier(k) { sample_status::OUTLIER_INJECTED } else { 0 };
-        let t_pub = self.side.publish(k, xbar, self.order, self.u_held, extra);
-        match self.side.await_command(k, t_k, t_pub, life) {
-            Answer::Fresh { rearm: true, .. } => self.side.rule.rearm(),
-            Answer::Fresh { .. } | Answer::Missed { .. } => {}
-            Answer::End(flow) => return flow,
+        if let Answer::End(flow) = self.side.exchange(k, xbar, self.order, self.u_held, extra, life) {
+            return flow;
         }
         let u = self.side.input();
         self.plant.step(u);
@@ -120,8 +116,8 @@ impl RoleStep for PlantSim {
     }
 }
 
-/// Runs the plant process; returns the process exit code.
-pub fn run(args: PlantArgs) -> i32 {
+/// Runs the plant process; returns its exit code.
+pub fn run(args: PlantArgs) -> ExitCode {
     let pa = &args.plant;
-    shell::run("plant-sim", Role::PLANT, &pa.stack, |ctx| PlantSim::new(ctx, pa))
+    shell::run("plant-sim", Role::Plant, &pa.stack, |ctx| PlantSim::new(ctx, pa))
 }

@@ -61,13 +61,10 @@ impl RoleStep for BrokenPlant {
         if k >= self.side.steps() {
             return Flow::Completed;
         }
-        let t_k = self.side.wait_for_instant(k);
         let mut xbar = [0.0; MAX_ORDER];
         xbar[..self.order].copy_from_slice(self.plant.state());
-        let t_pub = self.side.publish(k, xbar, self.order, self.u_held, 0);
-        match self.side.await_command(k, t_k, t_pub, life) {
+        match self.side.exchange(k, xbar, self.order, self.u_held, 0, life) {
             Answer::End(flow) => return flow,
-            Answer::Fresh { rearm: true, .. } => self.side.rule.rearm(),
             // the defect: the safe stop is undone at once
             Answer::Missed { stopped: true } => self.side.rule.rearm(),
             Answer::Fresh { .. } | Answer::Missed { .. } => {}
@@ -96,5 +93,5 @@ impl RoleStep for BrokenPlant {
 fn main() {
     let args = Args::parse();
     let pa = &args.plant;
-    std::process::exit(shell::run("broken-plant", Role::PLANT, &pa.stack, |ctx| BrokenPlant::new(ctx, pa)));
+    std::process::exit(shell::run("broken-plant", Role::Plant, &pa.stack, |ctx| BrokenPlant::new(ctx, pa)).code());
 }

@@ -32,12 +32,12 @@
 use play::{Link, Play};
 use serde::Serialize;
 use smiarc_contract::messages::{ProcessState, ProcessStatus, Role};
-use smiarc_contract::Scenario;
+use smiarc_contract::{ExitCode, Scenario};
 use smiarc_ipc::clock::{nap, now_ns};
 use smiarc_ipc::launch::{self, ContractArgs, Controls, Output};
 use smiarc_ipc::plant_side::PlantReport;
 use smiarc_ipc::ports::{publisher, recv, subscriber, StackPorts, Sub};
-use smiarc_ipc::{rt, Domain};
+use smiarc_ipc::{rt, Domain, IpcError};
 use std::path::{Path, PathBuf};
 use std::process::Child;
 use std::time::Duration;
@@ -146,16 +146,17 @@ fn u_test(k: u64) -> f64 {
 
 /// Runs the suite. `sc` is the scenario the plant gets (its duration must cover `END_AT`
 /// samples: [`prepare_scenario`] makes sure).
-pub fn run(sc: &Scenario, opts: &ConformanceOptions, dir: &Path) -> Result<ConformanceReport, String> {
+pub fn run(sc: &Scenario, opts: &ConformanceOptions, dir: &Path) -> Result<ConformanceReport, crate::Error> {
     let (program, words) = crate::plant_cmd::resolve(&opts.plant, "--plant")?;
     let run_id = smiarc_ipc::args::fresh_run_id();
     let scenario = dir.join(crate::run_dir::files::SCENARIO);
-    std::fs::write(&scenario, toml::to_string(sc).map_err(|e| e.to_string())?)
-        .map_err(|e| format!("cannot write {}: {e}", scenario.display()))?;
+    let text = toml::to_string(sc)?;
+    std::fs::write(&scenario, text).map_err(crate::Error::io(format!("cannot write {}", scenario.display())))?;
 
     // declared before the domain and the plant: dropped after both, on every exit path
+    smiarc_contract::services::check_prefix(&opts.prefix).map_err(IpcError::from)?;
     let _one_launcher = smiarc_ipc::prefix_lock::PrefixLock::acquire(&opts.prefix)
-        .map_err(|e| format!("prefix `{}` is {e}: pass --prefix NAME", opts.prefix))?;
+        .map_err(|lock| crate::Error::PrefixTaken(IpcError::PrefixLocked { prefix: opts.prefix.clone(), lock }))?;
     let _leftovers = PrefixCleanup(opts.prefix.clone());
     let domain = Domain::open(&opts.prefix, "conformance")?;
     let ports = StackPorts::open(&domain, sc)?;
@@ -173,7 +174,7 @@ pub fn run(sc: &Scenario, opts: &ConformanceOptions, dir: &Path) -> Result<Confo
         out: dir.to_path_buf(),
         peer_timeout: opts.peer_timeout,
     };
-    let log = dir.join(crate::run_dir::files::log(Role::PLANT));
+    let log = dir.join(crate::run_dir::files::log(Role::Plant));
     let mut plant = PlantChild(launch::spawn(&program, &contract.to_args_after(&words), Output::Log(&log))?);
     let mut seen = PlantStates::new(&status, run_id);
     let mut rows = Rows(vec![]);
@@ -224,13 +225,13 @@ impl<'a> PlantStates<'a> {
 
     fn poll(&mut self) {
         while let Ok(Some(st)) = recv::<ProcessStatus>(self.status) {
-            if st.header.run_id != self.run_id || Role(st.role) != Role::PLANT {
+            if st.header.run_id != self.run_id || st.role() != Ok(Role::Plant) {
                 continue;
             }
-            match ProcessState(st.state) {
-                ProcessState::READY => self.ready = true,
-                ProcessState::RUNNING => self.running = true,
-                ProcessState::FINISHED => self.finished = true,
+            match st.state() {
+                Ok(ProcessState::Ready) => self.ready = true,
+                Ok(ProcessState::Running) => self.running = true,
+                Ok(ProcessState::Finished) => self.finished = true,
                 _ => {}
             }
         }
@@ -315,18 +316,23 @@ fn phase_rows(rows: &mut Rows, sc: &Scenario, opts: &ConformanceOptions, play: &
 /// killed), FINISHED announced.
 fn shutdown_row(rows: &mut Rows, code: Option<i32>, stop_s: f64, finished: bool) {
     let exited = code.is_some();
+    // the contract's name of the status (docs/plant-contract.md, "Exit codes"), if it is one
+    let named = match code.and_then(ExitCode::from_code) {
+        Some(c) => format!(" ({c:?})"),
+        None => String::new(),
+    };
     let detail = format!(
-        "{} after {stop_s:.2} s, exit code {code:?}, FINISHED {}",
+        "{} after {stop_s:.2} s, exit code {code:?}{named}, FINISHED {}",
         if exited { "exited" } else { "no exit code (killed after 3 s, or ended by a signal)" },
         if finished { "announced" } else { "not announced" }
     );
-    rows.add("clean shutdown on STOP", code == Some(0) && finished, detail);
+    rows.add("clean shutdown on STOP", code.and_then(ExitCode::from_code) == Some(ExitCode::Ok) && finished, detail);
 }
 
 /// Row "plant.json reports rejections and safe stops": every bad command's reason, at
 /// least one safe stop and one re-arm.
 fn plant_report_row(rows: &mut Rows, dir: &Path) {
-    let rep: Option<PlantReport> = crate::run_dir::files::read_report(dir, Role::PLANT);
+    let rep: Option<PlantReport> = crate::run_dir::files::read_report(dir, Role::Plant);
     let (ok, detail) = match &rep {
         None => (false, "no plant.json".to_string()),
         Some(r) => {

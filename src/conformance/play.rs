@@ -131,12 +131,19 @@ impl<'a> Play<'a> {
 
     /// What the contract says sample `o` applied over [t_{k−1}, t_k]: 0 when safe-stopped,
     /// the horizon's entry on a miss with a horizon, the held input on a miss, else the
-    /// command that answered k − 1 (`None`: not known).
+    /// command that answered k − 1 (`None`: not known). The horizon entry is of a horizon
+    /// the plant may have had when it chose the stand-in, between the publication of
+    /// sample k − 1 and sample k (the last two of `stamps`).
     fn expected_applied(&self, o: &Obs) -> Option<f64> {
         if o.safe {
             Some(0.0)
         } else if o.on_horizon {
-            Some(self.sup.sent.for_period(o.k - 1).unwrap_or(f64::INFINITY))
+            let (prev, now) = match self.stamps[..] {
+                [.., prev, now] => (prev, now),
+                _ => return None,
+            };
+            let e = self.sup.sent.for_period_between(o.k - 1, prev, now, o.u);
+            Some(e.unwrap_or(f64::INFINITY))
         } else if o.missed {
             Some(self.prev_applied)
         } else {
@@ -170,6 +177,7 @@ impl<'a> Play<'a> {
         if let Some(len) = self.sup.horizon(k) {
             let header = Header { seq: self.seq, stamp_ns: now_ns(), run_id: self.run_id };
             let _ = send(link.horizons, self.sup.sent.make(header, k, len));
+            self.sup.sent.sent(now_ns());
         }
         if let Some(slot) = self.sent.get_mut(k as usize) {
             *slot = Some(u);

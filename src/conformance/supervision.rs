@@ -56,14 +56,25 @@ pub(super) fn entry(base: u64, j: u64) -> f64 {
     5.0 + 0.5 * j as f64 + 0.2 * (base % 2) as f64
 }
 
-/// The horizons the test controller published: (base_k, len).
+/// A horizon the test controller published: its base and length, and when its send began
+/// and ended (CLOCK_MONOTONIC ns, the clock of the samples' stamps).
+#[derive(Debug, Clone, Copy)]
+struct SentHorizon {
+    base: u64,
+    len: u64,
+    t_start: u64,
+    t_done: u64,
+}
+
+/// The horizons the test controller published, in the order sent.
 #[derive(Default)]
-pub(super) struct Sent(Vec<(u64, u64)>);
+pub(super) struct Sent(Vec<SentHorizon>);
 
 impl Sent {
-    /// The horizon of `len` entries after the command answering `base`, recorded.
+    /// Horizon `len` for the periods after `base`; its send begins now ([`Sent::sent`]
+    /// marks its end).
     pub fn make(&mut self, header: Header, base: u64, len: u64) -> Horizon {
-        self.0.push((base, len));
+        self.0.push(SentHorizon { base, len, t_start: header.stamp_ns, t_done: u64::MAX });
         let mut h = Horizon { header, base_k: base, len: len as u32, ..Default::default() };
         for j in 0..len {
             h.u[j as usize] = entry(base, j);
@@ -71,15 +82,35 @@ impl Sent {
         h
     }
 
-    /// The entry a plant applies for period m: of the newest horizon with base < m that has
-    /// one (of the two newest, as the contract's plant holds).
-    pub fn for_period(&self, m: u64) -> Option<f64> {
-        self.0
-            .iter()
+    /// The last horizon made has been sent (at `t_done`).
+    pub fn sent(&mut self, t_done: u64) {
+        if let Some(h) = self.0.last_mut() {
+            h.t_done = t_done;
+        }
+    }
+
+    /// The entry a plant may have applied for period m when it chose its stand-in between
+    /// `from` and `to` (the stamps of samples m and m + 1): every horizon whose send had
+    /// ended by `from` was there, none whose send began after `to` was. A test controller
+    /// that the host held up sends its horizons late, and the plant then stood in with an
+    /// older one, as the contract says it must. Of the entries the horizons that may have
+    /// been there give, the one nearest `applied`; `None` when no horizon gives one.
+    pub fn for_period_between(&self, m: u64, from: u64, to: u64, applied: f64) -> Option<f64> {
+        let surely = self.0.iter().take_while(|h| h.t_done <= from).count();
+        let maybe = self.0.iter().take_while(|h| h.t_start < to).count().max(surely);
+        (surely..=maybe)
+            .filter_map(|n| Self::newest_entry(&self.0[..n], m))
+            .min_by(|a, b| (a - applied).abs().total_cmp(&(b - applied).abs()))
+    }
+
+    /// The entry for period m of the newest of the two newest horizons in `sent` with base
+    /// < m that has one.
+    fn newest_entry(sent: &[SentHorizon], m: u64) -> Option<f64> {
+        sent.iter()
             .rev()
-            .filter(|(b, _)| *b < m)
+            .filter(|h| h.base < m)
             .take(2)
-            .find_map(|&(b, len)| (m - b - 1 < len).then(|| entry(b, m - b - 1)))
+            .find_map(|h| (m - h.base - 1 < h.len).then(|| entry(h.base, m - h.base - 1)))
     }
 }
 
@@ -358,5 +389,50 @@ impl SupervisionPhases {
         self.horizon.stop_row(rows, "SAFE_STOP at the end of the horizon, u_applied = 0", &what(SHORT));
         self.budget.stop_row(rows, "SAFE_STOP after the budget (on a longer horizon), u_applied = 0", &what(LONG));
         self.leaky.rows(rows, self.quarter_max);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sent(list: &[(u64, u64, u64)]) -> Sent {
+        let mut s = Sent::default();
+        for &(base, len, t) in list {
+            let header = Header { stamp_ns: t, ..Default::default() };
+            s.make(header, base, len);
+            s.sent(t + 10);
+        }
+        s
+    }
+
+    #[test]
+    fn a_horizon_sent_before_the_earlier_sample_is_the_only_candidate() {
+        let s = sent(&[(10, 5, 100), (11, 5, 200)]);
+        // both sent before sample 12's stamp: period 12 takes horizon 11's first entry
+        assert_eq!(s.for_period_between(12, 300, 400, 5.5), Some(entry(11, 0)));
+        assert_eq!(s.for_period_between(12, 300, 400, 99.0), Some(entry(11, 0)));
+    }
+
+    #[test]
+    fn a_horizon_sent_inside_the_window_may_or_may_not_have_been_there() {
+        let s = sent(&[(10, 5, 100), (11, 5, 200)]);
+        assert_eq!(s.for_period_between(12, 150, 250, entry(10, 1)), Some(entry(10, 1)));
+        assert_eq!(s.for_period_between(12, 150, 250, entry(11, 0)), Some(entry(11, 0)));
+    }
+
+    #[test]
+    fn a_horizon_sent_after_the_later_sample_was_not_there() {
+        // a test controller held up by the host: horizons 11 and 12 went out after sample 13
+        let s = sent(&[(10, 5, 100), (11, 5, 900), (12, 5, 901)]);
+        assert_eq!(s.for_period_between(13, 300, 400, entry(12, 0)), Some(entry(10, 2)));
+        assert_ne!(entry(10, 2), entry(12, 0));
+    }
+
+    #[test]
+    fn no_entry_beyond_the_horizons() {
+        let s = sent(&[(10, 2, 100)]);
+        assert_eq!(s.for_period_between(13, 300, 400, 5.0), None);
+        assert_eq!(Sent::default().for_period_between(1, 0, 10, 5.0), None);
     }
 }

@@ -91,11 +91,11 @@ pub fn check_seconds(s: f64) -> Result<f64, String> {
 }
 
 /// The command: measure, judge, print.
-pub fn run(a: &DoctorArgs) -> Result<(), String> {
+pub fn run(a: &DoctorArgs) -> Result<(), crate::Error> {
     let seconds = check_seconds(a.seconds)?;
     let report = measure(seconds);
     if a.json {
-        println!("{}", serde_json::to_string(&report).map_err(|e| e.to_string())?);
+        println!("{}", serde_json::to_string(&report)?);
     } else {
         print!("{}", human(&report));
     }

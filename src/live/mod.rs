@@ -25,8 +25,11 @@
 //! Built only with the cargo feature `live` (see README); without it `--live` is an error
 //! that says how to build it.
 
+mod error;
 #[cfg(feature = "live")]
 mod server;
+
+pub use error::LiveError;
 
 use smiarc_contract::messages::{Bounds, ProcessStatus, Telemetry};
 
@@ -75,7 +78,7 @@ pub struct Live {
 impl Live {
     /// Serves on `addr` (`HOST:PORT`; port 0 picks a free one) for a stack of control
     /// period `period_s` (the bounds' `sample_k` counts the same periods).
-    pub fn start(addr: &str, period_s: f64) -> Result<Self, String> {
+    pub fn start(addr: &str, period_s: f64) -> Result<Self, LiveError> {
         #[cfg(feature = "live")]
         {
             Ok(Live { inner: server::Server::start(addr, period_s)? })
@@ -83,9 +86,7 @@ impl Live {
         #[cfg(not(feature = "live"))]
         {
             let _ = (addr, period_s);
-            Err("--live: this smiarc was built without the Foxglove server; build it with \
-                 `cargo build --release --features live`"
-                .into())
+            Err(LiveError::NotBuilt)
         }
     }
 

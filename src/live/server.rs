@@ -1,6 +1,6 @@
 //! The Foxglove WebSocket server of `--live` (module docs: [`super`]).
 
-use super::{Decimator, MAX_RATE_HZ};
+use super::{Decimator, LiveError, MAX_RATE_HZ};
 use crate::record::encode::Encoding;
 use crate::record::mcap::Channel;
 use crate::record::schema::Recorded;
@@ -29,8 +29,8 @@ pub struct Server {
 }
 
 /// `HOST:PORT` → (host, port); the error names the flag.
-fn parse_addr(addr: &str) -> Result<(String, u16), String> {
-    let bad = || format!("--live: `{addr}` is not HOST:PORT (e.g. {})", super::DEFAULT_ADDR);
+fn parse_addr(addr: &str) -> Result<(String, u16), LiveError> {
+    let bad = || LiveError::BadAddr { addr: addr.into() };
     let (host, port) = addr.rsplit_once(':').ok_or_else(bad)?;
     let host = host.trim_start_matches('[').trim_end_matches(']');
     if host.is_empty() {
@@ -45,7 +45,7 @@ fn epoch_offset_ns() -> u64 {
 }
 
 impl Server {
-    pub fn start(addr: &str, period_s: f64) -> Result<Self, String> {
+    pub fn start(addr: &str, period_s: f64) -> Result<Self, LiveError> {
         let (host, port) = parse_addr(addr)?;
         let ctx = Context::new();
         let (_, schema_encoding) = Encoding::Protobuf.names();
@@ -57,7 +57,7 @@ impl Server {
                 .message_encoding("protobuf")
                 .schema(schema)
                 .build_raw()
-                .map_err(|e| format!("--live: channel {}: {e}", c.topic()))?;
+                .map_err(|source| LiveError::Channel { topic: c.topic().into(), source })?;
             channels.push(ch);
         }
         let handle = WebSocketServer::new()
@@ -65,7 +65,7 @@ impl Server {
             .context(&ctx)
             .bind(host.clone(), port)
             .start_blocking()
-            .map_err(|e| format!("--live: cannot serve on {addr}: {e}"))?;
+            .map_err(|source| LiveError::Serve { addr: addr.into(), source })?;
         Ok(Server {
             handle: Some(handle),
             host,
@@ -132,7 +132,7 @@ mod tests {
         assert_eq!(parse_addr("127.0.0.1:8765").unwrap(), ("127.0.0.1".into(), 8765));
         assert_eq!(parse_addr("[::1]:0").unwrap(), ("::1".into(), 0));
         for bad in ["8765", ":8765", "localhost:http", "127.0.0.1:70000"] {
-            assert!(parse_addr(bad).unwrap_err().contains("--live"), "{bad}");
+            assert!(parse_addr(bad).unwrap_err().to_string().starts_with("--live: `"), "{bad}");
         }
     }
 }

@@ -13,6 +13,7 @@
 //! second one), and the wire format needs only varints, fixed64 and length prefixes.
 //! [`decode_protobuf`] reads the same format back (for `identify` and `plot`).
 
+use super::error::DecodeError;
 use super::schema::{Field, Kind, Recorded, Sink, Value};
 use std::io::Write as _;
 
@@ -227,27 +228,27 @@ pub enum Decoded {
     Text(String),
 }
 
-fn read_varint(b: &[u8], i: &mut usize) -> Result<u64, String> {
+fn read_varint(b: &[u8], i: &mut usize) -> Result<u64, DecodeError> {
     let mut v = 0u64;
     for shift in (0..64).step_by(7) {
-        let byte = *b.get(*i).ok_or("truncated varint")?;
+        let byte = *b.get(*i).ok_or(DecodeError::TruncatedVarint)?;
         *i += 1;
         v |= ((byte & 0x7f) as u64) << shift;
         if byte & 0x80 == 0 {
             return Ok(v);
         }
     }
-    Err("varint longer than 10 bytes".into())
+    Err(DecodeError::LongVarint)
 }
 
-fn take<'a>(b: &'a [u8], i: &mut usize, n: usize) -> Result<&'a [u8], String> {
-    let s = b.get(*i..*i + n).ok_or("truncated field")?;
+fn take<'a>(b: &'a [u8], i: &mut usize, n: usize) -> Result<&'a [u8], DecodeError> {
+    let s = b.get(*i..*i + n).ok_or(DecodeError::TruncatedField)?;
     *i += n;
     Ok(s)
 }
 
 /// Decodes a protobuf message of type `T`: one value per field of its table.
-pub fn decode_protobuf<T: Recorded>(b: &[u8]) -> Result<Vec<Decoded>, String> {
+pub fn decode_protobuf<T: Recorded>(b: &[u8]) -> Result<Vec<Decoded>, DecodeError> {
     let mut vals: Vec<Decoded> = T::FIELDS
         .iter()
         .map(|f| match f.kind {
@@ -275,7 +276,7 @@ pub fn decode_protobuf<T: Recorded>(b: &[u8]) -> Result<Vec<Decoded>, String> {
                     ),
                 }
             }
-            w => return Err(format!("{}: wire type {w} not used by smiarc", T::NAME)),
+            wire => return Err(DecodeError::WireType { message: T::NAME, wire }),
         };
         if let Some(s) = slot {
             vals[s] = v;

@@ -3,6 +3,7 @@
 //! channel records), so readers can seek and list channels without a full scan.
 
 use super::encode::Encoding;
+use super::error::RecordError;
 use super::schema::{Event, Recorded};
 use mcap::records::MessageHeader;
 use smiarc_contract::messages::{Bounds, Command, PlantSample, ProcessStatus, Telemetry};
@@ -84,10 +85,10 @@ impl McapOut {
         enc: Encoding,
         channels: &[Channel],
         meta: BTreeMap<String, String>,
-    ) -> Result<Self, String> {
+    ) -> Result<Self, RecordError> {
         let path = dir.join(FILE);
-        let err = |e: mcap::McapError| format!("{}: {e}", path.display());
-        let f = File::create(&path).map_err(|e| format!("cannot create {}: {e}", path.display()))?;
+        let err = |source| RecordError::Mcap { path: path.clone(), source };
+        let f = File::create(&path).map_err(|source| RecordError::Create { path: path.clone(), source })?;
         let mut w = mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
             .compression_level(ZSTD_LEVEL)
@@ -111,20 +112,25 @@ impl McapOut {
     /// Writes `m` on channel `c` (ignored if the recording has no such channel).
     /// `log_ns`: the message's own time (plant time for per-period messages); `publish_ns`:
     /// its header stamp.
-    pub fn write<T: Recorded>(&mut self, c: Channel, m: &T, log_ns: u64, publish_ns: u64) -> Result<(), String> {
+    pub fn write<T: Recorded>(&mut self, c: Channel, m: &T, log_ns: u64, publish_ns: u64) -> Result<(), RecordError> {
         let Some((id, seq)) = self.ids.get_mut(&c) else {
             return Ok(());
         };
         *seq += 1;
         let header = MessageHeader { channel_id: *id, sequence: *seq, log_time: log_ns, publish_time: publish_ns };
         self.enc.encode(m, &mut self.buf);
-        self.w.write_to_known_channel(&header, &self.buf).map_err(|e| format!("{FILE}: {e}"))
+        self.w.write_to_known_channel(&header, &self.buf).map_err(mcap_error)
     }
 
     /// Writes the summary section and closes the file.
-    pub fn finish(mut self) -> Result<(), String> {
+    pub fn finish(mut self) -> Result<(), RecordError> {
         use std::io::Write as _;
-        self.w.finish().map_err(|e| format!("{FILE}: {e}"))?;
-        self.w.into_inner().flush().map_err(|e| format!("{FILE}: {e}"))
+        self.w.finish().map_err(mcap_error)?;
+        self.w.into_inner().flush().map_err(|e| mcap_error(e.into()))
     }
+}
+
+/// A write to `run.mcap` failed (the message names the file, not its folder).
+fn mcap_error(source: mcap::McapError) -> RecordError {
+    RecordError::Mcap { path: FILE.into(), source }
 }

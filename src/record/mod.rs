@@ -16,6 +16,7 @@
 //! (a lock-step stack and `simulate`) have equal hashes.
 
 pub mod encode;
+pub mod error;
 pub mod mcap;
 pub mod read;
 pub mod schema;
@@ -24,6 +25,7 @@ pub mod stack;
 mod thread;
 
 pub use encode::Encoding;
+pub use error::{DecodeError, RecordError};
 pub use schema::Event;
 pub use thread::{Period, Recorder as Pipe};
 

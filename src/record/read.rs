@@ -4,6 +4,7 @@
 //! message encoding).
 
 use super::encode::{decode_protobuf, Decoded};
+use super::error::{DecodeError, RecordError};
 use super::schema::Recorded;
 use smiarc_contract::messages::Telemetry;
 use std::path::Path;
@@ -34,11 +35,11 @@ pub fn is_mcap(path: &Path) -> bool {
 }
 
 /// One telemetry message as (field name → value).
-fn fields(enc: &str, data: &[u8]) -> Result<Vec<Decoded>, String> {
+fn fields(enc: &str, data: &[u8]) -> Result<Vec<Decoded>, DecodeError> {
     match enc {
         "protobuf" => decode_protobuf::<Telemetry>(data),
         "json" => {
-            let v: serde_json::Value = serde_json::from_slice(data).map_err(|e| e.to_string())?;
+            let v: serde_json::Value = serde_json::from_slice(data)?;
             let f = |x: &serde_json::Value| x.as_f64().unwrap_or(f64::NAN);
             Ok(Telemetry::FIELDS
                 .iter()
@@ -49,7 +50,7 @@ fn fields(enc: &str, data: &[u8]) -> Result<Vec<Decoded>, String> {
                 })
                 .collect())
         }
-        e => Err(format!("message encoding `{e}` is not one smiarc writes")),
+        e => Err(DecodeError::Encoding(e.into())),
     }
 }
 
@@ -67,8 +68,8 @@ fn float(d: &Decoded) -> f64 {
 }
 
 /// Reads the trace columns of `path` for a model of order `order` with `names` parameters.
-pub fn read_trace(path: &Path, order: usize, names: &[String]) -> Result<Columns, String> {
-    let buf = std::fs::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+pub fn read_trace(path: &Path, order: usize, names: &[String]) -> Result<Columns, RecordError> {
+    let buf = std::fs::read(path).map_err(|source| RecordError::Read { path: path.into(), source })?;
     let p = names.len();
     let mut header = vec!["t".to_string()];
     header.extend(crate::trace::state_names(order));
@@ -78,19 +79,21 @@ pub fn read_trace(path: &Path, order: usize, names: &[String]) -> Result<Columns
     }
     header.push("u_applied".into());
     let mut cols: Vec<Vec<f64>> = vec![vec![]; header.len()];
-    let stream = mcap::MessageStream::new(&buf).map_err(|e| format!("{}: {e}", path.display()))?;
+    let mcap_err = |source| RecordError::Mcap { path: path.into(), source };
+    let decode_err = |source| RecordError::Decode { path: path.into(), source };
+    let stream = mcap::MessageStream::new(&buf).map_err(mcap_err)?;
     for m in stream {
-        let m = m.map_err(|e| format!("{}: {e}", path.display()))?;
+        let m = m.map_err(mcap_err)?;
         if m.channel.topic != Telemetry::TOPIC {
             continue;
         }
-        let v = fields(&m.channel.message_encoding, &m.data).map_err(|e| format!("{}: {e}", path.display()))?;
+        let v = fields(&m.channel.message_encoding, &m.data).map_err(decode_err)?;
         let mut row = vec![float(field(&v, "t"))];
-        let arr = |name: &str, n: usize| -> Result<Vec<f64>, String> {
+        let arr = |name: &str, n: usize| -> Result<Vec<f64>, RecordError> {
             match field(&v, name) {
                 Decoded::Floats(a) if a.len() == n => Ok(a.clone()),
                 Decoded::Floats(a) if a.is_empty() => Ok(vec![0.0; n]), // proto3: all zero
-                _ => Err(format!("{}: telemetry `{name}` does not have {n} entries", path.display())),
+                _ => Err(decode_err(DecodeError::Length { name: name.into(), n })),
             }
         };
         row.extend(arr("xbar", order)?);

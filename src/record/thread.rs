@@ -1,5 +1,6 @@
 //! The recorder thread and the loop's side of it (see the module docs of [`super`]).
 
+use super::error::RecordError;
 use super::mcap::{Channel, McapOut};
 use super::schema::Event;
 use super::{ns, Recording, StepMeta};
@@ -59,7 +60,7 @@ pub struct Recorder {
     batch: Batch,
     to_thread: Option<Sender<Batch>>,
     empties: Receiver<Batch>,
-    thread: Option<JoinHandle<Result<(String, u64), String>>>,
+    thread: Option<JoinHandle<Result<(String, u64), RecordError>>>,
     /// CLOCK_MONOTONIC ns of plant time 0 (stack runs), for status log times.
     t0_ns: u64,
     /// The control period h, s.
@@ -78,7 +79,7 @@ pub struct Period<'a> {
 
 impl Recorder {
     /// Starts the recorder thread for a run of `sc` into `dir` with `channels` in run.mcap.
-    pub fn start(sc: &Scenario, dir: &Path, rec: Recording, channels: &[Channel]) -> Result<Self, String> {
+    pub fn start(sc: &Scenario, dir: &Path, rec: Recording, channels: &[Channel]) -> Result<Self, RecordError> {
         let layout = Layout { n: sc.model.order, p: sc.n_params() };
         let mcap = if rec.mcap {
             let meta = BTreeMap::from([
@@ -95,9 +96,9 @@ impl Recorder {
             let path = dir.join("trace.csv");
             // 32 KiB writes: a larger write(2) is a long non-preemptible stretch in the
             // kernel, which delays a real-time plant sharing the launcher's core
-            let f = File::create(&path).map_err(|e| format!("cannot create {}: {e}", path.display()))?;
+            let f = File::create(&path).map_err(|source| RecordError::Create { path, source })?;
             let w = BufWriter::with_capacity(32 << 10, f);
-            Some(TraceWriter::new(w, layout.n, &sc.model.parameter_names, 1).map_err(|e| e.to_string())?)
+            Some(TraceWriter::new(w, layout.n, &sc.model.parameter_names, 1).map_err(RecordError::Csv)?)
         } else {
             None
         };
@@ -116,7 +117,7 @@ impl Recorder {
                 }
                 out.finish()
             })
-            .map_err(|e| format!("cannot start the recorder thread: {e}"))?;
+            .map_err(RecordError::Thread)?;
         Ok(Recorder {
             layout,
             every: rec.every,
@@ -137,7 +138,7 @@ impl Recorder {
 
     /// Offers one period; kept if it falls on the `every` grid.
     #[inline]
-    pub fn period(&mut self, p: &Period<'_>) -> Result<(), String> {
+    pub fn period(&mut self, p: &Period<'_>) -> Result<(), RecordError> {
         let take = self.every > 0 && self.offered.is_multiple_of(self.every);
         self.offered += 1;
         if !take {
@@ -175,32 +176,32 @@ impl Recorder {
         self.batch.items.push(Item::Event(Event { t, text: text.to_string() }));
     }
 
-    fn flush(&mut self) -> Result<(), String> {
+    fn flush(&mut self) -> Result<(), RecordError> {
         let fresh = self.empties.try_recv().unwrap_or_else(|_| Batch {
             meta: Vec::with_capacity(BATCH_ROWS),
             vals: Vec::with_capacity(BATCH_ROWS * self.layout.stride()),
             items: vec![],
         });
         let full = std::mem::replace(&mut self.batch, fresh);
-        let tx = self.to_thread.as_ref().ok_or("the recorder is closed")?;
+        let tx = self.to_thread.as_ref().ok_or(RecordError::Closed)?;
         if tx.send(full).is_err() {
             // the thread ended early: its error is the one to report
-            return Err(self.join().err().unwrap_or_else(|| "the recorder thread ended".into()));
+            return Err(self.join().err().unwrap_or(RecordError::ThreadEnded));
         }
         Ok(())
     }
 
-    fn join(&mut self) -> Result<(String, u64), String> {
+    fn join(&mut self) -> Result<(String, u64), RecordError> {
         self.to_thread = None;
         match self.thread.take().map(|t| t.join()) {
             Some(Ok(r)) => r,
-            Some(Err(_)) => Err("the recorder thread panicked".into()),
-            None => Err("the recorder was already closed".into()),
+            Some(Err(_)) => Err(RecordError::ThreadPanicked),
+            None => Err(RecordError::Closed),
         }
     }
 
     /// Writes what is left, closes the files; returns the trace hash and the rows recorded.
-    pub fn finish(mut self) -> Result<(String, u64), String> {
+    pub fn finish(mut self) -> Result<(String, u64), RecordError> {
         self.flush()?;
         self.join()
     }
@@ -217,7 +218,7 @@ struct Outputs {
 }
 
 impl Outputs {
-    fn batch(&mut self, b: &Batch) -> Result<(), String> {
+    fn batch(&mut self, b: &Batch) -> Result<(), RecordError> {
         let (l, w) = (self.layout, self.layout.csv_width());
         for (meta, row) in b.meta.iter().zip(b.vals.chunks_exact(l.stride())) {
             self.bytes.clear();
@@ -228,7 +229,7 @@ impl Outputs {
             self.rows += 1;
             let tr = trace_row(l, row);
             if let Some(c) = self.csv.as_mut() {
-                c.row(&tr).map_err(|e| format!("cannot write trace.csv: {e}"))?;
+                c.row(&tr).map_err(RecordError::Csv)?;
             }
             if let Some(m) = self.mcap.as_mut() {
                 write_period(m, &tr, &row[w..], meta)?;
@@ -246,9 +247,9 @@ impl Outputs {
         Ok(())
     }
 
-    fn finish(self) -> Result<(String, u64), String> {
+    fn finish(self) -> Result<(String, u64), RecordError> {
         if let Some(c) = self.csv {
-            c.finish().map_err(|e| format!("cannot write trace.csv: {e}"))?;
+            c.finish().map_err(RecordError::Csv)?;
         }
         if let Some(m) = self.mcap {
             m.finish()?;
@@ -296,7 +297,7 @@ fn pad<const N: usize>(v: &[f64]) -> [f64; N] {
 }
 
 /// The sample, command and telemetry messages of one period.
-fn write_period(m: &mut McapOut, r: &TraceRow<'_>, extra: &[f64], meta: &StepMeta) -> Result<(), String> {
+fn write_period(m: &mut McapOut, r: &TraceRow<'_>, extra: &[f64], meta: &StepMeta) -> Result<(), RecordError> {
     let header = Header { seq: meta.seq, stamp_ns: meta.stamp_ns, run_id: meta.run_id };
     let log = ns(r.t);
     let publish = stamp_or(meta.stamp_ns, log);

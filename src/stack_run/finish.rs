@@ -18,6 +18,7 @@ use smiarc_identifier::SmiCore;
 use smiarc_ipc::domain::{self, Cleanup};
 use smiarc_ipc::plant_side::PlantReport;
 use smiarc_ipc::WaitMode;
+use smiarc_remote::report::BridgeReport;
 use std::collections::BTreeMap;
 use std::path::Path;
 use std::time::Duration;
@@ -64,14 +65,17 @@ pub struct Reports {
     pub plant: PlantReport,
     pub controller: ControllerReport,
     pub identifier: IdentifierReport,
+    /// `--remote`: the stack-side Zenoh bridge's.
+    pub bridge: Option<BridgeReport>,
 }
 
 impl Reports {
     pub fn read(dir: &Path) -> Reports {
         Reports {
-            plant: files::read_report(dir, Role::PLANT).unwrap_or_default(),
-            controller: files::read_report(dir, Role::CONTROLLER).unwrap_or_default(),
-            identifier: files::read_report(dir, Role::IDENTIFIER).unwrap_or_default(),
+            plant: files::read_report(dir, Role::Plant).unwrap_or_default(),
+            controller: files::read_report(dir, Role::Controller).unwrap_or_default(),
+            identifier: files::read_report(dir, Role::Identifier).unwrap_or_default(),
+            bridge: files::read_report(dir, Role::Bridge),
         }
     }
 }
@@ -115,6 +119,8 @@ pub fn stack_summary(
             identifier: idr.invalid_by_reason.clone(),
         },
         identifier_lost_events: ctl.identifier_lost_events,
+        plant_outages: ctl.plant_outages,
+        longest_plant_silence_ms: ctl.longest_plant_silence_ms,
         plant_stale: ctl.plant_stale,
         inconsistent_with_initial_bounds_steps: idr.inconsistent_with_initial_bounds_steps,
         center_outside_initial_bounds: idr.center_outside_initial_bounds.clone(),
@@ -127,11 +133,12 @@ pub fn stack_summary(
             plant_wake_late: plant.wake_late,
             controller_wake_late: ctl.wake_late,
             controller_predict: ctl.predict,
+            bounds: ctl.bounds_latency,
         },
         controller_core: ctl.core,
         controller_pinned: ctl.pinned,
         interrupted: w.interrupted,
-        events: w.events.clone(),
+        events: events(w, ctl).into_iter().chain(remote_events(r.bridge.as_ref())).collect(),
         controller_rejoined: ctl.samples_received > 0 && w.events.iter().any(|e| e.starts_with("controller exited")),
         beta_entries_looser: ctl.beta_entries_looser,
         failure: w.failure.clone(),
@@ -141,7 +148,16 @@ pub fn stack_summary(
         dead_nodes_cleaned_at_end: e.cleaned_at_end.dead_found,
         iceoryx2_leftovers_removed: e.leftovers_removed,
         supervision: supervision(sc, r),
+        bounds_untimed: ctl.bounds_untimed,
+        remote: r.bridge.clone(),
     }
+}
+
+/// A remote identifier's link events (both bridges'), for the summary's `events`.
+fn remote_events(bridge: Option<&BridgeReport>) -> Vec<String> {
+    let Some(b) = bridge else { return vec![] };
+    let far = b.far.iter().flat_map(|f| f.events.iter());
+    b.events.iter().chain(far).map(|e| format!("zenoh: {e}")).collect()
 }
 
 fn wait_name(w: WaitMode) -> &'static str {
@@ -220,4 +236,16 @@ pub fn final_state(
             evidence_conflicts: ctl.evidence_conflicts,
         },
     }
+}
+
+/// The launcher's events, and the plant outages the controller rode out.
+fn events(w: &Watch, ctl: &ControllerReport) -> Vec<String> {
+    let mut e = w.events.clone();
+    if ctl.plant_outages > 0 {
+        e.push(format!(
+            "controller: {} plant outage(s) ridden out, the longest {:.1} ms without a sample",
+            ctl.plant_outages, ctl.longest_plant_silence_ms
+        ));
+    }
+    e
 }

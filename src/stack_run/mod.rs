@@ -65,25 +65,29 @@ pub struct StackOptions {
     pub stop_on_identifier_loss: bool,
     /// Serve the streams live to Foxglove on this `HOST:PORT` ([`crate::live`]).
     pub live: Option<String>,
+    /// The identifier runs on another host: `smiarc zenoh-bridge --side stack` is started
+    /// with these extra arguments (its Zenoh endpoints) in place of a local identifier
+    /// (docs/distributed.md).
+    pub remote: Option<Vec<String>>,
 }
 
 /// A run that did not end as planned: why, and its summary where one was written
 /// (partial results: `status`, `error`, the data recorded until then).
 #[derive(Debug)]
 pub struct RunFailure {
-    pub error: String,
+    pub error: crate::Error,
     pub summary: Option<Box<Summary>>,
 }
 
-impl From<String> for RunFailure {
-    fn from(error: String) -> Self {
-        RunFailure { error, summary: None }
+impl<E: Into<crate::Error>> From<E> for RunFailure {
+    fn from(error: E) -> Self {
+        RunFailure { error: error.into(), summary: None }
     }
 }
 
 impl std::fmt::Display for RunFailure {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(&self.error)
+        self.error.fmt(f)
     }
 }
 
@@ -108,6 +112,7 @@ impl StackOptions {
             stop_on_identifier_loss: false,
             live: None,
             plant_cmd: None,
+            remote: None,
         }
     }
 }
@@ -132,7 +137,7 @@ pub fn run_stack_with_progress(
     let mut stack = Stack::start(sc, opts, dir)?;
     let (run_id, start_ns) = (stack.run_id, stack.start_ns);
     let mut rec = Recorder::create(sc, opts.controller, dir, &opts.record, &crate::record::stack::CHANNELS)
-        .map_err(|e| format!("cannot create the recording: {e}"))?;
+        .map_err(crate::Error::io("cannot create the recording"))?;
     rec.set_t0_ns(start_ns);
     let mut watch = Watch::new(sc, opts, &stack, rec);
     let watched = watch.run(&mut stack, progress);
@@ -149,13 +154,14 @@ pub fn run_stack_with_progress(
     };
     let Watch { rec, failure, interrupted, .. } = watch;
     let summary =
-        rec.finish_as(&fin, Some(stack), status, error).map_err(|e| format!("cannot write the summary: {e}"))?;
+        rec.finish_as(&fin, Some(stack), status, error).map_err(crate::Error::io("cannot write the summary"))?;
     let what = match (interrupted, failure) {
         (true, _) => "interrupted".to_string(),
         (false, Some(f)) => f,
         (false, None) => return Ok(summary),
     };
-    Err(RunFailure { error: format!("{what}; partial results in {}", dir.display()), summary: Some(Box::new(summary)) })
+    let error = format!("{what}; partial results in {}", dir.display()).into();
+    Err(RunFailure { error, summary: Some(Box::new(summary)) })
 }
 
 /// The controller's own arguments (after the contract's common ones).

@@ -37,18 +37,17 @@ pub struct Stack {
 
 impl Stack {
     /// Starts the stack of `opts` on `sc`, into `dir`: returns once START is sent.
-    pub fn start(sc: &Scenario, opts: &StackOptions, dir: &Path) -> Result<Stack, String> {
+    pub fn start(sc: &Scenario, opts: &StackOptions, dir: &Path) -> Result<Stack, crate::Error> {
         let exe = match &opts.exe {
             Some(e) => e.clone(),
-            None => std::env::current_exe().map_err(|e| format!("cannot find this executable: {e}"))?,
+            None => std::env::current_exe().map_err(crate::Error::io("cannot find this executable"))?,
         };
         let run_id = opts.run_id.filter(|r| *r != 0).unwrap_or_else(smiarc_ipc::args::fresh_run_id);
         let scenario = dir.join(files::SCENARIO);
-        let text = toml::to_string(sc).map_err(|e| format!("cannot write the scenario: {e}"))?;
-        std::fs::write(&scenario, text).map_err(|e| format!("cannot write {}: {e}", scenario.display()))?;
+        let text = toml::to_string(sc)?;
+        std::fs::write(&scenario, text).map_err(crate::Error::io(format!("cannot write {}", scenario.display())))?;
 
-        let lock = smiarc_ipc::prefix_lock::claim(&opts.prefix)
-            .map_err(|e| format!("{e}: pass --prefix NAME for a second stack"))?;
+        let lock = smiarc_ipc::prefix_lock::claim(&opts.prefix).map_err(crate::Error::claim)?;
         let ctl_core = opts.core.or_else(rt::last_core);
         if let Some(c) = ctl_core {
             rt::restrict_to_cores(&rt::other_cores(c));
@@ -78,7 +77,9 @@ impl Stack {
         };
         let mut kids = Children::default();
         spawn_children(&mut kids, &exe, &contract, opts, ctl_core, dir)?;
-        let roles = kids.roles();
+        // a remote identifier's READY comes back over the bridge, as the identifier's
+        let roles: Vec<Role> =
+            kids.roles().into_iter().map(|r| if r == Role::Bridge { Role::Identifier } else { r }).collect();
         await_ready(&status, run_id, &mut kids, &roles, opts.peer_timeout)?;
         let start_ns = now_ns() + 5_000_000;
         controls.start(start_ns)?;
@@ -100,7 +101,8 @@ impl Stack {
     }
 }
 
-/// The controller, the identifier (unless `no_identifier`) and the plant side (plant-sim or
+/// The controller, the identifier (unless `no_identifier`; the stack-side Zenoh bridge in its
+/// place with `remote`) and the plant side (plant-sim or
 /// `--plant-cmd`), each with the contract's arguments and its own.
 fn spawn_children(
     kids: &mut Children,
@@ -109,16 +111,21 @@ fn spawn_children(
     opts: &StackOptions,
     ctl_core: Option<usize>,
     dir: &Path,
-) -> Result<(), String> {
+) -> Result<(), crate::Error> {
     let log = |r: Role| dir.join(files::log(r));
     let sub = |name: &str, extra: &[String]| {
         let mut v = vec![name.to_string()];
         v.extend(contract.to_args(extra));
         v
     };
-    kids.spawn(Role::CONTROLLER, exe, &sub("controller", &controller_args(opts, ctl_core)), &log(Role::CONTROLLER))?;
-    if !opts.no_identifier {
-        kids.spawn(Role::IDENTIFIER, exe, &sub("identifier", &opts.identifier_args), &log(Role::IDENTIFIER))?;
+    kids.spawn(Role::Controller, exe, &sub("controller", &controller_args(opts, ctl_core)), &log(Role::Controller))?;
+    if let Some(zargs) = &opts.remote {
+        // the identifier's READY, bounds and status come back over the bridge
+        let mut a = vec!["--side".to_string(), "stack".into()];
+        a.extend(zargs.iter().cloned());
+        kids.spawn(Role::Bridge, exe, &sub("zenoh-bridge", &a), &log(Role::Bridge))?;
+    } else if !opts.no_identifier {
+        kids.spawn(Role::Identifier, exe, &sub("identifier", &opts.identifier_args), &log(Role::Identifier))?;
     }
     let mut plant_extra = opts.plant_args.clone();
     if opts.wait == WaitMode::Event {
@@ -134,6 +141,6 @@ fn spawn_children(
             Some(_) => return Err("--plant-cmd is empty".into()),
             None => (exe.to_path_buf(), sub("plant-sim", &plant_extra)),
         };
-    kids.spawn(Role::PLANT, &program, &words, &log(Role::PLANT))?;
+    kids.spawn(Role::Plant, &program, &words, &log(Role::Plant))?;
     Ok(())
 }

@@ -64,7 +64,7 @@ impl<'a> Watch<'a> {
 
     /// Runs until the run has ended (see [`Watch::ended`]); `progress(periods recorded,
     /// periods in the run)` about a thousand times.
-    pub fn run(&mut self, stack: &mut Stack, progress: &mut dyn FnMut(u64, u64)) -> Result<(), String> {
+    pub fn run(&mut self, stack: &mut Stack, progress: &mut dyn FnMut(u64, u64)) -> Result<(), crate::Error> {
         let steps = self.sc.steps();
         let mut next_progress = 0u64;
         loop {
@@ -99,7 +99,7 @@ impl<'a> Watch<'a> {
         }
     }
 
-    fn drain_telemetry(&mut self, stack: &mut Stack) -> Result<bool, String> {
+    fn drain_telemetry(&mut self, stack: &mut Stack) -> Result<bool, crate::Error> {
         let (n, p) = (self.sc.model.order, self.sc.n_params());
         let mut any = false;
         while let Ok(Some(t)) = recv::<Telemetry>(&stack.telemetry) {
@@ -122,7 +122,7 @@ impl<'a> Watch<'a> {
             if let Some(l) = stack.live.as_mut() {
                 l.telemetry(&t);
             }
-            self.rec.step(&step_record(&t, n, p)).map_err(|e| format!("cannot write the trace: {e}"))?;
+            self.rec.step(&step_record(&t, n, p)).map_err(crate::Error::io("cannot write the trace"))?;
             self.last_tel = Some(t);
         }
         Ok(any)
@@ -157,11 +157,12 @@ impl<'a> Watch<'a> {
                 l.status(&st);
             }
             self.rec.status(&st);
-            let (role, state) = (Role(st.role), ProcessState(st.state));
-            if role == Role::PLANT && state == ProcessState::FINISHED {
+            // a role or state that names none is recorded above, and counts for nothing here
+            let (Ok(role), Ok(state)) = (st.role(), st.state()) else { continue };
+            if role == Role::Plant && state == ProcessState::Finished {
                 self.plant_done_at.get_or_insert(now_ns());
             }
-            if state == ProcessState::FAILED && self.failure.is_none() {
+            if state == ProcessState::Failed && self.failure.is_none() {
                 let what =
                     if st.detail == fail_reason::PEER_STALE { "found its input stale" } else { "reported a failure" };
                 self.failure = Some(format!("{} {what} (see {}.log)", role.name(), role.name()));
@@ -177,12 +178,12 @@ impl<'a> Watch<'a> {
         for (r, st) in stack.kids.newly_exited() {
             let t_run = now.saturating_sub(self.started) as f64 / 1e9;
             self.events.push(format!("{} exited ({st}) {t_run:.3} s into the run", r.name()));
-            if r == Role::PLANT {
+            if r == Role::Plant {
                 self.plant_done_at.get_or_insert(now);
                 if !st.success() && self.failure.is_none() {
                     self.failure = Some(format!("the plant exited ({st}); see plant.log"));
                 }
-            } else if r == Role::IDENTIFIER && !self.opts.stop_on_identifier_loss {
+            } else if (r == Role::Identifier || r == Role::Bridge) && !self.opts.stop_on_identifier_loss {
                 // degrade, do not stop: ρ̂ is held by the controller, a restarted
                 // identifier rejoins
                 self.events.push(format!("identifier lost {t_run:.3} s into the run: ρ̂ held until it rejoins"));

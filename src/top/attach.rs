@@ -22,7 +22,7 @@ pub struct Attached {
 }
 
 impl Attached {
-    pub fn open(prefix: &str) -> Result<Attached, String> {
+    pub fn open(prefix: &str) -> Result<Attached, smiarc_ipc::IpcError> {
         let d = Domain::open(prefix, MONITOR_NODE)?;
         let sub = subscriber(&open_health(&d)?, 2)?;
         Ok(Attached { prefix: prefix.to_string(), _domain: d, sub, last: None, rejected: 0 })
@@ -46,7 +46,7 @@ impl Attached {
 }
 
 /// The checks on receipt: finite where a number must be, sizes in range.
-fn valid(h: &StackHealth) -> bool {
+pub fn valid(h: &StackHealth) -> bool {
     let p = h.p as usize;
     p <= smiarc_contract::messages::MAX_PARAMS
         && h.t.is_finite()

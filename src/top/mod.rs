@@ -7,11 +7,14 @@
 //! one snapshot and exits.
 
 pub mod attach;
+pub mod error;
 pub mod history;
+pub mod remote;
 pub mod snapshot;
 pub mod view;
 
 use attach::{stacks, Attached};
+pub use error::TopError;
 use history::History;
 use ratatui::crossterm::event::{self, Event, KeyCode, KeyEventKind, KeyModifiers};
 use ratatui::widgets::{Block, Borders, List, ListState};
@@ -27,11 +30,24 @@ pub struct TopOptions {
     pub json: bool,
     /// How long `once` waits for a health message, s.
     pub wait_s: f64,
+    /// Watch over Zenoh instead of iceoryx2 (stacks run with `smiarc run --remote`).
+    pub zenoh: Option<smiarc_remote::ZenohArgs>,
 }
 
-pub fn run(o: &TopOptions) -> Result<(), String> {
+/// Runs `smiarc top` as `o` asks.
+pub fn run(o: &TopOptions) -> Result<(), TopError> {
+    if let (true, Some(z)) = (o.once, &o.zenoh) {
+        return remote::once(o, z);
+    }
     if o.once {
         return once(o);
+    }
+    if let Some(z) = &o.zenoh {
+        let (prefix, source) = remote::attach(z, o.prefix.as_deref())?;
+        let mut terminal = ratatui::init();
+        let r = watch(&mut terminal, Watcher::with_source(&prefix, Box::new(source)));
+        ratatui::restore();
+        return r.map(|_| ());
     }
     let mut terminal = ratatui::init();
     let r = interactive(&mut terminal, o.prefix.clone());
@@ -40,18 +56,18 @@ pub fn run(o: &TopOptions) -> Result<(), String> {
 }
 
 /// The prefix to watch: the given one, the only running stack, or an error listing them.
-fn pick(prefix: &Option<String>) -> Result<String, String> {
+fn pick(prefix: &Option<String>) -> Result<String, TopError> {
     if let Some(p) = prefix {
         return Ok(p.clone());
     }
     match stacks().as_slice() {
         [one] => Ok(one.clone()),
-        [] => Err("no running stack found (start one with `smiarc run`, or pass --prefix)".into()),
-        many => Err(format!("several stacks run: {}; pass --prefix NAME", many.join(", "))),
+        [] => Err(TopError::NoStack),
+        many => Err(TopError::SeveralStacks(many.to_vec())),
     }
 }
 
-fn once(o: &TopOptions) -> Result<(), String> {
+fn once(o: &TopOptions) -> Result<(), TopError> {
     let prefix = pick(&o.prefix)?;
     let mut a = Attached::open(&prefix)?;
     let until = Instant::now() + Duration::from_secs_f64(o.wait_s);
@@ -66,7 +82,7 @@ fn once(o: &TopOptions) -> Result<(), String> {
             return Ok(());
         }
         if Instant::now() > until {
-            return Err(format!("no health message from stack `{prefix}` within {} s", o.wait_s));
+            return Err(TopError::NoHealth { prefix, wait_s: o.wait_s });
         }
         std::thread::sleep(Duration::from_millis(20));
     }
@@ -77,7 +93,7 @@ enum Next {
     List,
 }
 
-fn interactive(term: &mut ratatui::DefaultTerminal, prefix: Option<String>) -> Result<(), String> {
+fn interactive(term: &mut ratatui::DefaultTerminal, prefix: Option<String>) -> Result<(), TopError> {
     let mut prefix = prefix;
     loop {
         let p = match &prefix {
@@ -87,7 +103,8 @@ fn interactive(term: &mut ratatui::DefaultTerminal, prefix: Option<String>) -> R
                 None => return Ok(()),
             },
         };
-        match watch(term, &p)? {
+        let w = Watcher::open(&p)?;
+        match watch(term, w)? {
             Next::Quit => return Ok(()),
             Next::List => prefix = None,
         }
@@ -95,11 +112,11 @@ fn interactive(term: &mut ratatui::DefaultTerminal, prefix: Option<String>) -> R
 }
 
 /// A key press: q/Esc/Ctrl-C quit, l lists, arrows and Enter move in the list.
-fn key(timeout: Duration) -> Result<Option<(KeyCode, KeyModifiers)>, String> {
-    if !event::poll(timeout).map_err(|e| e.to_string())? {
+fn key(timeout: Duration) -> Result<Option<(KeyCode, KeyModifiers)>, TopError> {
+    if !event::poll(timeout)? {
         return Ok(None);
     }
-    match event::read().map_err(|e| e.to_string())? {
+    match event::read()? {
         Event::Key(k) if k.kind == KeyEventKind::Press => Ok(Some((k.code, k.modifiers))),
         _ => Ok(None),
     }
@@ -114,7 +131,8 @@ fn quits(k: &(KeyCode, KeyModifiers)) -> bool {
 /// headless ([`observe`]).
 struct Watcher<'a> {
     prefix: &'a str,
-    a: Attached,
+    /// The newest health message, if one came (iceoryx2 or Zenoh).
+    latest: Box<dyn FnMut() -> Option<smiarc_contract::health::StackHealth> + 'a>,
     hist: History,
     last: Option<smiarc_contract::health::StackHealth>,
     last_at: Option<Instant>,
@@ -123,14 +141,21 @@ struct Watcher<'a> {
 }
 
 impl<'a> Watcher<'a> {
-    fn open(prefix: &'a str) -> Result<Self, String> {
-        let a = Attached::open(prefix)?;
-        Ok(Watcher { prefix, a, hist: History::default(), last: None, last_at: None, received: 0 })
+    fn open(prefix: &'a str) -> Result<Self, TopError> {
+        let mut a = Attached::open(prefix)?;
+        Ok(Self::with_source(prefix, Box::new(move || a.latest())))
+    }
+
+    fn with_source(
+        prefix: &'a str,
+        latest: Box<dyn FnMut() -> Option<smiarc_contract::health::StackHealth> + 'a>,
+    ) -> Self {
+        Watcher { prefix, latest, hist: History::default(), last: None, last_at: None, received: 0 }
     }
 
     /// Reads what arrived and draws one screen.
-    fn frame<B: ratatui::backend::Backend>(&mut self, term: &mut ratatui::Terminal<B>) -> Result<(), String> {
-        if let Some(h) = self.a.latest() {
+    fn frame<B: ratatui::backend::Backend>(&mut self, term: &mut ratatui::Terminal<B>) -> Result<(), TopError> {
+        if let Some(h) = (self.latest)() {
             self.hist.push(&h);
             self.last = Some(h);
             self.last_at = Some(Instant::now());
@@ -142,15 +167,15 @@ impl<'a> Watcher<'a> {
             history: &self.hist,
             silent_s: self.last_at.map(|t| t.elapsed().as_secs_f64()),
         };
-        term.draw(|f| view::draw(f, &scene)).map(|_| ()).map_err(|e| e.to_string())
+        term.draw(|f| view::draw(f, &scene))?;
+        Ok(())
     }
 }
 
 /// The screen refresh: a frame, then up to this long for a key.
 const REFRESH: Duration = Duration::from_millis(100);
 
-fn watch(term: &mut ratatui::DefaultTerminal, prefix: &str) -> Result<Next, String> {
-    let mut w = Watcher::open(prefix)?;
+fn watch(term: &mut ratatui::DefaultTerminal, mut w: Watcher) -> Result<Next, TopError> {
     loop {
         w.frame(term)?;
         if let Some(k) = key(REFRESH)? {
@@ -171,7 +196,7 @@ pub fn observe<B: ratatui::backend::Backend>(
     term: &mut ratatui::Terminal<B>,
     prefix: &str,
     mut go: impl FnMut() -> bool,
-) -> Result<u64, String> {
+) -> Result<u64, TopError> {
     let mut w = Watcher::open(prefix)?;
     while go() {
         w.frame(term)?;
@@ -181,7 +206,7 @@ pub fn observe<B: ratatui::backend::Backend>(
 }
 
 /// The list of running stacks; Enter picks one (None: quit).
-fn choose(term: &mut ratatui::DefaultTerminal) -> Result<Option<String>, String> {
+fn choose(term: &mut ratatui::DefaultTerminal) -> Result<Option<String>, TopError> {
     let mut state = ListState::default().with_selected(Some(0));
     let mut found: Vec<String> = vec![];
     let mut refreshed = Instant::now() - Duration::from_secs(10);
@@ -200,8 +225,7 @@ fn choose(term: &mut ratatui::DefaultTerminal) -> Result<Option<String>, String>
             let list =
                 List::new(items).block(Block::default().borders(Borders::ALL).title(title)).highlight_symbol("▶ ");
             f.render_stateful_widget(list, f.area(), &mut state);
-        })
-        .map_err(|e| e.to_string())?;
+        })?;
         let Some(k) = key(Duration::from_millis(200))? else { continue };
         match k.0 {
             _ if quits(&k) => return Ok(None),

@@ -2,19 +2,16 @@
 //! value that is not known is null.
 
 use serde_json::{json, Value};
-use smiarc_contract::health::{name_of, LatencyWindow, StackHealth};
-use smiarc_contract::messages::{process_state, role};
+use smiarc_contract::health::{name_of, LatencyWindow, RoleHealth, StackHealth};
+use smiarc_contract::messages::role;
 
-/// The name of a process state.
-pub fn state_name(s: u32) -> &'static str {
-    match s {
-        0 => "unknown",
-        process_state::READY => "ready",
-        process_state::RUNNING => "running",
-        process_state::FINISHED => "finished",
-        process_state::FAILED => "failed",
-        process_state::SAFE_STOPPED => "safe-stopped",
-        _ => "invalid",
+/// The name of a process's last state: "unknown" if never heard of, "invalid" for a wire
+/// value that names no state.
+pub fn state_name(r: &RoleHealth) -> &'static str {
+    match r.state() {
+        Ok(Some(s)) => s.name(),
+        Ok(None) => "unknown",
+        Err(_) => "invalid",
     }
 }
 
@@ -38,7 +35,7 @@ pub fn to_json(prefix: &str, h: &StackHealth) -> Value {
         .iter()
         .map(|r| {
             let silent = if r.silent_ns == u64::MAX { Value::Null } else { json!(r.silent_ns as f64 / 1e9) };
-            json!({ "role": role::name(r.role), "state": state_name(r.state), "pid": r.pid, "silent_s": silent })
+            json!({ "role": role::name(r.role), "state": state_name(r), "pid": r.pid, "silent_s": silent })
         })
         .collect();
     let parameters: Vec<Value> = (0..p)

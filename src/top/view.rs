@@ -69,7 +69,7 @@ fn processes(f: &mut Frame, area: Rect, h: &StackHealth) {
     let rows = h.roles.iter().map(|r| {
         let silent =
             if r.silent_ns == u64::MAX { "—".to_string() } else { format!("{:.1} s ago", r.silent_ns as f64 / 1e9) };
-        let color = match state_name(r.state) {
+        let color = match state_name(r) {
             "running" | "finished" => Color::Green,
             "failed" | "safe-stopped" => Color::Red,
             _ => Color::Yellow,
@@ -77,7 +77,7 @@ fn processes(f: &mut Frame, area: Rect, h: &StackHealth) {
         Row::new(vec![
             Span::raw(role::name(r.role)),
             Span::raw(r.pid.to_string()),
-            Span::styled(state_name(r.state), Style::default().fg(color)),
+            Span::styled(state_name(r), Style::default().fg(color)),
             Span::raw(silent),
         ])
     });

@@ -1,9 +1,9 @@
 //! An emulated EtherCAT drive (`smiarc ecat-emu IFACE`) in a network namespace, at the
 //! namespace's end of its veth pair; stopped (report written) or killed on drop.
 
-use super::{smiarc, Netns};
+use super::{kill_if_running, smiarc, terminate, Netns};
 use std::process::{Child, Command, Stdio};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 pub struct EcatEmu {
     pub child: Child,
@@ -40,27 +40,12 @@ impl EcatEmu {
 
     /// SIGTERM (the emulator writes its report), bounded wait, then SIGKILL.
     pub fn stop(&mut self) {
-        // SAFETY: plain kill(2) of our own child (`ip netns exec` execs the emulator).
-        unsafe {
-            libc::kill(self.child.id() as i32, libc::SIGTERM);
-        }
-        let t = Instant::now();
-        while t.elapsed() < Duration::from_secs(3) {
-            if let Ok(Some(_)) = self.child.try_wait() {
-                return;
-            }
-            std::thread::sleep(Duration::from_millis(10));
-        }
-        let _ = self.child.kill();
-        let _ = self.child.wait();
+        terminate(&mut self.child);
     }
 }
 
 impl Drop for EcatEmu {
     fn drop(&mut self) {
-        if matches!(self.child.try_wait(), Ok(None)) {
-            let _ = self.child.kill();
-            let _ = self.child.wait();
-        }
+        kill_if_running(&mut self.child);
     }
 }

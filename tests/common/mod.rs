@@ -226,28 +226,39 @@ impl DriveEmu {
 
     /// SIGTERM (the emulator writes its report), bounded wait, then SIGKILL.
     pub fn stop(&mut self) {
-        // SAFETY: plain kill(2) of our own child.
-        unsafe {
-            libc::kill(self.child.id() as i32, libc::SIGTERM);
-        }
-        let t = Instant::now();
-        while t.elapsed() < Duration::from_secs(3) {
-            if let Ok(Some(_)) = self.child.try_wait() {
-                return;
-            }
-            std::thread::sleep(Duration::from_millis(10));
-        }
-        let _ = self.child.kill();
-        let _ = self.child.wait();
+        terminate(&mut self.child);
     }
 }
 
 impl Drop for DriveEmu {
     fn drop(&mut self) {
-        if matches!(self.child.try_wait(), Ok(None)) {
-            let _ = self.child.kill();
-            let _ = self.child.wait();
+        kill_if_running(&mut self.child);
+    }
+}
+
+/// SIGTERM to `child` (an emulator then writes its report), at most 3 s to exit, then
+/// SIGKILL.
+pub fn terminate(child: &mut Child) {
+    // SAFETY: plain kill(2) of our own child (`ip netns exec` execs the program).
+    unsafe {
+        libc::kill(child.id() as i32, libc::SIGTERM);
+    }
+    let t = Instant::now();
+    while t.elapsed() < Duration::from_secs(3) {
+        if let Ok(Some(_)) = child.try_wait() {
+            return;
         }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let _ = child.kill();
+    let _ = child.wait();
+}
+
+/// SIGKILL to `child` if it still runs, and reaped.
+pub fn kill_if_running(child: &mut Child) {
+    if matches!(child.try_wait(), Ok(None)) {
+        let _ = child.kill();
+        let _ = child.wait();
     }
 }
 

@@ -18,6 +18,7 @@
 
 use clap::{Parser, Subcommand};
 use hdrhistogram::Histogram;
+use smiarc_bench::error::BenchError;
 use smiarc_bench::hist::{curve, new_hist, percentile_table, Pcts};
 use smiarc_bench::pingpong::{self, IoxVariant, Plan};
 use smiarc_bench::report::{self, CaseResult, JsonCase, Machine, CASES};
@@ -153,17 +154,15 @@ fn main() -> ExitCode {
     // the stack's children (started by run_stack with this executable) and the pongs
     match args.get(1).map(String::as_str) {
         Some("plant-sim") => {
-            return code(smiarc_plant::process::run(smiarc_plant::process::PlantArgs::parse_from(&args[1..])))
+            return smiarc_plant::process::run(smiarc_plant::process::PlantArgs::parse_from(&args[1..])).into()
         }
         Some("controller") => {
-            return code(smiarc_controller::process::run(smiarc_controller::process::ControllerArgs::parse_from(
-                &args[1..],
-            )))
+            return smiarc_controller::process::run(smiarc_controller::process::ControllerArgs::parse_from(&args[1..]))
+                .into()
         }
         Some("identifier") => {
-            return code(smiarc_identifier::process::run(smiarc_identifier::process::IdentifierArgs::parse_from(
-                &args[1..],
-            )))
+            return smiarc_identifier::process::run(smiarc_identifier::process::IdentifierArgs::parse_from(&args[1..]))
+                .into()
         }
         Some("pong") => return pong(PongCli::parse_from(&args[1..])),
         Some("top") => return observer(TopCli::parse_from(&args[1..])),
@@ -200,10 +199,6 @@ fn observer(t: TopCli) -> ExitCode {
     }
 }
 
-fn code(c: i32) -> ExitCode {
-    ExitCode::from(c.clamp(0, 255) as u8)
-}
-
 fn pong(p: PongCli) -> ExitCode {
     let r = match p.role {
         Pong::Iox { prefix, core, copy, buffer, expired_buffer } => {
@@ -220,7 +215,7 @@ fn pong(p: PongCli) -> ExitCode {
     }
 }
 
-fn run(cli: &Cli) -> Result<(), String> {
+fn run(cli: &Cli) -> Result<(), BenchError> {
     let rounds = cli.rounds.unwrap_or(if cli.quick { 1 } else { 3 }).max(1);
     let total_rt = cli.round_trips.unwrap_or(if cli.quick { 3_000 } else { 120_000 }).max(rounds);
     let stack_s = cli.stack_seconds.unwrap_or(if cli.quick { 1.0 } else { 10.5 });
@@ -237,7 +232,7 @@ fn run(cli: &Cli) -> Result<(), String> {
     }
     let out = cli.out.clone();
     let runs_dir = out.join("runs");
-    std::fs::create_dir_all(&runs_dir).map_err(|e| format!("cannot create {}: {e}", runs_dir.display()))?;
+    std::fs::create_dir_all(&runs_dir).map_err(BenchError::io(format!("cannot create {}", runs_dir.display())))?;
     let mut machine = Machine::probe();
     eprintln!(
         "latency: {} rounds; {per_round} round trips per transport case and {stack_round_s} s per stack run per round; \
@@ -255,7 +250,7 @@ fn run(cli: &Cli) -> Result<(), String> {
             let a = &mut accs[i];
             let tag = format!("{}-r{}", a.name, r + 1);
             let t0 = std::time::Instant::now();
-            let res: Result<Histogram<u64>, String> = match a.kind {
+            let res: Result<Histogram<u64>, BenchError> = match a.kind {
                 Kind::Stack(wait, spin_all, rt_priority, margin, top) => {
                     let prefix = format!("{base}-s{i}r{r}");
                     let plant_args: Vec<String> =
@@ -307,27 +302,8 @@ fn run(cli: &Cli) -> Result<(), String> {
         }
     }
 
-    let mut throughput: Vec<Throughput> = vec![];
-    let mut throughput_errors: Vec<String> = vec![];
-    if !cli.no_throughput {
-        let (dur, reps) = if cli.quick { (1.0, 1) } else { (20.0, 3) };
-        for what in stack::simulate_recordings() {
-            match stack::simulate_throughput(dur, what, reps, &runs_dir) {
-                Ok(t) => {
-                    eprintln!("latency: {}: {:.0}× real time", t.what, t.realtime_factor);
-                    throughput.push(t);
-                }
-                Err(e) => throughput_errors.push(e),
-            }
-        }
-        match stack::lockstep_throughput(&format!("{base}-lock"), dur, &runs_dir) {
-            Ok(t) => {
-                eprintln!("latency: {}: {:.1}× real time", t.what, t.realtime_factor);
-                throughput.push(t);
-            }
-            Err(e) => throughput_errors.push(format!("lock-step: {e}")),
-        }
-    }
+    let (throughput, throughput_errors) =
+        if cli.no_throughput { (vec![], vec![]) } else { throughput_runs(cli.quick, &base, &runs_dir) };
     machine.loadavg_end = report::loadavg();
 
     let cases: Vec<CaseResult> = accs
@@ -340,6 +316,31 @@ fn run(cli: &Cli) -> Result<(), String> {
         })
         .collect();
     write_outputs(cli, &out, &machine, rounds, &accs, &cases, &stack_runs, &throughput, &throughput_errors)
+}
+
+/// The throughput runs: `simulate` per recording, and the lock-step stack (their errors as
+/// the report's text).
+fn throughput_runs(quick: bool, base: &str, runs_dir: &std::path::Path) -> (Vec<Throughput>, Vec<String>) {
+    let mut throughput: Vec<Throughput> = vec![];
+    let mut errors: Vec<String> = vec![];
+    let (dur, reps) = if quick { (1.0, 1) } else { (20.0, 3) };
+    for what in stack::simulate_recordings() {
+        match stack::simulate_throughput(dur, what, reps, runs_dir) {
+            Ok(t) => {
+                eprintln!("latency: {}: {:.0}× real time", t.what, t.realtime_factor);
+                throughput.push(t);
+            }
+            Err(e) => errors.push(e.to_string()),
+        }
+    }
+    match stack::lockstep_throughput(&format!("{base}-lock"), dur, runs_dir) {
+        Ok(t) => {
+            eprintln!("latency: {}: {:.1}× real time", t.what, t.realtime_factor);
+            throughput.push(t);
+        }
+        Err(e) => errors.push(format!("lock-step: {e}")),
+    }
+    (throughput, errors)
 }
 
 fn throughput_table(t: &[Throughput]) -> String {
@@ -418,15 +419,16 @@ fn write_outputs(
     stack_runs: &[StackRun],
     throughput: &[Throughput],
     throughput_errors: &[String],
-) -> Result<(), String> {
+) -> Result<(), BenchError> {
     let w = |name: &str, text: &str| {
-        std::fs::write(out.join(name), text).map_err(|e| format!("cannot write {}: {e}", out.join(name).display()))
+        std::fs::write(out.join(name), text)
+            .map_err(BenchError::io(format!("cannot write {}", out.join(name).display())))
     };
     let hdir = out.join("hgrm");
-    std::fs::create_dir_all(&hdir).map_err(|e| e.to_string())?;
+    std::fs::create_dir_all(&hdir).map_err(BenchError::io("cannot create the histogram folder"))?;
     for a in accs {
         std::fs::write(hdir.join(format!("{}.hgrm", a.name)), percentile_table(&a.hist, None))
-            .map_err(|e| e.to_string())?;
+            .map_err(BenchError::io(format!("cannot write the histogram of {}", a.name)))?;
     }
     let targets = report::latency_targets(cases);
     let cmdline: Vec<String> = std::env::args().skip(1).collect();
@@ -493,8 +495,8 @@ fn write_outputs(
         "throughput_errors": throughput_errors,
         "plot_error": plot_err,
     });
-    let text = serde_json::to_string(&json).map_err(|e| e.to_string())?;
-    w("latency.json", &(serde_json::to_string_pretty(&json).map_err(|e| e.to_string())? + "\n"))?;
+    let text = serde_json::to_string(&json)?;
+    w("latency.json", &(serde_json::to_string_pretty(&json)? + "\n"))?;
     if cli.json {
         println!("{text}");
     } else {

@@ -3,6 +3,7 @@
 //! emulator is decoded by ethercrab's own code here (start-up, SII, mailbox, AL status,
 //! process data); the emulator's constants are checked against ethercrab's types.
 
+use super::error::EcatError;
 use super::link::transport;
 use super::master::Master;
 use super::pdo_map::PdoVariant;
@@ -59,12 +60,12 @@ fn master_t(
     ct: CycleTime,
     pdo: PdoVariant,
     t: f64,
-) -> Result<Master, String> {
+) -> Result<Master, EcatError> {
     let wire = Wire { esc: e.clone(), back: VecDeque::new(), skew: skew.clone() };
     Master::open(Box::new(wire), ct, pdo, t)
 }
 
-fn master(e: &Rc<RefCell<Esc>>, skew: &Rc<Cell<u64>>, ct: CycleTime, pdo: PdoVariant) -> Result<Master, String> {
+fn master(e: &Rc<RefCell<Esc>>, skew: &Rc<Cell<u64>>, ct: CycleTime, pdo: PdoVariant) -> Result<Master, EcatError> {
     master_t(e, skew, ct, pdo, 5.0)
 }
 
@@ -160,7 +161,8 @@ fn a_master_with_another_cycle_time_is_refused_safe_op_with_the_al_code() {
     let e = esc(MS1, LinkFaults::default(), Faults::default());
     let skew = Rc::new(Cell::new(0));
     let err = master_t(&e, &skew, CycleTime { value: 1, index: -4 }, PdoVariant::Cst, 2.0).err().expect("refused");
-    assert!(err.contains("0x0035"), "{err}");
+    assert!(matches!(err, EcatError::RefusedWithCode { code: 0x0035, .. }), "{err:?}");
+    assert!(err.to_string().contains("0x0035"), "{err}");
     assert_eq!(e.borrow().al.state, al::state::PRE_OP);
 }
 

@@ -3,6 +3,7 @@
 //! time 0x60C2, PDO assignment and mapping), then the cyclic exchange (one LRW frame with
 //! the AL status check per period), and the ordered stop (OP → INIT).
 
+use super::error::EcatError;
 use super::pdo_map::{bytes, entry_value, Entry, PdoVariant};
 use super::pump::{block_on, FrameIo, Pump};
 use crate::cia402::MODE_CST;
@@ -51,13 +52,18 @@ pub fn exchange(g: &'static OpGroup, md: &'static Md) -> impl Future<Output = Re
     g.tx_rx(md)
 }
 
-fn err(what: &str) -> impl Fn(Error) -> String + '_ {
-    move |e| format!("EtherCAT {what}: {e}")
+fn err(what: &'static str) -> impl Fn(Error) -> EcatError {
+    move |source| EcatError::Step { what, source }
 }
 
 /// Runs a set-up step, bounded by `deadline`.
-fn step<T>(pump: &mut Pump, what: &str, f: impl Future<Output = Result<T, Error>>, deadline: u64) -> Result<T, String> {
-    block_on(pump, f, deadline).ok_or_else(|| format!("EtherCAT {what}: no answer in time"))?.map_err(err(what))
+fn step<T>(
+    pump: &mut Pump,
+    what: &'static str,
+    f: impl Future<Output = Result<T, Error>>,
+    deadline: u64,
+) -> Result<T, EcatError> {
+    block_on(pump, f, deadline).ok_or(EcatError::Timeout { what })?.map_err(err(what))
 }
 
 /// Writes a PDO mapping and assigns it (CiA 301 order: assignment off, mapping count 0,
@@ -94,11 +100,11 @@ async fn configure(
 
 impl Master {
     /// Brings the one drive on the segment to OP.
-    pub fn open(io: Box<dyn FrameIo>, ct: CycleTime, pdo: PdoVariant, timeout_s: f64) -> Result<Master, String> {
+    pub fn open(io: Box<dyn FrameIo>, ct: CycleTime, pdo: PdoVariant, timeout_s: f64) -> Result<Master, EcatError> {
         let t0 = now_ns();
         let deadline = t0 + (timeout_s * 1e9) as u64;
         let storage: &'static PduStorage<MAX_FRAMES, MAX_PDU_DATA> = Box::leak(Box::new(PduStorage::new()));
-        let (tx, rx, pdu_loop) = storage.try_split().map_err(|_| "EtherCAT: PDU storage already in use".to_string())?;
+        let (tx, rx, pdu_loop) = storage.try_split().map_err(|_| EcatError::Storage)?;
         // a refused transition shows as ethercrab's state-transition timeout: it must end
         // before the set-up's deadline, so that the drive's AL status code can be read
         let st = std::time::Duration::from_secs_f64((0.4 * timeout_s).clamp(0.5, 5.0));
@@ -113,11 +119,11 @@ impl Master {
             deadline,
         )?;
         if group.len() != 1 {
-            return Err(format!("EtherCAT: {} devices on the segment, the bridge drives exactly one", group.len()));
+            return Err(EcatError::DeviceCount(group.len()));
         }
         let mut startup = Startup::default();
         {
-            let sd = group.iter(md).next().ok_or("EtherCAT: the drive is gone")?;
+            let sd = group.iter(md).next().ok_or(EcatError::Gone)?;
             let id = sd.identity();
             startup.device = sd.name().to_string();
             startup.vendor_id = format!("0x{:08X}", id.vendor_id);
@@ -127,7 +133,7 @@ impl Master {
         let group = match block_on(&mut pump, group.into_op(md), deadline) {
             Some(Ok(g)) => g,
             Some(Err(e)) => return Err(refused(&mut pump, md, e, deadline)),
-            None => return Err("EtherCAT PRE-OP → OP: no answer in time".into()),
+            None => return Err(EcatError::Timeout { what: "PRE-OP → OP" }),
         };
         let group: &'static OpGroup = Box::leak(Box::new(group));
         {
@@ -136,20 +142,19 @@ impl Master {
             (startup.input_bytes, startup.output_bytes) = (io.inputs().len(), io.outputs().len());
         }
         if startup.output_bytes != bytes(pdo.rx()) || startup.input_bytes != bytes(pdo.tx()) {
-            return Err(format!(
-                "EtherCAT: the drive maps {} output and {} input bytes, the bridge's PDO mapping {} and {}",
-                startup.output_bytes,
-                startup.input_bytes,
-                bytes(pdo.rx()),
-                bytes(pdo.tx())
-            ));
+            return Err(EcatError::Mapping {
+                outputs: startup.output_bytes,
+                inputs: startup.input_bytes,
+                want_outputs: bytes(pdo.rx()),
+                want_inputs: bytes(pdo.tx()),
+            });
         }
         startup.setup_ms = (now_ns() - t0) as f64 / 1e6;
         Ok(Master { md, group, pump, pdo, startup })
     }
 
     /// Ordered stop: AL control INIT, waited for (bounded).
-    pub fn stop(&mut self) -> Result<(), String> {
+    pub fn stop(&mut self) -> Result<(), EcatError> {
         let (md, g) = (self.md, self.group);
         let deadline = now_ns() + 1_000_000_000;
         let sd = g.subdevice(md, 0).map_err(err("stop"))?;
@@ -161,7 +166,7 @@ impl Master {
                 return Ok(());
             }
             if now_ns() > deadline {
-                return Err(format!("EtherCAT OP → INIT: the drive stays in AL status 0x{st:04X}"));
+                return Err(EcatError::StaysIn(st));
             }
         }
     }
@@ -169,13 +174,10 @@ impl Master {
 
 /// Why the drive refused SAFE-OP or OP: its AL status code (the first device's
 /// configured address is ethercrab's base address 0x1000).
-fn refused(pump: &mut Pump, md: &'static Md, e: Error, deadline: u64) -> String {
+fn refused(pump: &mut Pump, md: &'static Md, source: Error, deadline: u64) -> EcatError {
     let read = ethercrab::Command::fprd(0x1000, RegisterAddress::AlStatusCode.into()).receive::<AlStatusCode>(md);
     match block_on(pump, read, deadline.max(now_ns() + 200_000_000)) {
-        Some(Ok(code)) => format!(
-            "EtherCAT PRE-OP → OP refused by the drive: AL status code 0x{:04X} ({code}) ({e})",
-            u16::from(code)
-        ),
-        _ => format!("EtherCAT PRE-OP → OP refused ({e})"),
+        Some(Ok(code)) => EcatError::RefusedWithCode { code: u16::from(code), text: code.to_string(), source },
+        _ => EcatError::Refused(source),
     }
 }

@@ -8,6 +8,7 @@
 //! * [`link`]: the bridge's transport over it (one frame per period, the working counter
 //!   checked).
 
+pub mod error;
 pub mod link;
 pub mod master;
 pub mod pdo_map;

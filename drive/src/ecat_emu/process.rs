@@ -6,13 +6,13 @@
 use super::app::App;
 use super::faults::{Every, LinkFaults};
 use super::{al, Esc};
-use crate::cycle_time::CycleTime;
 use crate::ecat::raw_socket::RawSocket;
-use crate::emu::{DriveEmu, Faults};
-use crate::units::Units;
+use crate::emu::Faults;
+use crate::emu_args::EmuDriveArgs;
+use crate::error::DriveError;
 use clap::Parser;
+use smiarc_contract::ExitCode;
 use smiarc_ipc::clock::now_ns;
-use smiarc_plant::ClassOnePlant;
 use std::io::Write;
 
 #[derive(Debug, Parser)]
@@ -20,29 +20,11 @@ use std::io::Write;
 pub struct EcatEmuArgs {
     /// The network interface to serve (the far end of the master's segment).
     pub iface: String,
-    /// Scenario of the motor (plant, x0, h: the drive's cycle time 0x60C2).
-    #[arg(long, default_value = "paper-1khz")]
-    pub scenario: String,
-    /// Override a scenario field by dotted path (repeatable).
-    #[arg(long = "set", value_name = "KEY=VALUE")]
-    pub set: Vec<String>,
-    #[arg(long, default_value_t = 10.0)]
-    pub force_constant: f64,
-    #[arg(long, default_value_t = 4.0)]
-    pub rated_current: f64,
-    #[arg(long, default_value_t = 1e7)]
-    pub counts_per_m: f64,
+    #[command(flatten)]
+    pub drive: EmuDriveArgs,
     /// SM watchdog time, ms (register 0x0420 at power-on; 100 ms as real drives have).
     #[arg(long, default_value_t = 100.0)]
     pub sm_watchdog_ms: f64,
-    /// Inject an encoder glitch at this drive cycle.
-    #[arg(long)]
-    pub glitch_at: Option<u64>,
-    #[arg(long, default_value_t = 1 << 20)]
-    pub glitch_counts: i32,
-    /// Inject an over-current trip (0x2310) at this drive cycle.
-    #[arg(long)]
-    pub trip_at: Option<u64>,
     /// Lose every N-th process data frame on its way back.
     #[arg(long)]
     pub drop_every: Option<u64>,
@@ -59,49 +41,28 @@ pub struct EcatEmuArgs {
     /// … for this many seconds (then up again).
     #[arg(long, default_value_t = 0.5)]
     pub link_down_for: f64,
-    /// SCHED_FIFO priority (0 = default scheduler).
-    #[arg(long, default_value_t = 65)]
-    pub rt_priority: i32,
-    /// Write the counters here (JSON) at exit.
-    #[arg(long)]
-    pub report: Option<std::path::PathBuf>,
-    /// Exit after this many seconds (a safety net for tests).
-    #[arg(long)]
-    pub max_runtime: Option<f64>,
 }
 
-pub fn run(a: EcatEmuArgs) -> i32 {
+/// Runs the EtherCAT emulator until SIGINT/SIGTERM (or `--max-runtime`); returns its exit code.
+pub fn run(a: EcatEmuArgs) -> ExitCode {
     match run_inner(a) {
-        Ok(()) => 0,
+        Ok(()) => ExitCode::Ok,
         Err(e) => {
             eprintln!("ecat-emu: error: {e}");
-            2
+            ExitCode::Error
         }
     }
 }
 
-fn build(a: &EcatEmuArgs) -> Result<Esc, String> {
-    let sc = smiarc_contract::load_scenario(&a.scenario, &a.set).map_err(|e| e.to_string())?;
-    let units =
-        Units { force_constant: a.force_constant, rated_current: a.rated_current, counts_per_m: a.counts_per_m };
-    units.validate()?;
-    let h = sc.rates.control_period_s;
-    let ct = CycleTime::from_seconds(h)
-        .ok_or_else(|| format!("rates.control_period_s = {h} s is not a drive cycle time (0x60C2)"))?;
-    let faults = Faults {
-        encoder_glitch_at: a.glitch_at,
-        glitch_counts: a.glitch_counts,
-        trip_at: a.trip_at,
-        ..Default::default()
-    };
-    let drive = DriveEmu::new(ClassOnePlant::from_scenario(&sc), units, faults, ct);
+fn build(a: &EcatEmuArgs) -> Result<Esc, DriveError> {
+    let (_, drive) = a.drive.drive(Faults::default())?;
     let link = LinkFaults {
         drop: Every { every: a.drop_every, from: a.drop_from },
         wrong_wkc: Every { every: a.wkc_every, from: a.wkc_from },
     };
     let mut esc = Esc::new(App::new(drive), link);
     if !(a.sm_watchdog_ms.is_finite() && (0.0..=6553.5).contains(&a.sm_watchdog_ms)) {
-        return Err(format!("--sm-watchdog-ms {} is not 0..=6553.5", a.sm_watchdog_ms));
+        return Err(DriveError::Watchdog(a.sm_watchdog_ms));
     }
     esc.regs.set_u16(super::registers::reg::SM_WATCHDOG, (a.sm_watchdog_ms * 10.0).round() as u16);
     Ok(esc)
@@ -143,23 +104,17 @@ impl LinkDown {
     }
 }
 
-fn run_inner(a: EcatEmuArgs) -> Result<(), String> {
-    smiarc_ipc::signals::install();
-    if let Some(c) = smiarc_ipc::rt::last_core() {
-        smiarc_ipc::rt::restrict_to_cores(&smiarc_ipc::rt::other_cores(c));
-    }
-    if a.rt_priority > 0 {
-        smiarc_ipc::rt::realtime(a.rt_priority);
-    }
+fn run_inner(a: EcatEmuArgs) -> Result<(), DriveError> {
+    a.drive.schedule();
     let mut esc = build(&a)?;
-    let sock = RawSocket::open(&a.iface).map_err(|e| format!("{}: {e}", a.iface))?;
+    let sock = RawSocket::open(&a.iface).map_err(DriveError::io(a.iface.clone()))?;
     println!("ecat-emu: listening on {}", a.iface);
     let _ = std::io::stdout().flush();
     eprintln!(
         "ecat-emu: {} on {}: scenario {}, cycle time {}, SM watchdog {} ms, faults {:?} {:?}",
         super::sii::DEVICE_NAME,
         a.iface,
-        a.scenario,
+        a.drive.scenario,
         esc.app.drive.cycle_time,
         a.sm_watchdog_ms,
         esc.app.drive.faults,
@@ -178,7 +133,7 @@ fn run_inner(a: EcatEmuArgs) -> Result<(), String> {
     let mut al_seen = esc.al.state;
     while !smiarc_ipc::signals::stop_requested() {
         let now = now_ns();
-        if a.max_runtime.is_some_and(|m| (now - t0) as f64 > m * 1e9) {
+        if a.drive.max_runtime.is_some_and(|m| (now - t0) as f64 > m * 1e9) {
             break;
         }
         down.step(&esc, &sock, now);
@@ -203,7 +158,7 @@ fn run_inner(a: EcatEmuArgs) -> Result<(), String> {
     report(&a, &esc, down.count)
 }
 
-fn report(a: &EcatEmuArgs, esc: &Esc, link_downs: u64) -> Result<(), String> {
+fn report(a: &EcatEmuArgs, esc: &Esc, link_downs: u64) -> Result<(), DriveError> {
     let c = &esc.counters;
     eprintln!(
         "ecat-emu: {} frames, {} answered, {} lost (injected), {} wrong WKC (injected), {} SM watchdog trips, AL {}, drive {}",
@@ -215,9 +170,9 @@ fn report(a: &EcatEmuArgs, esc: &Esc, link_downs: u64) -> Result<(), String> {
         al::name(esc.al.state),
         esc.app.drive.sm.state().name()
     );
-    let Some(p) = &a.report else { return Ok(()) };
-    let mut v = serde_json::to_value(c).map_err(|e| e.to_string())?;
-    let d = serde_json::to_value(&esc.app.drive.counters).map_err(|e| e.to_string())?;
+    let Some(p) = &a.drive.report else { return Ok(()) };
+    let mut v = serde_json::to_value(c)?;
+    let d = serde_json::to_value(&esc.app.drive.counters)?;
     v["drive"] = d;
     v["link_downs_injected"] = serde_json::json!(link_downs);
     v["al_state"] = serde_json::json!(al::name(esc.al.state));
@@ -238,6 +193,6 @@ fn report(a: &EcatEmuArgs, esc: &Esc, link_downs: u64) -> Result<(), String> {
     v["mode_of_operation"] = serde_json::json!(esc.od.mode);
     v["final_state"] = serde_json::json!(esc.app.drive.sm.state().name());
     v["final_error_code"] = serde_json::json!(format!("0x{:04X}", esc.app.drive.sm.error_code()));
-    std::fs::write(p, serde_json::to_string_pretty(&v).map_err(|e| e.to_string())? + "\n")
-        .map_err(|e| format!("cannot write {}: {e}", p.display()))
+    std::fs::write(p, serde_json::to_string_pretty(&v)? + "\n")
+        .map_err(DriveError::io(format!("cannot write {}", p.display())))
 }

@@ -62,12 +62,7 @@ impl PlantSide {
     /// leaves room (0 = never nap).
     pub fn open(ctx: &Context, args: &PlantSideArgs, nap_ns: u64) -> Result<Self, ShellError> {
         let (sc, ports) = (&ctx.sc, &ctx.ports);
-        let notifier = if args.notify_samples {
-            let n = ports.sample_ready.notifier_builder().create();
-            Some(n.map_err(|e| ShellError::Ports(format!("cannot create notifier: {e:?}")))?)
-        } else {
-            None
-        };
+        let notifier = if args.notify_samples { Some(ports.sample_notifier()?) } else { None };
         let h = sc.rates.control_period_s;
         let h_ns = (h * 1e9).round() as u64;
         let spin_ns = args.spin_us.map(|u| u * 1000).unwrap_or((h_ns * 6 / 10).min(60_000));
@@ -80,9 +75,9 @@ impl PlantSide {
             ..Default::default()
         };
         Ok(PlantSide {
-            sample_pub: publisher(&ports.sample).map_err(ShellError::Ports)?,
-            cmd_sub: subscriber(&ports.command, ports.sizing.command).map_err(ShellError::Ports)?,
-            horizon_sub: subscriber(&ports.horizon, ports.sizing.horizon).map_err(ShellError::Ports)?,
+            sample_pub: publisher(&ports.sample)?,
+            cmd_sub: subscriber(&ports.command, ports.sizing.command)?,
+            horizon_sub: subscriber(&ports.horizon, ports.sizing.horizon)?,
             notifier,
             intake: CommandIntake::new(ctx.run_id, lim, spin_ns, nap_ns),
             rule: SafeStopRule::new(args.supervision(sc)?),
@@ -205,6 +200,27 @@ impl PlantSide {
                 Answer::Missed { stopped: was_armed && !self.rule.armed() }
             }
         }
+    }
+
+    /// Steps 1–3 for a plant whose sample is known before t_k (a model): waits for t_k,
+    /// publishes sample k, takes its command and re-arms on an ARM_REQUEST. Returns the
+    /// answer, for whatever else the plant does with it.
+    pub fn exchange(
+        &mut self,
+        k: u64,
+        xbar: [f64; MAX_ORDER],
+        order: usize,
+        u_applied: f64,
+        extra: u32,
+        life: &mut Lifecycle,
+    ) -> Answer {
+        let t_k = self.wait_for_instant(k);
+        let t_pub = self.publish(k, xbar, order, u_applied, extra);
+        let answer = self.await_command(k, t_k, t_pub, life);
+        if let Answer::Fresh { rearm: true, .. } = answer {
+            self.rule.rearm();
+        }
+        answer
     }
 
     /// The input to apply over [t_k, t_{k+1}].
