@@ -48,6 +48,9 @@ pub enum Error {
     /// Offline identification on a trace failed (or its options are bad).
     #[error(transparent)]
     Identify(#[from] crate::identify::IdentifyError),
+    /// `smiarc doctor`: `--seconds` out of range.
+    #[error(transparent)]
+    Doctor(#[from] crate::doctor::BadSeconds),
     /// `smiarc top` could not attach or draw.
     #[error(transparent)]
     Top(#[from] crate::top::TopError),

@@ -607,7 +607,7 @@ fn main() -> ExitCode {
         }
         Some(Command::PlantSim(a)) => return smiarc_plant::process::run(a).into(),
         Some(Command::Controller(a)) => return smiarc_controller::process::run(a).into(),
-        Some(Command::ZenohBridge(a)) => return ExitCode::from(smiarc_remote::run(&a) as u8),
+        Some(Command::ZenohBridge(a)) => return smiarc_remote::run(&a).into(),
         Some(Command::Identifier(a)) => return smiarc_identifier::process::run(a).into(),
         Some(Command::DriveBridge(a)) => return smiarc_drive::bridge::run(a).into(),
         Some(Command::DriveEmu(a)) => return smiarc_drive::emu_process::run(a).into(),

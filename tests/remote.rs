@@ -302,7 +302,13 @@ fn wait_until_run_time(p: &str, t: f64) {
         if o.status.success() && json(&o)["t_s"].as_f64().unwrap_or(0.0) >= t {
             return;
         }
-        assert!(Instant::now() < until, "the run on {p} did not reach t = {t} s");
+        assert!(
+            Instant::now() < until,
+            "the run on {p} did not reach t = {t} s; the last `top --once`: {}, stdout {} stderr {}",
+            o.status,
+            String::from_utf8_lossy(&o.stdout),
+            String::from_utf8_lossy(&o.stderr)
+        );
         std::thread::sleep(Duration::from_millis(50));
     }
 }

@@ -102,6 +102,8 @@ impl ContractArgs {
 pub enum Output<'a> {
     /// stdout and stderr into this file (created afresh).
     Log(&'a Path),
+    /// stdout and stderr appended to this file (a restarted process keeps the earlier log).
+    Append(&'a Path),
     /// stdout silenced, stderr shared with the parent.
     Quiet,
 }
@@ -120,9 +122,16 @@ pub fn spawn(program: &Path, words: &[String], out: Output<'_>) -> Result<Child,
     let mut cmd = Command::new(program);
     cmd.args(words).stdin(Stdio::null());
     match out {
-        Output::Log(path) => {
+        Output::Log(path) | Output::Append(path) => {
             let log_err = |source| LaunchError::Log { path: path.to_path_buf(), source };
-            let f = std::fs::File::create(path).map_err(log_err)?;
+            let append = matches!(out, Output::Append(_));
+            let f = std::fs::OpenOptions::new()
+                .create(true)
+                .write(true)
+                .append(append)
+                .truncate(!append)
+                .open(path)
+                .map_err(log_err)?;
             let f2 = f.try_clone().map_err(log_err)?;
             cmd.stdout(f).stderr(f2);
         }

@@ -59,23 +59,28 @@ pub fn restrict_to_cores(cores: &[usize]) -> bool {
 
 /// SCHED_FIFO at `priority` (1–99) and mlockall; warns once per failure.
 pub fn realtime(priority: i32) -> bool {
-    let mut ok = true;
-    // SAFETY: plain syscalls with valid arguments.
-    unsafe {
-        let param = libc::sched_param { sched_priority: priority };
-        if libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) != 0 {
-            eprintln!(
-                "warning: SCHED_FIFO priority {priority} not permitted ({}); running with the default scheduler",
-                std::io::Error::last_os_error()
-            );
-            ok = false;
-        }
-        if libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) != 0 {
-            eprintln!("warning: mlockall not permitted ({}); memory may page", std::io::Error::last_os_error());
-            ok = false;
-        }
+    let mut ok = fifo(priority);
+    // SAFETY: a plain syscall with valid flags.
+    if unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) } != 0 {
+        eprintln!("warning: mlockall not permitted ({}); memory may page", std::io::Error::last_os_error());
+        ok = false;
     }
     ok
+}
+
+/// SCHED_FIFO at `priority` for the calling thread only (no memory locking); a refusal is
+/// a warning on stderr and `false`: the thread goes on at the default scheduler.
+pub fn fifo(priority: i32) -> bool {
+    let param = libc::sched_param { sched_priority: priority };
+    // SAFETY: a plain syscall with a valid argument.
+    if unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) } != 0 {
+        eprintln!(
+            "warning: SCHED_FIFO priority {priority} not permitted ({}); running with the default scheduler",
+            std::io::Error::last_os_error()
+        );
+        return false;
+    }
+    true
 }
 
 /// Sets this thread's timer slack (ns). The default 50 µs would make every short sleep of

@@ -2,6 +2,7 @@
 //! percentile tables of a run folder.
 
 use crate::PlotError;
+use std::fmt;
 use std::io::{BufRead, BufReader};
 use std::path::Path;
 
@@ -115,33 +116,36 @@ impl RunInfo {
         Self::from_json(&v).map_err(|e| PlotError::new(format!("{}: {e}", path.display())))
     }
 
-    pub fn from_json(v: &serde_json::Value) -> Result<RunInfo, String> {
-        let s = |k: &str| v[k].as_str().map(str::to_string).ok_or_else(|| format!("no string field `{k}`"));
-        let floats = |x: &serde_json::Value, k: &str| -> Result<Vec<f64>, String> {
+    pub fn from_json(v: &serde_json::Value) -> Result<RunInfo, DataError> {
+        let s =
+            |k: &'static str| v[k].as_str().map(str::to_string).ok_or(DataError::Missing { field: k, kind: "string" });
+        let floats = |x: &serde_json::Value, k: &'static str| -> Result<Vec<f64>, DataError> {
             x.as_array()
-                .ok_or_else(|| format!("no array field `{k}`"))?
+                .ok_or(DataError::Missing { field: k, kind: "array" })?
                 .iter()
-                .map(|e| e.as_f64().ok_or_else(|| format!("`{k}` holds a non-number")))
+                .map(|e| e.as_f64().ok_or(DataError::Element { field: k, kind: "number" }))
                 .collect()
         };
         let names: Vec<String> = v["parameter_names"]
             .as_array()
-            .ok_or("no array field `parameter_names`")?
+            .ok_or(DataError::Missing { field: "parameter_names", kind: "array" })?
             .iter()
-            .map(|n| n.as_str().map(str::to_string).ok_or("`parameter_names` holds a non-string"))
+            .map(|n| {
+                n.as_str().map(str::to_string).ok_or(DataError::Element { field: "parameter_names", kind: "string" })
+            })
             .collect::<Result<_, _>>()?;
         let theta = floats(&v["theta_true"], "theta_true")?;
         let lo = floats(&v["bounds_initial"]["lower"], "bounds_initial.lower")?;
         let hi = floats(&v["bounds_initial"]["upper"], "bounds_initial.upper")?;
         if theta.len() != names.len() || lo.len() != names.len() || hi.len() != names.len() {
-            return Err("theta_true / bounds_initial do not match parameter_names".into());
+            return Err(DataError::Lengths);
         }
         let width_ratio_final =
             floats(&v["width_ratio_final"], "width_ratio_final").ok().filter(|w| w.len() == names.len());
         Ok(RunInfo {
             scenario: s("scenario")?,
             controller: s("controller")?,
-            duration_s: v["duration_s"].as_f64().ok_or("no number field `duration_s`")?,
+            duration_s: v["duration_s"].as_f64().ok_or(DataError::Missing { field: "duration_s", kind: "number" })?,
             parameter_names: names,
             theta_true: theta,
             bounds_initial: (lo, hi),
@@ -150,6 +154,32 @@ impl RunInfo {
         })
     }
 }
+
+/// What is wrong with a summary.json or a `.hgrm` table the figures read.
+#[derive(Debug, Clone, PartialEq)]
+pub enum DataError {
+    /// A field is absent or of another JSON type.
+    Missing { field: &'static str, kind: &'static str },
+    /// An element of an array field is of another JSON type.
+    Element { field: &'static str, kind: &'static str },
+    /// theta_true and bounds_initial do not have one entry per parameter name.
+    Lengths,
+    /// A `.hgrm` line (1-based) is not `value quantile count [1/(1-q)]`.
+    HgrmLine { line: usize, what: String },
+}
+
+impl fmt::Display for DataError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            DataError::Missing { field, kind } => write!(f, "no {kind} field `{field}`"),
+            DataError::Element { field, kind } => write!(f, "`{field}` holds a non-{kind}"),
+            DataError::Lengths => f.write_str("theta_true / bounds_initial do not match parameter_names"),
+            DataError::HgrmLine { line, what } => write!(f, "line {line}: {what}"),
+        }
+    }
+}
+
+impl std::error::Error for DataError {}
 
 /// One row of a `.hgrm` percentile table.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -162,7 +192,7 @@ pub struct HgrmPoint {
 /// Parses HdrHistogram's percentile table (`Value Percentile TotalCount 1/(1-Percentile)`,
 /// as `smiarc_ipc::latency::Latency::percentile_table` writes it). Header, blank and `#`
 /// lines are skipped.
-pub fn parse_hgrm(text: &str) -> Result<Vec<HgrmPoint>, String> {
+pub fn parse_hgrm(text: &str) -> Result<Vec<HgrmPoint>, DataError> {
     let mut out = vec![];
     for (i, line) in text.lines().enumerate() {
         let l = line.trim();
@@ -171,17 +201,22 @@ pub fn parse_hgrm(text: &str) -> Result<Vec<HgrmPoint>, String> {
         }
         let f: Vec<&str> = l.split_whitespace().collect();
         if f.len() < 3 {
-            return Err(format!("line {}: expected `value quantile count [1/(1-q)]`", i + 1));
+            return Err(bad(i, "expected `value quantile count [1/(1-q)]`".into()));
         }
-        let value_ns: f64 = f[0].parse().map_err(|_| format!("line {}: `{}` is not a value", i + 1, f[0]))?;
-        let quantile: f64 = f[1].parse().map_err(|_| format!("line {}: `{}` is not a quantile", i + 1, f[1]))?;
-        let total: u64 = f[2].parse().map_err(|_| format!("line {}: `{}` is not a count", i + 1, f[2]))?;
+        let value_ns: f64 = f[0].parse().map_err(|_| bad(i, format!("`{}` is not a value", f[0])))?;
+        let quantile: f64 = f[1].parse().map_err(|_| bad(i, format!("`{}` is not a quantile", f[1])))?;
+        let total: u64 = f[2].parse().map_err(|_| bad(i, format!("`{}` is not a count", f[2])))?;
         if !(0.0..=1.0).contains(&quantile) {
-            return Err(format!("line {}: quantile {quantile} outside [0, 1]", i + 1));
+            return Err(bad(i, format!("quantile {quantile} outside [0, 1]")));
         }
         out.push(HgrmPoint { value_ns, quantile, total });
     }
     Ok(out)
+}
+
+/// The error of line index `i` (0-based) of a `.hgrm` table.
+fn bad(i: usize, what: String) -> DataError {
+    DataError::HgrmLine { line: i + 1, what }
 }
 
 /// Reads and parses a `.hgrm` file.

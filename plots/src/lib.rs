@@ -18,7 +18,7 @@ pub mod data;
 mod decimate;
 
 pub use beta::{beta_history, BetaHistory};
-pub use data::{parse_hgrm, read_hgrm, HgrmPoint, RunInfo, Trace};
+pub use data::{parse_hgrm, read_hgrm, DataError, HgrmPoint, RunInfo, Trace};
 pub use decimate::minmax;
 
 use plotters::coord::Shift;

@@ -21,6 +21,9 @@ pub enum RemoteError {
     /// A file, a thread or a process of the bridge's own.
     #[error("{what}: {source}")]
     Io { what: String, source: std::io::Error },
+    /// The identifier could not be started.
+    #[error(transparent)]
+    Launch(#[from] smiarc_ipc::launch::LaunchError),
     /// No stack side answered the run query in time.
     #[error("no stack answered on `{key}` within {wait_s} s")]
     NoStack { key: String, wait_s: f64 },

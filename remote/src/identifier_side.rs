@@ -23,11 +23,13 @@ use crate::wire;
 use crate::zio::{self, ZSub};
 use iceoryx2::port::update_connections::UpdateConnections;
 use smiarc_contract::messages::{control_command, role, Bounds, PlantSample, ProcessStatus, RunControl};
+use smiarc_contract::ExitCode;
 use smiarc_ipc::clock::{nap, now_ns};
+use smiarc_ipc::launch::{self, Output};
 use smiarc_ipc::ports::{publisher, recv, send, subscriber, Pub, StackPorts, Sub};
 use smiarc_ipc::{signals, Domain};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::Child;
 use zenoh::qos::Priority;
 use zenoh::Wait;
 
@@ -247,34 +249,24 @@ impl IdentifierSide {
     }
 }
 
-/// The identifier process the bridge starts (`--spawn-identifier`).
+/// The identifier process the bridge starts (`--spawn-identifier`), through the launcher's
+/// `spawn` (PR_SET_PDEATHSIG, a session of its own), its output appended to identifier.log.
 fn spawn_identifier(a: &BridgeArgs, info: &RunInfo, run_id: u64, scenario: &Path) -> Result<Child, RemoteError> {
-    use std::os::unix::process::CommandExt;
     let exe = std::env::current_exe().map_err(|e| RemoteError::io("cannot find this executable", e))?;
     let out = a.stack.out_dir();
-    let log = std::fs::OpenOptions::new()
-        .create(true)
-        .append(true)
-        .open(out.join("identifier.log"))
-        .map_err(|e| RemoteError::io("cannot open identifier.log", e))?;
-    let log2 = log.try_clone().map_err(|e| RemoteError::io("cannot share identifier.log", e))?;
-    let mut cmd = Command::new(exe);
-    cmd.arg("identifier")
-        .args(["--prefix", &a.stack.prefix, "--run-id", &run_id.to_string()])
-        .args(["--scenario", &scenario.display().to_string(), "--mode", &info.mode])
-        .args(["--out", &out.display().to_string(), "--peer-timeout", &info.peer_timeout.to_string()])
-        .args(["--stale-s", &a.identifier_stale_s.to_string()])
-        .stdin(Stdio::null())
-        .stdout(log)
-        .stderr(log2);
-    // SAFETY: prctl is async-signal-safe; it runs in the child between fork and exec.
-    unsafe {
-        cmd.pre_exec(|| {
-            libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
-            Ok(())
-        });
-    }
-    cmd.spawn().map_err(|e| RemoteError::io("cannot start the identifier", e))
+    let words = [
+        ("--prefix", a.stack.prefix.clone()),
+        ("--run-id", run_id.to_string()),
+        ("--scenario", scenario.display().to_string()),
+        ("--mode", info.mode.clone()),
+        ("--out", out.display().to_string()),
+        ("--peer-timeout", info.peer_timeout.to_string()),
+        ("--stale-s", a.identifier_stale_s.to_string()),
+    ];
+    let words: Vec<String> = std::iter::once("identifier".to_string())
+        .chain(words.into_iter().flat_map(|(k, v)| [k.to_string(), v]))
+        .collect();
+    Ok(launch::spawn(&exe, &words, Output::Append(&out.join("identifier.log")))?)
 }
 
 impl IdentifierSide {
@@ -386,7 +378,7 @@ fn open(a: &BridgeArgs) -> Result<(IdentifierSide, RunInfo, Domain), RemoteError
 }
 
 /// Runs the identifier side until STOP has come and the identifier ended, or a signal.
-pub fn run(a: &BridgeArgs) -> i32 {
+pub fn run(a: &BridgeArgs) -> ExitCode {
     let (mut b, info, domain) = match open(a) {
         Ok(x) => x,
         Err(e) => return crate::fail(&e),
@@ -436,5 +428,5 @@ pub fn run(a: &BridgeArgs) -> i32 {
     nap(300_000_000);
     drop(b);
     drop(domain);
-    0
+    ExitCode::Ok
 }

@@ -26,15 +26,16 @@ pub mod zio;
 pub use args::{BridgeArgs, Side};
 pub use error::RemoteError;
 pub use session::ZenohArgs;
+use smiarc_contract::ExitCode;
 
 /// Prints an error and returns the error exit code.
-pub(crate) fn fail(e: &dyn std::fmt::Display) -> i32 {
+pub(crate) fn fail(e: &dyn std::fmt::Display) -> ExitCode {
     eprintln!("zenoh-bridge: error: {e}");
-    smiarc_contract::ExitCode::Error.code()
+    ExitCode::Error
 }
 
 /// Runs `smiarc zenoh-bridge`; returns the exit code.
-pub fn run(a: &BridgeArgs) -> i32 {
+pub fn run(a: &BridgeArgs) -> ExitCode {
     if let Err(e) = smiarc_contract::services::check_prefix(a.key_prefix()) {
         return fail(&e);
     }

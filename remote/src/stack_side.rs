@@ -23,6 +23,7 @@ use crate::wire::{self, Pod};
 use crate::zio::{self, ZSub};
 use smiarc_contract::health::StackHealth;
 use smiarc_contract::messages::{control_command, sample_status, Bounds, PlantSample, ProcessStatus, RunControl};
+use smiarc_contract::ExitCode;
 use smiarc_contract::Scenario;
 use smiarc_ipc::clock::{nap, now_ns};
 use smiarc_ipc::ports::{open_health, publisher, recv, send, subscriber, Pub, StackPorts, Sub};
@@ -391,22 +392,9 @@ impl StackSide {
     }
 }
 
-/// SCHED_FIFO at `priority` for the calling thread (Linux: pid 0 is the calling thread);
-/// warns where not permitted.
-fn fifo_this_thread(priority: i32) {
-    let param = libc::sched_param { sched_priority: priority };
-    // SAFETY: a plain syscall with a valid argument.
-    if unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) } != 0 {
-        eprintln!(
-            "zenoh-bridge: warning: SCHED_FIFO priority {priority} not permitted ({}); default scheduler",
-            std::io::Error::last_os_error()
-        );
-    }
-}
-
 /// Runs the stack side until STOP (then until the identifier's report is back, ≤ 2.5 s) or
 /// a signal. Returns the exit code.
-pub fn run(a: &BridgeArgs) -> i32 {
+pub fn run(a: &BridgeArgs) -> ExitCode {
     let sc = match a.stack.scenario() {
         Ok(s) => s,
         Err(e) => return crate::fail(&format!("scenario: {e}")),
@@ -422,7 +410,7 @@ pub fn run(a: &BridgeArgs) -> i32 {
     };
     if a.rt_priority > 0 && a.stack.mode == smiarc_ipc::Mode::Realtime {
         // this thread only: Zenoh's threads and the sender thread already run
-        fifo_this_thread(a.rt_priority);
+        smiarc_ipc::rt::fifo(a.rt_priority);
     }
     loop {
         let now = now_ns();
@@ -460,5 +448,5 @@ pub fn run(a: &BridgeArgs) -> i32 {
     );
     drop(b);
     drop(domain);
-    0
+    ExitCode::Ok
 }

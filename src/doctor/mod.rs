@@ -81,12 +81,17 @@ pub struct Report {
     pub notes: Vec<String>,
 }
 
+/// A `--seconds` outside (0, 600].
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[error("--seconds must be finite, > 0 and ≤ {MAX_SECONDS} (got {0})")]
+pub struct BadSeconds(pub f64);
+
 /// `--seconds` must be finite, > 0 and ≤ 600.
-pub fn check_seconds(s: f64) -> Result<f64, String> {
+pub fn check_seconds(s: f64) -> Result<f64, BadSeconds> {
     if s.is_finite() && s > 0.0 && s <= MAX_SECONDS {
         Ok(s)
     } else {
-        Err(format!("--seconds must be finite, > 0 and ≤ {MAX_SECONDS} (got {s})"))
+        Err(BadSeconds(s))
     }
 }
 
@@ -385,7 +390,7 @@ mod tests {
         assert_eq!(check_seconds(10.0), Ok(10.0));
         assert_eq!(check_seconds(600.0), Ok(600.0));
         for bad in [0.0, -1.0, 600.5, f64::NAN, f64::INFINITY] {
-            let e = check_seconds(bad).unwrap_err();
+            let e = check_seconds(bad).unwrap_err().to_string();
             assert!(e.starts_with("--seconds ") && !e.contains('\n'), "{e}");
         }
     }

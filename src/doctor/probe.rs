@@ -234,7 +234,7 @@ pub fn cap_eff(status: &str) -> Option<u64> {
 }
 
 /// Tries SCHED_FIFO priority 1 on a thread of its own that ends at once.
-fn try_sched_fifo() -> Result<(), String> {
+fn try_sched_fifo() -> std::io::Result<()> {
     std::thread::spawn(|| {
         let param = libc::sched_param { sched_priority: 1 };
         // SAFETY: this thread's own handle and a valid sched_param.
@@ -242,11 +242,11 @@ fn try_sched_fifo() -> Result<(), String> {
         if r == 0 {
             Ok(())
         } else {
-            Err(std::io::Error::from_raw_os_error(r).to_string())
+            Err(std::io::Error::from_raw_os_error(r))
         }
     })
     .join()
-    .unwrap_or_else(|_| Err("the test thread panicked".into()))
+    .unwrap_or_else(|_| Err(std::io::Error::other("the test thread panicked")))
 }
 
 pub fn rt_limits() -> RtLimits {
@@ -261,7 +261,7 @@ pub fn rt_limits() -> RtLimits {
         rlimit_rtprio: rlimit(libc::RLIMIT_RTPRIO),
         rlimit_memlock: rlimit(libc::RLIMIT_MEMLOCK),
         sched_fifo: fifo.is_ok(),
-        sched_fifo_error: fifo.err(),
+        sched_fifo_error: fifo.err().map(|e| e.to_string()),
         cap_sys_nice: has(23),
         cap_ipc_lock: has(14),
     }
