@@ -140,7 +140,14 @@ fn remote_run(
     assert!(wait_for_file(&d.join("run").join("run.mcap"), Duration::from_secs(40)), "{tag}: the run did not start");
     assert!(pids_of(&p, "identifier").is_empty(), "{tag}: a local identifier runs on the stack's prefix");
     assert_eq!(pids_of(&p, "zenoh-bridge").len(), 1, "{tag}: no stack-side bridge");
-    during(&p, &endpoint, &mut fs);
+    let fault = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| during(&p, &endpoint, &mut fs)));
+    if let Err(panic) = fault {
+        // say what the run and the far side said before the test fails
+        let (_, s) = finish_run(child, tag);
+        let far_log = std::fs::read_to_string(d.join("far.log")).unwrap_or_default();
+        eprintln!("{tag}: the run's summary: {s}\n{tag}: the identifier side's log:\n{far_log}");
+        std::panic::resume_unwind(panic);
+    }
     let (ok, s) = finish_run(child, tag);
     let st = fs.wait();
     assert!(st.is_some_and(|s| s.success()), "{tag}: the identifier side ended with {st:?}");

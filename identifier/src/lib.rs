@@ -24,4 +24,6 @@ pub use obe::{DivergenceReason, Obe, ObeOutcome};
 pub use smi::{SmiCore, SmiStatus, SmiStep};
 
 #[cfg(feature = "process")]
+pub mod lockstep_nap;
+#[cfg(feature = "process")]
 pub mod process;

@@ -10,6 +10,7 @@
 //! centre or β lie wholly outside ρ̂(0) for a parameter, the true parameters appear
 //! inconsistent with ρ̂(0) (Theorem 1's K_ε case); this is counted and reported.
 
+use crate::lockstep_nap::LockstepNap;
 use crate::smi::{SmiStatus, SmiStep};
 use crate::SmiCore;
 use clap::Parser;
@@ -33,7 +34,8 @@ pub struct IdentifierArgs {
     /// Cores the identifier may run on (default: all but the last, which is the controller's).
     #[arg(long, value_delimiter = ',')]
     pub cores: Vec<usize>,
-    /// Sleep between polls when no sample is waiting (µs).
+    /// Sleep between polls when no sample is waiting (µs), in real time. Lock-step naps
+    /// paced to the next SMI instant instead (`lockstep_nap`).
     #[arg(long, default_value_t = 200)]
     pub poll_us: u64,
     /// SCHED_FIFO priority in real time (below the plant's 60 and the controller's 70; it
@@ -102,6 +104,9 @@ struct Identifier {
     run_id: u64,
     outside_now: Vec<bool>,
     poll_ns: u64,
+    /// Lock-step: naps paced to the next SMI instant (`lockstep_nap`); real time naps
+    /// `poll_ns`.
+    lockstep_nap: Option<LockstepNap>,
     stale_ns: u64,
     peer_ns: u64,
     seq: u64,
@@ -139,7 +144,8 @@ impl Identifier {
             },
             run_id: ctx.run_id,
             outside_now: vec![false; sc.n_params()],
-            poll_ns: if ctx.lockstep() { 20_000 } else { args.poll_us * 1000 },
+            poll_ns: args.poll_us * 1000,
+            lockstep_nap: ctx.lockstep().then(|| LockstepNap::new(sc.smi_ratio())),
             stale_ns: (args.stale_s * 1e9) as u64,
             peer_ns: (ctx.args.peer_timeout * 1e9) as u64,
             seq: seq_base(),
@@ -258,18 +264,22 @@ impl RoleStep for Identifier {
 
     /// Every sample waiting; then the stale check, and a nap if there was none.
     fn step(&mut self, life: &mut Lifecycle) -> Flow {
-        let mut any = false;
+        let mut last_k = None;
         while let Some(s) = self.next_sample() {
-            any = true;
+            last_k = Some(s.k);
             self.take(&s);
             if s.status & sample_status::FINAL != 0 {
                 return Flow::Completed;
             }
         }
         let now = now_ns();
-        if any {
+        let any = last_k.is_some();
+        if let Some(k) = last_k {
             self.last_sample_ns = now;
             self.got_any = true;
+            if let Some(n) = self.lockstep_nap.as_mut() {
+                n.taken(k, now);
+            }
         }
         self.polls += 1;
         if self.polls.is_multiple_of(64) {
@@ -285,7 +295,7 @@ impl RoleStep for Identifier {
             return Flow::Failed(Failure::stale(format!("plant stale: no sample for {ms:.0} ms")));
         }
         if !any {
-            nap(self.poll_ns);
+            nap(self.lockstep_nap.as_ref().map_or(self.poll_ns, LockstepNap::nap_ns));
         }
         Flow::Continue
     }
