@@ -171,7 +171,13 @@ fn losing_the_identifier_is_not_a_stop() {
     // host's: such a run is reported and repeated, at most three runs in all, and the
     // tracking claim is checked on a run without one
     for attempt in 1..=3 {
-        let s = run_and_kill_identifier(&format!("hzid{attempt}"));
+        let s = match run_and_kill_identifier(&format!("hzid{attempt}")) {
+            Ok(s) => s,
+            Err(stale) => {
+                eprintln!("HOST STALL: run {attempt}: the identifier ended before the kill ({stale}); repeated");
+                continue;
+            }
+        };
         let e = f(&s, "max_abs_error_last2s");
         eprintln!(
             "run {attempt}, identifier killed at 3 s: max |e| last 2 s = {e:.3e} m, {} safe stops, {} late periods, {} samples lost",
@@ -191,8 +197,10 @@ fn losing_the_identifier_is_not_a_stop() {
 
 /// The default run (without --keep-going) with its identifier SIGKILLed at 3 s of the
 /// run's own time; checks that the run went on and reported the loss, and returns its
-/// summary.
-fn run_and_kill_identifier(tag: &str) -> serde_json::Value {
+/// summary. `Err`: the identifier had ended on its own before, having taken the plant for
+/// dead (no sample for its `--stale-s`, 2 s: a host stall that long); any other end of it
+/// fails the test.
+fn run_and_kill_identifier(tag: &str) -> Result<serde_json::Value, String> {
     let p = prefix(tag);
     let _r = Reaper(p.clone());
     let d = TempDir::new(tag);
@@ -202,7 +210,19 @@ fn run_and_kill_identifier(tag: &str) -> serde_json::Value {
     // folder's first file would kill it at a varying point
     wait_until_run_time(&p, 3.0);
     let id = pids_of(&p, "identifier");
-    assert!(!id.is_empty(), "no identifier process");
+    if id.is_empty() {
+        // it ended on its own before the kill: say how (its report and log, if any)
+        let read = |f: &str| std::fs::read_to_string(out.join(f)).unwrap_or_else(|e| format!("({f}: {e})"));
+        let rep: serde_json::Value = serde_json::from_str(&read("identifier.json")).unwrap_or_default();
+        if rep["plant_stale"] == true {
+            return Err(rep["failure"].to_string());
+        }
+        panic!(
+            "no identifier process at 3 s of the run\nidentifier.json: {}\nidentifier.log: {}",
+            read("identifier.json"),
+            read("identifier.log")
+        );
+    }
     kill(&id, libc::SIGKILL);
     let o = wait_output(child, Duration::from_secs(90), &["run"]);
     assert!(o.status.success(), "the run must go on and end normally: {}", String::from_utf8_lossy(&o.stderr));
@@ -211,7 +231,7 @@ fn run_and_kill_identifier(tag: &str) -> serde_json::Value {
     assert!(s["events"].to_string().contains("identifier lost"), "{}", s["events"]);
     assert!(n(&s, "identifier_lost_events") >= 1, "the controller did not notice: {s}");
     assert_eq!(s["theta_inside_bounds_always"], true);
-    s
+    Ok(s)
 }
 
 /// Held bounds track as well as live ones: on a healthy host within 1e-5 m (the live

@@ -142,10 +142,14 @@ fn remote_run(
     assert_eq!(pids_of(&p, "zenoh-bridge").len(), 1, "{tag}: no stack-side bridge");
     let fault = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| during(&p, &endpoint, &mut fs)));
     if let Err(panic) = fault {
-        // say what the run and the far side said before the test fails
-        let (_, s) = finish_run(child, tag);
+        // say what the run and the far side said
+        let (ok, s) = finish_run(child, tag);
         let far_log = std::fs::read_to_string(d.join("far.log")).unwrap_or_default();
-        eprintln!("{tag}: the run's summary: {s}\n{tag}: the identifier side's log:\n{far_log}");
+        eprintln!("{tag}: the fault could not be injected; the run's summary: {s}\n{tag}: the identifier side's log:\n{far_log}");
+        if !ok && host_stall(&s) {
+            // the run ended early on a host stall (see the callers): no fault was injected
+            return (false, s, serde_json::Value::Null);
+        }
         std::panic::resume_unwind(panic);
     }
     let (ok, s) = finish_run(child, tag);
@@ -153,6 +157,12 @@ fn remote_run(
     assert!(st.is_some_and(|s| s.success()), "{tag}: the identifier side ended with {st:?}");
     let far_rep = read_json(&d.join("far").join("bridge-identifier.json"));
     (ok, s, far_rep)
+}
+
+/// A run that ended because the plant's host stalled beyond the controller's staleness
+/// limit: the host was measured, not the link.
+fn host_stall(s: &serde_json::Value) -> bool {
+    s["failure"].as_str().is_some_and(|f| f.contains("stale"))
 }
 
 fn f(s: &serde_json::Value, k: &str) -> f64 {
@@ -326,7 +336,7 @@ fn a_link_down_for_a_second_is_held_reported_and_rejoined() {
     let far = Far::make();
     for attempt in 0..2 {
         let (ok, s, far_rep) = link_down_run(&far, &format!("rmd{attempt}"));
-        if !ok && attempt == 0 && s["failure"].as_str().is_some_and(|f| f.contains("stale")) {
+        if !ok && attempt == 0 && host_stall(&s) {
             // the plant's host stalled beyond the controller's staleness limit: the host
             // was measured, not the link; one more run
             eprintln!("HOST STALL: the run with the link down ended early ({}); once more", s["failure"]);
@@ -404,17 +414,7 @@ fn assert_link_down_run(far: &Far, ok: bool, s: &serde_json::Value, far_rep: &se
 fn a_foreign_peer_and_a_killed_remote_identifier_are_reported() {
     let _g = spin_lock();
     let far = Far::make();
-    let (ok, s, far_rep) = remote_run(&far, "rmk", "10", "realtime", |p, endpoint, fs| {
-        let foreign = foreign_peer(&far, p, endpoint);
-        wait_until_run_time(p, 4.0);
-        let pids = pids_of(&fs.prefix, "identifier");
-        assert_eq!(pids.len(), 1, "no remote identifier on {}", fs.prefix);
-        // SAFETY: plain kill(2) of a process this test's far side started.
-        unsafe { libc::kill(pids[0], libc::SIGKILL) };
-        wait_until_run_time(p, 6.0);
-        drop(foreign);
-        let _ = std::fs::remove_dir_all(std::env::temp_dir().join(format!("{p}g-foreign")));
-    });
+    let (ok, s, far_rep) = foreign_and_kill_run(&far);
     assert!(ok, "the run did not complete with exit 0: {s}");
     let events = s["events"].to_string();
     assert!(events.contains("a peer with a foreign run id 4242"), "the foreign peer is not in events: {events}");
@@ -432,6 +432,30 @@ fn a_foreign_peer_and_a_killed_remote_identifier_are_reported() {
         n(&s, "filter_restarts"),
         f(&s, "max_abs_error_last2s"),
     );
+}
+
+/// The run of the test above: a foreign peer from the start, the remote identifier killed
+/// at t ≈ 4 s. A run that a host stall ended early is reported and made once more.
+fn foreign_and_kill_run(far: &Far) -> (bool, serde_json::Value, serde_json::Value) {
+    for attempt in 0..2 {
+        let r = remote_run(far, &format!("rmk{attempt}"), "10", "realtime", |p, endpoint, fs| {
+            let foreign = foreign_peer(far, p, endpoint);
+            wait_until_run_time(p, 4.0);
+            let pids = pids_of(&fs.prefix, "identifier");
+            assert_eq!(pids.len(), 1, "no remote identifier on {}", fs.prefix);
+            // SAFETY: plain kill(2) of a process this test's far side started.
+            unsafe { libc::kill(pids[0], libc::SIGKILL) };
+            wait_until_run_time(p, 6.0);
+            drop(foreign);
+            let _ = std::fs::remove_dir_all(std::env::temp_dir().join(format!("{p}g-foreign")));
+        });
+        if !r.0 && attempt == 0 && host_stall(&r.1) {
+            eprintln!("HOST STALL: the run ended early ({}); once more", r.1["failure"]);
+            continue;
+        }
+        return r;
+    }
+    unreachable!("the second attempt returns")
 }
 
 /// A second identifier-side bridge on the stack's keys that serves another run (id 4242),
