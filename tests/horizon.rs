@@ -205,7 +205,7 @@ fn run_and_kill_identifier(tag: &str) -> Result<serde_json::Value, String> {
     let _r = Reaper(p.clone());
     let d = TempDir::new(tag);
     let out = d.join("run");
-    let child = spawn(&["run", "--duration", "10", "--prefix", &p, "--out", out.to_str().unwrap(), "--json"]);
+    let mut child = spawn(&["run", "--duration", "10", "--prefix", &p, "--out", out.to_str().unwrap(), "--json"]);
     // the launcher's health message says where the run is; a wall-clock wait from the
     // folder's first file would kill it at a varying point
     wait_until_run_time(&p, 3.0);
@@ -215,6 +215,7 @@ fn run_and_kill_identifier(tag: &str) -> Result<serde_json::Value, String> {
         let read = |f: &str| std::fs::read_to_string(out.join(f)).unwrap_or_else(|e| format!("({f}: {e})"));
         let rep: serde_json::Value = serde_json::from_str(&read("identifier.json")).unwrap_or_default();
         if rep["plant_stale"] == true {
+            kill_if_running(&mut child);
             return Err(rep["failure"].to_string());
         }
         panic!(

@@ -273,6 +273,27 @@ pub fn send<T: Debug + ZeroCopySend + Copy + 'static>(p: &Pub<T>, v: T) -> Optio
     }
 }
 
+/// A sample loaned ahead of its send, so that the loan (the pool allocation and the
+/// reclaim of returned chunks) is off the critical path of the send.
+pub type Loan<T> = iceoryx2::sample_mut_uninit::SampleMutUninit<ipc::Service, std::mem::MaybeUninit<T>, ()>;
+
+/// Loans a sample now for a send later ([`send_in`]); `None` on failure (the send then
+/// loans itself).
+#[inline]
+pub fn loan_ahead<T: Debug + ZeroCopySend + Copy + 'static>(p: &Pub<T>) -> Option<Loan<T>> {
+    p.loan_uninit().ok()
+}
+
+/// Sends a copy of `v` in `loan` (loaned ahead by [`loan_ahead`]), or as [`send`] does
+/// where there is none.
+#[inline]
+pub fn send_in<T: Debug + ZeroCopySend + Copy + 'static>(p: &Pub<T>, loan: Option<Loan<T>>, v: T) -> Option<usize> {
+    match loan {
+        Some(s) => s.write_payload(v).send().ok(),
+        None => send(p, v),
+    }
+}
+
 /// A receive that failed at the port (the caller counts it and goes on).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct ReceiveFailed;

@@ -14,7 +14,7 @@ use super::{CommandIntake, PlantReport, PlantSideArgs, SafeStopRule};
 use crate::clock::{now_ns, seq_base, sleep_until};
 use crate::latency::Latency;
 use crate::lifecycle::Lifecycle;
-use crate::ports::{publisher, send, subscriber, Pub, Sub};
+use crate::ports::{loan_ahead, publisher, send_in, subscriber, Loan, Pub, Sub};
 use crate::shell::{Context, Failure, Flow, Outcome, ShellError};
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::prelude::ipc;
@@ -35,6 +35,8 @@ pub enum Answer {
 /// The plant side's ports, timing, supervision, histograms and report.
 pub struct PlantSide {
     sample_pub: Pub<PlantSample>,
+    /// Sample k's buffer, loaned before the sleep to t_k (real time; issue 11).
+    loan: Option<Loan<PlantSample>>,
     cmd_sub: Sub<Command>,
     horizon_sub: Sub<Horizon>,
     notifier: Option<Notifier<ipc::Service>>,
@@ -76,6 +78,7 @@ impl PlantSide {
         };
         Ok(PlantSide {
             sample_pub: publisher(&ports.sample)?,
+            loan: None,
             cmd_sub: subscriber(&ports.command, ports.sizing.command)?,
             horizon_sub: subscriber(&ports.horizon, ports.sizing.horizon)?,
             notifier,
@@ -127,6 +130,8 @@ impl PlantSide {
     pub fn wait_for_instant(&mut self, k: u64) -> u64 {
         let t_k = self.t_k(k);
         if self.realtime {
+            // the loan before the sleep: at t_k only the write and the send remain
+            self.loan = loan_ahead(&self.sample_pub);
             let late = sleep_until(t_k, self.spin_ns);
             self.wake.record(late);
             if late > self.h_ns / 2 {
@@ -153,7 +158,7 @@ impl PlantSide {
             order: order as u32,
             status,
         };
-        if send(&self.sample_pub, sample).is_some() {
+        if send_in(&self.sample_pub, self.loan.take(), sample).is_some() {
             self.rep.samples_published += 1;
         } else {
             self.rep.publish_failures += 1;
