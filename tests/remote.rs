@@ -62,6 +62,11 @@ impl FarSide {
         let child = far
             .command()
             .args(["zenoh-bridge", "--side", "identifier", "--spawn-identifier", "--prefix", &prefix])
+            // the far side stands for another host: here it shares the stack's two cores,
+            // where a SCHED_FIFO identifier (and a debug build's cost) took the plant's
+            // core past its real-time budget (RT throttling: the plant woke 118 ms late at
+            // p99, the launcher lost 73 % of the telemetry)
+            .args(["--identifier-rt-priority", "0"])
             .args(["--stack-prefix", stack_prefix, "--zenoh-connect", endpoint, "--wait-s", "30"])
             .args(["--out", out.to_str().unwrap()])
             .stdin(Stdio::null())
@@ -143,11 +148,11 @@ fn remote_run(
     let fault = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| during(&p, &endpoint, &mut fs)));
     if let Err(panic) = fault {
         // say what the run and the far side said
-        let (ok, s) = finish_run(child, tag);
+        let (_, s) = finish_run(child, tag);
         let far_log = std::fs::read_to_string(d.join("far.log")).unwrap_or_default();
         eprintln!("{tag}: the fault could not be injected; the run's summary: {s}\n{tag}: the identifier side's log:\n{far_log}");
-        if !ok && host_stall(&s) {
-            // the run ended early on a host stall (see the callers): no fault was injected
+        if host_stall(&s) {
+            // a host stall (see the callers): no fault was injected
             return (false, s, serde_json::Value::Null);
         }
         std::panic::resume_unwind(panic);
@@ -160,9 +165,11 @@ fn remote_run(
 }
 
 /// A run that ended because the plant's host stalled beyond the controller's staleness
-/// limit: the host was measured, not the link.
+/// limit, or whose launcher the host starved (more than a tenth of the telemetry lost: it
+/// could not tell a monitor where the run was): the host was measured, not the link.
 fn host_stall(s: &serde_json::Value) -> bool {
-    s["failure"].as_str().is_some_and(|f| f.contains("stale"))
+    let starved = s["telemetry_lost"].as_u64().unwrap_or(0) * 10 > s["samples_published"].as_u64().unwrap_or(0);
+    s["failure"].as_str().is_some_and(|f| f.contains("stale")) || starved
 }
 
 fn f(s: &serde_json::Value, k: &str) -> f64 {

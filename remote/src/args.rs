@@ -54,6 +54,12 @@ pub struct BridgeArgs {
     /// scenario (asked from the stack side), and start it again if it dies during the run.
     #[arg(long)]
     pub spawn_identifier: bool,
+    /// Identifier side: the spawned identifier's `--rt-priority` (SCHED_FIFO in real time;
+    /// 0 = the default scheduler). 20, the identifier's own default, is for a host of its
+    /// own; where the identifier side shares the stack's cores (a test on one machine) 0
+    /// keeps it from taking the real-time budget of the plant's core.
+    #[arg(long, default_value_t = 20)]
+    pub identifier_rt_priority: i32,
     /// Identifier side: restarts of a dead identifier allowed per run.
     #[arg(long, default_value_t = 3)]
     pub max_restarts: u32,

@@ -262,6 +262,7 @@ fn spawn_identifier(a: &BridgeArgs, info: &RunInfo, run_id: u64, scenario: &Path
         ("--out", out.display().to_string()),
         ("--peer-timeout", info.peer_timeout.to_string()),
         ("--stale-s", a.identifier_stale_s.to_string()),
+        ("--rt-priority", a.identifier_rt_priority.to_string()),
     ];
     let words: Vec<String> = std::iter::once("identifier".to_string())
         .chain(words.into_iter().flat_map(|(k, v)| [k.to_string(), v]))
