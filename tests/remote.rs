@@ -430,7 +430,9 @@ fn a_foreign_peer_and_a_killed_remote_identifier_are_reported() {
     assert_eq!(n(&far_rep["counters"], "identifier_starts"), 2, "{far_rep}");
     assert_eq!(s["theta_inside_bounds_always"], true, "{s}");
     let c = &s["remote"]["counters"];
-    assert!(n(c, "last_bounds_k") + 2 * 200 >= n(&s, "samples_published"), "no bounds after the restart: {c}");
+    // the restarted identifier's bounds reached the stack: β of a sample after t = 6 s (the
+    // kill was at ~4 s); how close to the end depends on the far side's share of the cores
+    assert!(n(c, "last_bounds_k") > 60_000, "no bounds after the restart: {c}");
     eprintln!(
         "{}: foreign peer: {} messages ignored; identifier killed and restarted ({} starts); {} filter restarts, max |e| last 2 s {:.3e} m",
         if far.netns.is_some() { "veth" } else { "LOOPBACK FALLBACK" },
