@@ -275,16 +275,3 @@ fn run_10s_baseline(attempt: u32) -> serde_json::Value {
     assert!(o.status.success(), "the baseline run failed: {}", String::from_utf8_lossy(&o.stderr));
     json(&o)
 }
-
-/// Waits (bounded) until the stack on `p` has run `t` s of its own time.
-fn wait_until_run_time(p: &str, t: f64) {
-    let until = std::time::Instant::now() + Duration::from_secs(40);
-    loop {
-        let o = run(&["top", "--prefix", p, "--once", "--json", "--wait", "2"], Duration::from_secs(10));
-        if o.status.success() && json(&o)["t_s"].as_f64().unwrap_or(0.0) >= t {
-            return;
-        }
-        assert!(std::time::Instant::now() < until, "the run on {p} did not reach t = {t} s");
-        std::thread::sleep(Duration::from_millis(50));
-    }
-}

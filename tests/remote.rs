@@ -318,25 +318,6 @@ fn remote_bounds_equal_the_local_runs_when_no_sample_is_lost() {
     );
 }
 
-/// Waits (bounded) until the stack on `p` has run `t` s of its own time.
-fn wait_until_run_time(p: &str, t: f64) {
-    let until = Instant::now() + Duration::from_secs(40);
-    loop {
-        let o = run(&["top", "--prefix", p, "--once", "--json", "--wait", "2"], Duration::from_secs(10));
-        if o.status.success() && json(&o)["t_s"].as_f64().unwrap_or(0.0) >= t {
-            return;
-        }
-        assert!(
-            Instant::now() < until,
-            "the run on {p} did not reach t = {t} s; the last `top --once`: {}, stdout {} stderr {}",
-            o.status,
-            String::from_utf8_lossy(&o.stdout),
-            String::from_utf8_lossy(&o.stderr)
-        );
-        std::thread::sleep(Duration::from_millis(50));
-    }
-}
-
 #[test]
 fn a_link_down_for_a_second_is_held_reported_and_rejoined() {
     let _g = spin_lock();

@@ -340,3 +340,23 @@ pub fn stack_1khz(tag: &str, secs: &str) -> (String, Child, TempDir) {
     ]);
     (p, child, d)
 }
+
+/// Waits (bounded, 40 s) until the stack on `p` has run `t` s of its own time, as its
+/// launcher's health message says (`smiarc top --once`); fails with what top last said.
+pub fn wait_until_run_time(p: &str, t: f64) {
+    let until = Instant::now() + Duration::from_secs(40);
+    loop {
+        let o = run(&["top", "--prefix", p, "--once", "--json", "--wait", "2"], Duration::from_secs(10));
+        if o.status.success() && json(&o)["t_s"].as_f64().unwrap_or(0.0) >= t {
+            return;
+        }
+        assert!(
+            Instant::now() < until,
+            "the run on {p} did not reach t = {t} s; the last `top --once`: {}, stdout {} stderr {}",
+            o.status,
+            String::from_utf8_lossy(&o.stdout),
+            String::from_utf8_lossy(&o.stderr)
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
