@@ -252,6 +252,38 @@ fn fault_run_with(
     (s, p, e)
 }
 
+/// The drive's watchdog (50 periods without a cycle) tripped: the host held the bridge
+/// that long. Proven by both sides: the emulator counted a watchdog fault and the bridge
+/// reported 0x8130 (and no other code beside the `expected` ones).
+fn watchdog_stall(p: &serde_json::Value, e: &serde_json::Value, expected: &[&str]) -> bool {
+    let codes: Vec<&str> =
+        p["error_codes"].as_array().map(|a| a.iter().filter_map(|c| c.as_str()).collect()).unwrap_or_default();
+    let watchdog = e["watchdog_faults"].as_u64().unwrap_or(0) >= 1 && codes.contains(&"0x8130");
+    watchdog && codes.iter().all(|c| *c == "0x8130" || expected.contains(c))
+}
+
+/// An injected-fault run, made again (at most 3 runs) when a host stall tripped the drive's
+/// watchdog on top of the injected fault (reported, as the drop test does): the run then
+/// tests the watchdog, not the fault's own path to a safe state.
+fn fault_run_without_stall(
+    tag: &str,
+    emu_flags: &[&str],
+    bridge_flags: &str,
+    expected: &[&str],
+) -> (serde_json::Value, serde_json::Value, serde_json::Value) {
+    for attempt in 1..=3 {
+        let (s, p, e) = fault_run_with(&format!("{tag}{attempt}"), emu_flags, bridge_flags);
+        if !watchdog_stall(&p, &e, expected) {
+            return (s, p, e);
+        }
+        assert!(attempt < 3, "three runs, each stalled past the drive's watchdog: {p:#}\n{e:#}");
+        eprintln!(
+            "HOST STALL: {tag} run {attempt}: the host held the bridge past the drive's watchdog (0x8130); again"
+        );
+    }
+    unreachable!()
+}
+
 #[test]
 fn lost_datagrams_are_counted_and_the_stack_sees_the_gaps() {
     let _g = spin_lock();
@@ -277,7 +309,7 @@ fn lost_datagrams_are_counted_and_the_stack_sees_the_gaps() {
 #[test]
 fn an_encoder_glitch_is_a_drive_fault_the_bridge_safe_stops_and_stays_stopped() {
     let _g = spin_lock();
-    let (_s, p, e) = fault_run("drive_glitch", &["--glitch-at", "1500"]);
+    let (_s, p, e) = fault_run_without_stall("drive_glitch", &["--glitch-at", "1500"], "", &[]);
     assert_eq!(e["encoder_glitches"], 1, "{e:#}");
     assert_eq!(p["encoder_faults"], 1, "{p:#}");
     assert!(p["samples_skipped_encoder"].as_u64().unwrap() >= 1, "the glitched sample is not published");
@@ -285,13 +317,13 @@ fn an_encoder_glitch_is_a_drive_fault_the_bridge_safe_stops_and_stays_stopped() 
     // no re-arm while the fault is latched (no --fault-reset): torque 0 to the end
     let periods = p["periods_in_safe_stop"].as_u64().unwrap();
     assert!(periods >= 1000, "safe-stopped for {periods} periods only: {p:#}");
-    assert_eq!(p["final_drive_state"], "switch on disabled");
+    assert_eq!(p["final_drive_state"], "switch on disabled", "{p:#}\n{e:#}");
 }
 
 #[test]
 fn an_over_current_trip_safe_stops_and_is_not_reset_unless_told() {
     let _g = spin_lock();
-    let (_s, p, e) = fault_run("drive_trip", &["--trip-at", "1500"]);
+    let (_s, p, e) = fault_run_without_stall("drive_trip", &["--trip-at", "1500"], "", &["0x2310"]);
     assert_eq!(e["trips"], 1, "{e:#}");
     assert_eq!(p["drive_faults"], 1, "{p:#}");
     assert!(p["error_codes"].as_array().unwrap().iter().any(|c| c == "0x2310"), "{p:#}");
@@ -306,7 +338,7 @@ fn an_over_current_trip_safe_stops_and_is_not_reset_unless_told() {
 #[test]
 fn with_fault_reset_a_trip_is_reset_and_the_controller_re_arms_the_drive() {
     let _g = spin_lock();
-    let (_s, p, e) = fault_run_with("drive_reset", &["--trip-at", "1500"], "--fault-reset");
+    let (_s, p, e) = fault_run_without_stall("drive_reset", &["--trip-at", "1500"], "--fault-reset", &["0x2310"]);
     assert_eq!(e["trips"], 1, "{e:#}");
     assert_eq!(p["drive_faults"], 1, "{p:#}");
     assert!(p["fault_resets_sent"].as_u64().unwrap() >= 1, "{p:#}");
