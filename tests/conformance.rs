@@ -36,7 +36,19 @@ fn row<'a>(v: &'a serde_json::Value, name: &str) -> &'a serde_json::Value {
 fn plant_sim_conforms() {
     let _g = spin_lock();
     let plant = format!("{} plant-sim", smiarc());
-    let (out, v) = conformance(&plant, "sim");
+    // a run whose suite the host held up past 10 periods is reported and made again (at
+    // most 3 runs): its timing rows measured the host
+    let (mut out, mut v) = conformance(&plant, "sim1");
+    for attempt in 2..=3 {
+        if out.status.success() || !suite_held_up(&v) {
+            break;
+        }
+        eprintln!(
+            "HOST STALL: plant-sim conformance: the host held the suite up for {} ns; again",
+            v["held_up_max_ns"]
+        );
+        (out, v) = conformance(&plant, &format!("sim{attempt}"));
+    }
     assert!(out.status.success(), "plant-sim does not conform:\n{v:#}");
     assert_eq!(v["passed"], true);
     assert_eq!(v["checks"].as_array().unwrap().len(), 18);

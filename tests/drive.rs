@@ -65,8 +65,18 @@ fn drive_bridge_with_the_emulator_conforms() {
         let only_gaps = failed.len() == 1
             && failed[0].contains("consecutive k")
             && rep["samples_skipped_feedback_lost"].as_u64().unwrap_or(0) > 0;
-        assert!(only_gaps && attempt < 3, "drive-bridge does not conform: {failed:?}\n{v:#}\n{rep:#}");
-        eprintln!("drive-bridge conformance: a late datagram made a counted gap ({failed:?}); again");
+        // the suite's own receipt of the samples came more than 10 periods late: the host
+        // held it up, and the rows that time the plant's answer to it measured the host
+        let held_up = suite_held_up(&v);
+        assert!((only_gaps || held_up) && attempt < 3, "drive-bridge does not conform: {failed:?}\n{v:#}\n{rep:#}");
+        if held_up {
+            eprintln!(
+                "HOST STALL: drive-bridge conformance: the host held the suite up for {} ns ({failed:?}); again",
+                v["held_up_max_ns"]
+            );
+        } else {
+            eprintln!("drive-bridge conformance: a late datagram made a counted gap ({failed:?}); again");
+        }
     }
 }
 
@@ -78,31 +88,52 @@ fn the_echo_holds_when_the_test_controller_is_held_up() {
     // stops and late re-arms, and rows that depend on the controller's timing may fail;
     // what the bridge reports it applied must still be what the contract says it applies
     // (a re-arm on a missed period once applied an old command, issue 14)
+    // a host stall longer than the drive's watchdog (50 periods) on top of the pauses faults
+    // the drive: the echo is then checked on too few armed samples to pass; such a round
+    // (no mismatch, a watchdog fault in the emulator's report) is reported and made again
     for (round, pause_ms) in [(1u64, [3u64, 6, 2, 5, 7, 4]), (2, [5, 2, 7, 3, 6, 4])] {
-        let dir = TempDir::new(&format!("drive-held{round}"));
-        let mut emu = DriveEmu::start(None, "127.0.0.1:0", &[], &dir.join("emu.json"));
-        let prefix = prefix(&format!("drive_held{round}"));
-        let plant = format!("{} drive-bridge --drive {}", smiarc(), emu.addr);
-        let out = dir.join("run");
-        let conf =
-            spawn(&["conformance", "--plant", &plant, "--prefix", &prefix, "--out", out.to_str().unwrap(), "--json"]);
-        let pid = conf.id() as i32;
-        std::thread::sleep(Duration::from_millis(550 + 60 * round));
-        for ms in pause_ms {
-            unsafe { libc::kill(pid, libc::SIGSTOP) };
-            std::thread::sleep(Duration::from_millis(ms));
-            unsafe { libc::kill(pid, libc::SIGCONT) };
-            std::thread::sleep(Duration::from_millis(10 + 3 * ms));
+        for attempt in 1..=3 {
+            let (echo, emu) = held_up_run(round, attempt, &pause_ms);
+            let no_mismatch = echo["detail"].as_str().is_some_and(|d| d.contains(" samples checked"));
+            let watchdog = emu["watchdog_faults"].as_u64().unwrap_or(0) >= 1;
+            if echo["pass"] != true && no_mismatch && watchdog && attempt < 3 {
+                eprintln!(
+                    "HOST STALL: held-up conformance {round} run {attempt}: the drive's watchdog tripped ({}); again",
+                    echo["detail"]
+                );
+                continue;
+            }
+            assert_eq!(echo["pass"], true, "{echo}\nemu {emu:#}");
+            break;
         }
-        let o = wait_output(conf, Duration::from_secs(60), &["conformance"]);
-        kill_prefix(&prefix);
-        emu.stop();
-        let v = json(&o);
-        let echo = v["checks"].as_array().unwrap().iter().find(|r| r["name"] == "u_applied echoes the command applied");
-        let echo = echo.expect("the echo row");
-        eprintln!("held-up conformance {round}: echo {} · failed rows {:?}", echo["detail"], row_pass(&v));
-        assert_eq!(echo["pass"], true, "{echo}");
     }
+}
+
+/// One held-up conformance run: its echo row and the emulator's report.
+fn held_up_run(round: u64, attempt: u64, pause_ms: &[u64]) -> (serde_json::Value, serde_json::Value) {
+    let dir = TempDir::new(&format!("drive-held{round}-{attempt}"));
+    let mut emu = DriveEmu::start(None, "127.0.0.1:0", &[], &dir.join("emu.json"));
+    let prefix = prefix(&format!("drive_held{round}_{attempt}"));
+    let plant = format!("{} drive-bridge --drive {}", smiarc(), emu.addr);
+    let out = dir.join("run");
+    let conf =
+        spawn(&["conformance", "--plant", &plant, "--prefix", &prefix, "--out", out.to_str().unwrap(), "--json"]);
+    let pid = conf.id() as i32;
+    std::thread::sleep(Duration::from_millis(550 + 60 * round));
+    for &ms in pause_ms {
+        unsafe { libc::kill(pid, libc::SIGSTOP) };
+        std::thread::sleep(Duration::from_millis(ms));
+        unsafe { libc::kill(pid, libc::SIGCONT) };
+        std::thread::sleep(Duration::from_millis(10 + 3 * ms));
+    }
+    let o = wait_output(conf, Duration::from_secs(60), &["conformance"]);
+    kill_prefix(&prefix);
+    emu.stop();
+    let v = json(&o);
+    let echo = v["checks"].as_array().unwrap().iter().find(|r| r["name"] == "u_applied echoes the command applied");
+    let echo = echo.expect("the echo row").clone();
+    eprintln!("held-up conformance {round} (run {attempt}): echo {} · failed rows {:?}", echo["detail"], row_pass(&v));
+    (echo, read_json(&dir.join("emu.json")))
 }
 
 /// Runs `smiarc run` with the bridge (and `bridge_flags`) to the emulator at `emu_addr`;
@@ -186,8 +217,13 @@ fn paper_scenario_through_the_bridge_to_an_emulator_in_a_network_namespace() {
     assert!(p["enable_cycles"].as_u64().unwrap() >= 3);
     assert!(p["samples_published"].as_u64().unwrap() >= steps * 95 / 100, "{p:#}");
     assert!(p["commands_received"].as_u64().unwrap() >= steps / 4, "{p:#}");
-    assert_eq!(p["drive_faults"], 0, "{p:#}");
-    assert_eq!(e["watchdog_faults"], 0, "{e:#}");
+    // no drive fault, unless a host stall took the bridge past the drive's watchdog (the
+    // emulator counted it and the bridge reported 0x8130, nothing else)
+    let stalled = watchdog_stall(&p, &e, &[]);
+    if !stalled {
+        assert_eq!(p["drive_faults"], 0, "{p:#}");
+        assert_eq!(e["watchdog_faults"], 0, "{e:#}");
+    }
     // nothing silently absorbed: every cycle the bridge sent was answered or counted lost
     let sent = p["datagrams_sent"].as_u64().unwrap();
     let answered = p["answers_received"].as_u64().unwrap();
@@ -230,8 +266,14 @@ fn paper_scenario_through_the_bridge_to_an_emulator_in_a_network_namespace() {
             "drive netns test: {misses} deadline misses, {safe_stops} safe stops, stalls of up to {stall} periods in {steps}: tracking not compared with simulate"
         );
     }
-    // end: the drive disabled
-    assert_eq!(p["final_drive_state"], "switch on disabled", "{p:#}");
+    // end: the drive disabled in order; or, where a host stall took the bridge past the
+    // drive's watchdog (both sides say so), the drive's own state: in fault, not reset
+    if stalled {
+        eprintln!("HOST STALL: drive netns test: the host held the bridge past the drive's watchdog (0x8130)");
+        assert_eq!(p["final_drive_state"], "fault", "{p:#}");
+    } else {
+        assert_eq!(p["final_drive_state"], "switch on disabled", "{p:#}\nemu {e:#}");
+    }
     drop(netns);
 }
 

@@ -94,8 +94,19 @@ fn conformance_passes_for_the_ethercat_bridge() {
         let only_gaps = failed.len() == 1
             && failed[0].contains("consecutive k")
             && p["samples_skipped_feedback_lost"].as_u64().unwrap_or(0) > 0;
-        assert!(only_gaps && attempt < 3, "the EtherCAT bridge does not conform: {failed:?}\n{v:#}\n{p:#}");
-        eprintln!("ethercat conformance: a late frame made a counted gap ({failed:?}); again");
+        let held_up = suite_held_up(&v);
+        assert!(
+            (only_gaps || held_up) && attempt < 3,
+            "the EtherCAT bridge does not conform: {failed:?}\n{v:#}\n{p:#}"
+        );
+        if held_up {
+            eprintln!(
+                "HOST STALL: ethercat conformance: the host held the suite up for {} ns ({failed:?}); again",
+                v["held_up_max_ns"]
+            );
+        } else {
+            eprintln!("ethercat conformance: a late frame made a counted gap ({failed:?}); again");
+        }
     }
 }
 

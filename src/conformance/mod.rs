@@ -83,6 +83,11 @@ pub struct ConformanceReport {
     pub lateness_p50_ns: u64,
     pub lateness_p99_ns: u64,
     pub lateness_max_ns: u64,
+    /// Receipt − publication of a sample, ns, the largest: how long the host held the
+    /// suite itself up. Beyond a few periods, the rows that time the plant's answer to the
+    /// suite's own commands (re-arm, DEADLINE_MISSED, the horizon phases) measured the
+    /// host, not the plant: the table says so.
+    pub held_up_max_ns: u64,
     pub plant_exit_code: Option<i32>,
     /// Samples with DRIVE_ENABLED / DRIVE_FAULT (information: a drive bridge sets them).
     pub samples_drive_enabled: u64,
@@ -110,7 +115,21 @@ impl ConformanceReport {
             self.checks.len() - n,
             self.checks.len()
         );
+        let period_ns = 1e9 / self.rate_hz;
+        if !self.passed && self.held_up_max_ns as f64 > HELD_UP_PERIODS * period_ns {
+            let _ = writeln!(
+                s,
+                "  note: the host held this suite up for {:.1} ms ({:.0} periods): rows that time the plant's answer to its commands measured the host; run it again",
+                self.held_up_max_ns as f64 / 1e6,
+                self.held_up_max_ns as f64 / period_ns
+            );
+        }
         s
+    }
+
+    /// Whether the host held the suite up for more than [`HELD_UP_PERIODS`].
+    pub fn held_up(&self) -> bool {
+        self.held_up_max_ns as f64 > HELD_UP_PERIODS * 1e9 / self.rate_hz
     }
 }
 
@@ -139,6 +158,9 @@ const SILENT: u64 = 20;
 const NO_ARM: u64 = 50;
 const END_AT: u64 = 1000;
 const END_LIMIT: u64 = 2000;
+/// A suite held up for longer than this many periods ([`ConformanceReport::held_up_max_ns`])
+/// cannot time the plant's answers (the supervision budget is 10 periods).
+pub const HELD_UP_PERIODS: f64 = 10.0;
 
 fn u_test(k: u64) -> f64 {
     (2.0 * (2.0 * std::f64::consts::PI * k as f64 / 250.0).sin() * 1000.0).round() / 1000.0
@@ -357,6 +379,7 @@ struct Stats {
     drive_enabled: u64,
     drive_fault: u64,
     lateness: Vec<u64>,
+    held_up_max: u64,
     mean_period: f64,
     p50: u64,
     p99: u64,
@@ -404,6 +427,7 @@ fn report(
         lateness_p50_ns: st.p50,
         lateness_p99_ns: st.p99,
         lateness_max_ns: st.max,
+        held_up_max_ns: st.held_up_max,
         plant_exit_code: code,
         samples_drive_enabled: st.drive_enabled,
         samples_drive_fault: st.drive_fault,

@@ -91,6 +91,8 @@ impl<'a> Play<'a> {
             if s.header.run_id != self.run_id {
                 continue;
             }
+            let held_up = now_ns().saturating_sub(s.header.stamp_ns);
+            self.stats.held_up_max = self.stats.held_up_max.max(held_up);
             next_k = s.k + 1;
             if !self.observe(&s) {
                 return;

@@ -104,6 +104,13 @@ pub fn json(out: &Output) -> serde_json::Value {
     })
 }
 
+/// A `smiarc conformance --json` report whose suite the host held up for more than 10
+/// periods (its `held_up_max_ns`): the rows that time the plant's answers measured the host.
+pub fn suite_held_up(v: &serde_json::Value) -> bool {
+    let period_ns = 1e9 / v["rate_hz"].as_f64().unwrap_or(f64::INFINITY);
+    v["held_up_max_ns"].as_f64().is_some_and(|ns| ns > 10.0 * period_ns)
+}
+
 pub fn read_json(p: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))).unwrap()
 }
