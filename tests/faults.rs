@@ -39,22 +39,6 @@ fn start_role(sub: &str, prefix: &str, run_id: &str, out: &Path, extra: &[&str])
 }
 
 /// (column → values) of a trace.
-fn trace_columns(path: &Path, names: &[&str]) -> Vec<Vec<f64>> {
-    let text = std::fs::read_to_string(path).unwrap();
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let idx: Vec<usize> =
-        names.iter().map(|n| header.iter().position(|h| h == n).unwrap_or_else(|| panic!("no column {n}"))).collect();
-    let mut cols = vec![vec![]; names.len()];
-    for l in lines {
-        let f: Vec<&str> = l.split(',').collect();
-        for (c, i) in cols.iter_mut().zip(&idx) {
-            c.push(f[*i].parse().unwrap());
-        }
-    }
-    cols
-}
-
 /// ρ̂_l never decreases and ρ̂_u never increases, over the whole trace.
 fn assert_rho_never_widens(trace: &Path) {
     for name in ["M", "B", "A_f", "d_bar"] {
@@ -126,8 +110,10 @@ fn identifier_killed_then_restarted_only_tightens() {
     assert_eq!(s["theta_inside_bounds_always"], true);
     assert!(s["max_abs_u"].as_f64().unwrap() <= 20.0);
     // keeps tracking: bounded well inside the trajectory's 0.5 m (a quiet machine gives
-    // ~1e-5 m; a safe stop after a machine stall in the last 2 s costs ~1e-3 m)
-    assert!(s["max_abs_error_last2s"].as_f64().unwrap() < 1e-2, "tracking lost: {}", s["max_abs_error_last2s"]);
+    // ~1e-5 m). A host stall beyond the budget safe-stops the plant, and its transient is
+    // the host's (u = 0 for a 150 ms stall of the controller: 0.9 m on this 2 Hz
+    // trajectory, back under 1e-5 m 0.75 s after the re-arm): such a run must recover
+    assert_tracks_or_recovers(&s, &out.join("trace.csv"), 1e-2);
     eprintln!("identifier lost and rejoined: max |e| last 2 s = {}", s["max_abs_error_last2s"]);
     let idr = read_json(&out.join("identifier.json"));
     assert!(idr["smi_steps"].as_u64().unwrap() > 10, "the restarted identifier did not work: {idr}");

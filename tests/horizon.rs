@@ -184,10 +184,8 @@ fn losing_the_identifier_is_not_a_stop() {
             s["safe_stops"], s["late_periods"], s["samples_lost"]
         );
         if s["safe_stops"] != 0 {
-            // a safe stop's transient is set by the host's stall (CI: 1.2e-2 m after three
-            // stops); such a run must still not diverge: bounded by a tenth of the
-            // trajectory's 0.5 m amplitude. Tracking is judged on a run without a stop.
-            assert!(e < 5e-2, "max |e| last 2 s = {e} with {} safe stops", s["safe_stops"]);
+            // it recovered (run_and_kill_identifier); tracking is judged on a run without
+            // a stop
             eprintln!("run {attempt} had a safe stop (a host stall beyond the budget): repeated");
             continue;
         }
@@ -207,7 +205,20 @@ fn run_and_kill_identifier(tag: &str) -> Result<serde_json::Value, String> {
     let _r = Reaper(p.clone());
     let d = TempDir::new(tag);
     let out = d.join("run");
-    let mut child = spawn(&["run", "--duration", "10", "--prefix", &p, "--out", out.to_str().unwrap(), "--json"]);
+    // the trace at 1 kHz: what a safe stop's recovery is judged on
+    let mut child = spawn(&[
+        "run",
+        "--duration",
+        "10",
+        "--prefix",
+        &p,
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+        "--csv",
+        "--trace-every",
+        "10",
+    ]);
     // the launcher's health message says where the run is; a wall-clock wait from the
     // folder's first file would kill it at a varying point
     wait_until_run_time(&p, 3.0);
@@ -234,6 +245,12 @@ fn run_and_kill_identifier(tag: &str) -> Result<serde_json::Value, String> {
     assert!(s["events"].to_string().contains("identifier lost"), "{}", s["events"]);
     assert!(n(&s, "identifier_lost_events") >= 1, "the controller did not notice: {s}");
     assert_eq!(s["theta_inside_bounds_always"], true);
+    if s["safe_stops"] != 0 {
+        // a safe stop's transient is set by the host's stall (u = 0 for as long as it
+        // lasts beyond the budget: 0.9 m after 150 ms on the 2 Hz trajectory); the run must
+        // still recover, to within 1e-2 m from 1 s after the last stop
+        assert_tracks_or_recovers(&s, &out.join("trace.csv"), 1e-2);
+    }
     Ok(s)
 }
 

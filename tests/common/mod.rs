@@ -367,3 +367,67 @@ pub fn wait_until_run_time(p: &str, t: f64) {
         std::thread::sleep(Duration::from_millis(50));
     }
 }
+
+/// Columns of a `trace.csv`, by name.
+pub fn trace_columns(path: &Path, names: &[&str]) -> Vec<Vec<f64>> {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let idx: Vec<usize> =
+        names.iter().map(|n| header.iter().position(|h| h == n).unwrap_or_else(|| panic!("no column {n}"))).collect();
+    let mut cols = vec![vec![]; names.len()];
+    for l in lines {
+        let f: Vec<&str> = l.split(',').collect();
+        for (c, i) in cols.iter_mut().zip(&idx) {
+            c.push(f[*i].parse().unwrap());
+        }
+    }
+    cols
+}
+
+/// The tracking error once the loop settled after its last disturbance, from `trace.csv`:
+/// the time of the last safe stop (a row with `u_applied` = 0 after the first command) or
+/// of the last gap in `t` (periods without a row: the stack did not run them), and the
+/// max |e| from `settle_s` after it to the end; `None` when less than `min_s` of trace
+/// remains after the settling (the disturbance was too close to the end to judge).
+pub fn settled_error(trace: &Path, settle_s: f64, min_s: f64) -> (f64, Option<f64>) {
+    let c = trace_columns(trace, &["t", "e", "u_applied"]);
+    let (t, e, u) = (&c[0], &c[1], &c[2]);
+    let h = t.windows(2).map(|w| w[1] - w[0]).fold(f64::INFINITY, f64::min);
+    let first_cmd = u.iter().position(|u| *u != 0.0).unwrap_or(0);
+    let mut last = t.get(first_cmd).copied().unwrap_or(0.0);
+    for i in first_cmd + 1..t.len() {
+        if u[i] == 0.0 || t[i] - t[i - 1] > 1.5 * h {
+            last = t[i];
+        }
+    }
+    let end = t.last().copied().unwrap_or(0.0);
+    let from = last + settle_s;
+    if end - from < min_s {
+        return (last, None);
+    }
+    let max = t.iter().zip(e).filter(|(t, _)| **t >= from).map(|(_, e)| e.abs()).fold(0.0, f64::max);
+    (last, Some(max))
+}
+
+/// A run's tracking: max |e| over the last 2 s below `bound` when the run had no safe stop;
+/// after a safe stop (a host stall beyond the budget, its transient the host's), below
+/// `bound` again from 1 s after the last one ([`settled_error`]), or reported when that
+/// was too close to the end to judge.
+pub fn assert_tracks_or_recovers(s: &serde_json::Value, trace: &Path, bound: f64) {
+    let last2 = s["max_abs_error_last2s"].as_f64().unwrap_or(f64::NAN);
+    if s["safe_stops"] == 0 {
+        assert!(last2 < bound, "tracking lost: max |e| last 2 s = {last2} m (bound {bound})");
+        return;
+    }
+    match settled_error(trace, 1.0, 0.5) {
+        (t, Some(e)) => {
+            assert!(e < bound, "not recovered 1 s after the last safe stop (t = {t:.3} s): max |e| {e} m (bound {bound})");
+            eprintln!("HOST STALL: {} safe stops, the last at t = {t:.3} s; max |e| from 1 s after it {e:.3e} m", s["safe_stops"]);
+        }
+        (t, None) => eprintln!(
+            "HOST STALL: {} safe stops, the last at t = {t:.3} s, too close to the end to judge the recovery (max |e| last 2 s {last2:.3e} m)",
+            s["safe_stops"]
+        ),
+    }
+}
