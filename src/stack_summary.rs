@@ -95,6 +95,11 @@ pub struct StackSummary {
     /// β the controller could not time (their SMI instant no longer in its ring).
     #[serde(default)]
     pub bounds_untimed: u64,
+    /// β the controller never got: gaps in the sequence numbers of those it accepted
+    /// (lost on the way, or overwritten by newer ones in its buffer: counted, never
+    /// silent).
+    #[serde(default)]
+    pub bounds_seq_gaps: u64,
     /// `--remote`: the stack-side Zenoh bridge's report (`bridge.json`; its counters, link
     /// events, and the identifier side's last heartbeat as `far`). docs/distributed.md.
     #[serde(default)]

@@ -205,7 +205,15 @@ fn assert_over_zenoh(s: &serde_json::Value, far: &serde_json::Value) {
     assert_eq!(s["exit_codes"]["identifier"], serde_json::Value::Null, "a local identifier ran: {s}");
     // the latency figure, on the stack host's clock alone
     let lat = &s["latency_ns"]["bounds"];
-    assert!(n(lat, "count") + n(s, "bounds_untimed") >= n(c, "bounds_out") / 2, "bounds timed: {lat}");
+    // every β forwarded reached the controller (timed, or too old to time) or was
+    // overwritten in its buffer by newer ones (a burst after a Zenoh delay; counted)
+    let got = n(lat, "count") + n(s, "bounds_untimed") + n(s, "bounds_seq_gaps");
+    assert!(
+        got >= n(c, "bounds_out") / 2,
+        "bounds timed: {lat}, untimed {}, gaps {}: {c}",
+        s["bounds_untimed"],
+        s["bounds_seq_gaps"]
+    );
     assert!(n(lat, "p50") > 0 && n(lat, "p99") >= n(lat, "p50"), "{lat}");
 }
 

@@ -83,6 +83,16 @@ impl SeqCheck {
     pub fn last_seq(&self) -> u64 {
         self.last_seq
     }
+    /// Sequence numbers skipped before `h` (messages never received: lost, or overwritten
+    /// in a receive buffer by newer ones); 0 before the first accepted message.
+    #[inline]
+    pub fn gap(&self, h: &Header) -> u64 {
+        if self.last_seq == 0 {
+            0
+        } else {
+            h.seq.saturating_sub(self.last_seq + 1)
+        }
+    }
 }
 
 #[inline]
@@ -191,6 +201,19 @@ mod tests {
 
     fn lim() -> Limits {
         Limits { state: 1e3, input: 20.0 * 1.000_001, bound: 1e6 }
+    }
+
+    #[test]
+    fn gaps_count_the_sequence_numbers_skipped() {
+        let mut seq = SeqCheck::new(7);
+        let h = |n| Header { seq: n, stamp_ns: 0, run_id: 7 };
+        assert_eq!(seq.gap(&h(5)), 0, "nothing accepted yet: no gap");
+        seq.accept(&h(5));
+        assert_eq!(seq.gap(&h(6)), 0);
+        assert_eq!(seq.gap(&h(9)), 3);
+        assert_eq!(seq.gap(&h(5)), 0, "an old one is rejected, not a gap");
+        seq.accept(&h(9));
+        assert_eq!(seq.gap(&h(100)), 90);
     }
 
     #[test]

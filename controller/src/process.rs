@@ -111,6 +111,11 @@ pub struct ControllerReport {
     pub horizons_published: u64,
     pub publish_failures: u64,
     pub bounds_applied: u64,
+    /// β never received: gaps in the sequence numbers of the β accepted (lost on the way,
+    /// or overwritten in the subscriber's buffer by newer ones while this controller was
+    /// held up: only the newest β matters, and each is counted).
+    #[serde(default)]
+    pub bounds_seq_gaps: u64,
     pub identifier_lost_events: u64,
     /// Silences of the plant longer than `--stale-ms` that it came back from (or ended in).
     #[serde(default)]

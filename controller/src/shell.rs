@@ -400,8 +400,7 @@ impl ControlLoop {
         while let Ok(Some(b)) = recv(&self.ports.bounds) {
             match check_bounds(&b, &self.bounds_check, self.cfg.p, &self.cfg.lim) {
                 Ok(()) => {
-                    self.bounds_check.accept(&b.header);
-                    self.time_bounds(&b);
+                    self.accept_bounds(&b);
                     self.apply(s.t, &b);
                     flags |= telemetry_flags::BOUNDS_APPLIED;
                     self.last_bounds_ns = t_recv;
@@ -424,6 +423,14 @@ impl ControlLoop {
     /// β not timed (their SMI instant was no longer in the ring).
     pub fn bounds_untimed(&self) -> u64 {
         self.smi_instants.untimed
+    }
+
+    /// A valid β: the gap in the sequence numbers before it counted (β this controller
+    /// never got), accepted, timed.
+    fn accept_bounds(&mut self, b: &Bounds) {
+        self.rep.bounds_seq_gaps += self.bounds_check.gap(&b.header);
+        self.bounds_check.accept(&b.header);
+        self.time_bounds(b);
     }
 
     /// The β's latency from its SMI instant ([`SmiInstants`]).
@@ -472,8 +479,7 @@ impl ControlLoop {
         let b = recv(&self.ports.bounds).ok().flatten()?;
         match check_bounds(&b, &self.bounds_check, self.cfg.p, &self.cfg.lim) {
             Ok(()) => {
-                self.bounds_check.accept(&b.header);
-                self.time_bounds(&b);
+                self.accept_bounds(&b);
                 Some(b)
             }
             Err(r) => {

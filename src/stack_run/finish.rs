@@ -149,6 +149,7 @@ pub fn stack_summary(
         iceoryx2_leftovers_removed: e.leftovers_removed,
         supervision: supervision(sc, r),
         bounds_untimed: ctl.bounds_untimed,
+        bounds_seq_gaps: ctl.bounds_seq_gaps,
         remote: r.bridge.clone(),
     }
 }
