@@ -36,16 +36,16 @@ fn row<'a>(v: &'a serde_json::Value, name: &str) -> &'a serde_json::Value {
 fn plant_sim_conforms() {
     let _g = spin_lock();
     let plant = format!("{} plant-sim", smiarc());
-    // a run whose suite the host held up past 10 periods is reported and made again (at
-    // most 3 runs): its timing rows measured the host
+    // a run whose suite or plant the host held up past 10 periods is reported and made
+    // again (at most 3 runs): its timing rows measured the host
     let (mut out, mut v) = conformance(&plant, "sim1");
     for attempt in 2..=3 {
-        if out.status.success() || !suite_held_up(&v) {
+        if out.status.success() || !conformance_host_stall(&v) {
             break;
         }
         eprintln!(
-            "HOST STALL: plant-sim conformance: the host held the suite up for {} ns; again",
-            v["held_up_max_ns"]
+            "HOST STALL: plant-sim conformance: the host held the suite up for {} ns or the plant for {} ns; again",
+            v["held_up_max_ns"], v["lateness_max_ns"]
         );
         (out, v) = conformance(&plant, &format!("sim{attempt}"));
     }

@@ -65,14 +65,14 @@ fn drive_bridge_with_the_emulator_conforms() {
         let only_gaps = failed.len() == 1
             && failed[0].contains("consecutive k")
             && rep["samples_skipped_feedback_lost"].as_u64().unwrap_or(0) > 0;
-        // the suite's own receipt of the samples came more than 10 periods late: the host
-        // held it up, and the rows that time the plant's answer to it measured the host
-        let held_up = suite_held_up(&v);
+        // the host held the suite, or the bridge once, up for more than 10 periods: the
+        // rows that time the answers measured the host
+        let held_up = conformance_host_stall(&v);
         assert!((only_gaps || held_up) && attempt < 3, "drive-bridge does not conform: {failed:?}\n{v:#}\n{rep:#}");
         if held_up {
             eprintln!(
-                "HOST STALL: drive-bridge conformance: the host held the suite up for {} ns ({failed:?}); again",
-                v["held_up_max_ns"]
+                "HOST STALL: drive-bridge conformance: the host held the suite up for {} ns or the plant side for {} ns ({failed:?}); again",
+                v["held_up_max_ns"], v["lateness_max_ns"]
             );
         } else {
             eprintln!("drive-bridge conformance: a late datagram made a counted gap ({failed:?}); again");

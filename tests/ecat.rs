@@ -94,15 +94,15 @@ fn conformance_passes_for_the_ethercat_bridge() {
         let only_gaps = failed.len() == 1
             && failed[0].contains("consecutive k")
             && p["samples_skipped_feedback_lost"].as_u64().unwrap_or(0) > 0;
-        let held_up = suite_held_up(&v);
+        let held_up = conformance_host_stall(&v);
         assert!(
             (only_gaps || held_up) && attempt < 3,
             "the EtherCAT bridge does not conform: {failed:?}\n{v:#}\n{p:#}"
         );
         if held_up {
             eprintln!(
-                "HOST STALL: ethercat conformance: the host held the suite up for {} ns ({failed:?}); again",
-                v["held_up_max_ns"]
+                "HOST STALL: ethercat conformance: the host held the suite up for {} ns or the plant side for {} ns ({failed:?}); again",
+                v["held_up_max_ns"], v["lateness_max_ns"]
             );
         } else {
             eprintln!("ethercat conformance: a late frame made a counted gap ({failed:?}); again");

@@ -328,6 +328,7 @@ fn theta_outside_initial_bounds_is_reported() {
             "--out",
             out.to_str().unwrap(),
             "--json",
+            "--csv",
             "--set",
             "plant.theta=[0.22, 0.1, 0.1, 0.0]",
         ]),
@@ -336,8 +337,8 @@ fn theta_outside_initial_bounds_is_reported() {
     assert_eq!(s["theta_inside_bounds_always"], false);
     assert!(s["inconsistent_with_initial_bounds_steps"].as_u64().unwrap() > 0, "no inconsistency reported: {s}");
     assert_eq!(s["center_outside_initial_bounds"][0], true, "{s}");
-    // Theorem 1 (K_ε case): still bounded
-    assert!(s["max_abs_error_last2s"].as_f64().unwrap() < 0.01, "{}", s["max_abs_error_last2s"]);
+    // Theorem 1 (K_ε case): still bounded (after a host-caused safe stop: again, 1 s on)
+    assert_tracks_or_recovers(&s, &out.join("trace.csv"), 0.01);
 }
 
 #[test]

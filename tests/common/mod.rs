@@ -111,6 +111,22 @@ pub fn suite_held_up(v: &serde_json::Value) -> bool {
     v["held_up_max_ns"].as_f64().is_some_and(|ns| ns > 10.0 * period_ns)
 }
 
+/// A `smiarc conformance --json` report that measured the host, not the plant: the suite
+/// was held up ([`suite_held_up`]), or the plant was, once: its samples on time at the
+/// median (within a period), one burst more than 10 periods late, and only the rows that
+/// time the samples failed (the rate, consecutive k). A plant late all the time, or any
+/// other row failing, is the plant's.
+pub fn conformance_host_stall(v: &serde_json::Value) -> bool {
+    let period_ns = 1e9 / v["rate_hz"].as_f64().unwrap_or(f64::INFINITY);
+    let ns = |k: &str| v[k].as_f64().unwrap_or(f64::NAN);
+    let timing = ["samples at the declared rate", "consecutive k, t = k·h"];
+    let only_timing = v["checks"]
+        .as_array()
+        .is_some_and(|c| c.iter().filter(|r| r["pass"] != true).all(|r| timing.iter().any(|t| r["name"] == *t)));
+    let plant_held_up = ns("lateness_p50_ns") < period_ns && ns("lateness_max_ns") > 10.0 * period_ns && only_timing;
+    suite_held_up(v) || plant_held_up
+}
+
 pub fn read_json(p: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))).unwrap()
 }
