@@ -8,8 +8,11 @@
 //! allocation in the loop); a β whose instant has left the ring (older than
 //! [`RING`] SMI periods) is not timed, and counted.
 
-/// SMI instants remembered (1.28 s at the paper's 50 Hz).
-pub const RING: usize = 64;
+/// SMI instants remembered: 20.48 s at the paper's 50 Hz (16 KiB). A β over a slow link
+/// (Zenoh to an identifier starved of CPU: CI saw every β of a 10 s run more than 1.28 s
+/// late, the ring's span when it held 64) is still timed, so the figure shows the delay
+/// instead of leaving it out.
+pub const RING: usize = 1024;
 
 /// The stamps of the recent SMI-instant samples.
 #[derive(Debug, Clone)]
