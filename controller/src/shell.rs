@@ -26,7 +26,9 @@ use smiarc_contract::validate::{check_bounds, check_sample, Limits, Reject, Reje
 use smiarc_ipc::clock::now_ns;
 use smiarc_ipc::latency::Latency;
 use smiarc_ipc::lifecycle::Lifecycle;
-use smiarc_ipc::ports::{publisher, publisher_lossless, recv, send, subscriber, Listener, Pub, Sub};
+use smiarc_ipc::ports::{
+    loan_ahead, publisher, publisher_lossless, recv, send, send_in, subscriber, Listener, Loan, Pub, Sub,
+};
 use smiarc_ipc::shell::{Context, ShellError};
 use smiarc_ipc::{Mode, WaitMode};
 use std::time::Duration;
@@ -101,6 +103,9 @@ pub struct ControlLoop {
     fresh: u64,
     spins: u32,
     pending_bounds: Option<Bounds>,
+    /// The next command's buffer, loaned after the last command went out, so that the
+    /// loan is off the path from sample to command (as the plant's sample, issue 11).
+    cmd_loan: Option<Loan<Command>>,
 }
 
 /// One answered sample: what the later phases need.
@@ -186,6 +191,7 @@ impl ControlLoop {
             fresh: 0,
             spins: 0,
             pending_bounds: None,
+            cmd_loan: None,
         })
     }
 
@@ -213,6 +219,9 @@ impl ControlLoop {
         }
         let a = Answered { sample: s, out, flags, t_recv, t_cmd };
         self.publish_telemetry(&a);
+        if self.cmd_loan.is_none() {
+            self.cmd_loan = loan_ahead(&self.ports.command);
+        }
         self.pace(&s);
         if s.status & sample_status::FINAL != 0 {
             self.rep.completed = true;
@@ -353,7 +362,7 @@ impl ControlLoop {
             status,
             _reserved: 0,
         };
-        if send(&self.ports.command, cmd).is_some() {
+        if send_in(&self.ports.command, self.cmd_loan.take(), cmd).is_some() {
             self.rep.commands_published += 1;
         } else {
             self.rep.publish_failures += 1;
