@@ -23,10 +23,6 @@ use common::*;
 
 use std::time::Duration;
 
-fn row_pass(v: &serde_json::Value) -> Vec<String> {
-    v["checks"].as_array().unwrap().iter().filter(|c| c["pass"] != true).map(|c| c.to_string()).collect()
-}
-
 #[test]
 fn drive_bridge_with_the_emulator_conforms() {
     let _g = spin_lock();
@@ -61,22 +57,12 @@ fn drive_bridge_with_the_emulator_conforms() {
             assert!(rep["datagrams_sent"].as_u64().unwrap() > 1000);
             return;
         }
-        let failed = row_pass(&v);
-        let only_gaps = failed.len() == 1
-            && failed[0].contains("consecutive k")
-            && rep["samples_skipped_feedback_lost"].as_u64().unwrap_or(0) > 0;
-        // the host held the suite, or the bridge once, up for more than 10 periods: the
-        // rows that time the answers measured the host
-        let held_up = conformance_host_stall(&v);
-        assert!((only_gaps || held_up) && attempt < 3, "drive-bridge does not conform: {failed:?}\n{v:#}\n{rep:#}");
-        if held_up {
-            eprintln!(
-                "HOST STALL: drive-bridge conformance: the host held the suite up for {} ns or the plant side for {} ns ({failed:?}); again",
-                v["held_up_max_ns"], v["lateness_max_ns"]
-            );
-        } else {
-            eprintln!("drive-bridge conformance: a late datagram made a counted gap ({failed:?}); again");
-        }
+        // a late datagram's counted gap, or the host holding the suite or the bridge up for
+        // more than 10 periods (the rows that time the answers then measured the host)
+        let failed = failed_rows(&v);
+        let again = bridge_conformance_retry(&v, &rep, "datagram");
+        assert!(again.is_some() && attempt < 3, "drive-bridge does not conform: {failed:?}\n{v:#}\n{rep:#}");
+        eprintln!("drive-bridge conformance: {} ({failed:?}); again", again.unwrap_or_default());
     }
 }
 
@@ -132,7 +118,11 @@ fn held_up_run(round: u64, attempt: u64, pause_ms: &[u64]) -> (serde_json::Value
     let v = json(&o);
     let echo = v["checks"].as_array().unwrap().iter().find(|r| r["name"] == "u_applied echoes the command applied");
     let echo = echo.expect("the echo row").clone();
-    eprintln!("held-up conformance {round} (run {attempt}): echo {} · failed rows {:?}", echo["detail"], row_pass(&v));
+    eprintln!(
+        "held-up conformance {round} (run {attempt}): echo {} · failed rows {:?}",
+        echo["detail"],
+        failed_rows(&v)
+    );
     (echo, read_json(&dir.join("emu.json")))
 }
 

@@ -30,13 +30,6 @@ fn rtt(p: &serde_json::Value) -> String {
     format!("p50 {} ns, p99 {} ns, max {} ns (n = {})", r["p50"], r["p99"], r["max"], r["count"])
 }
 
-fn failed_rows(v: &serde_json::Value) -> Vec<String> {
-    v["checks"]
-        .as_array()
-        .map(|a| a.iter().filter(|c| c["pass"] != true).map(|c| c.to_string()).collect())
-        .unwrap_or_default()
-}
-
 #[test]
 fn conformance_passes_for_the_ethercat_bridge() {
     let _g = spin_lock();
@@ -91,22 +84,9 @@ fn conformance_passes_for_the_ethercat_bridge() {
             return;
         }
         let failed = failed_rows(&v);
-        let only_gaps = failed.len() == 1
-            && failed[0].contains("consecutive k")
-            && p["samples_skipped_feedback_lost"].as_u64().unwrap_or(0) > 0;
-        let held_up = conformance_host_stall(&v);
-        assert!(
-            (only_gaps || held_up) && attempt < 3,
-            "the EtherCAT bridge does not conform: {failed:?}\n{v:#}\n{p:#}"
-        );
-        if held_up {
-            eprintln!(
-                "HOST STALL: ethercat conformance: the host held the suite up for {} ns or the plant side for {} ns ({failed:?}); again",
-                v["held_up_max_ns"], v["lateness_max_ns"]
-            );
-        } else {
-            eprintln!("ethercat conformance: a late frame made a counted gap ({failed:?}); again");
-        }
+        let again = bridge_conformance_retry(&v, &p, "frame");
+        assert!(again.is_some() && attempt < 3, "the EtherCAT bridge does not conform: {failed:?}\n{v:#}\n{p:#}");
+        eprintln!("ethercat conformance: {} ({failed:?}); again", again.unwrap_or_default());
     }
 }
 

@@ -116,7 +116,7 @@ impl ConformanceReport {
             self.checks.len()
         );
         let period_ns = 1e9 / self.rate_hz;
-        if !self.passed && self.held_up_max_ns as f64 > HELD_UP_PERIODS * period_ns {
+        if !self.passed && self.held_up() {
             let _ = writeln!(
                 s,
                 "  note: the host held this suite up for {:.1} ms ({:.0} periods): rows that time the plant's answer to its commands measured the host; run it again",

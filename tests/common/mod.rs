@@ -104,11 +104,25 @@ pub fn json(out: &Output) -> serde_json::Value {
     })
 }
 
-/// A `smiarc conformance --json` report whose suite the host held up for more than 10
-/// periods (its `held_up_max_ns`): the rows that time the plant's answers measured the host.
-pub fn suite_held_up(v: &serde_json::Value) -> bool {
+/// The rows of a `smiarc conformance --json` report that failed, each as its JSON.
+pub fn failed_rows(v: &serde_json::Value) -> Vec<String> {
+    v["checks"]
+        .as_array()
+        .map(|a| a.iter().filter(|c| c["pass"] != true).map(|c| c.to_string()).collect())
+        .unwrap_or_default()
+}
+
+/// More than [`smiarc::conformance::HELD_UP_PERIODS`] periods of the report's rate.
+fn beyond_held_up_limit(v: &serde_json::Value, ns: f64) -> bool {
     let period_ns = 1e9 / v["rate_hz"].as_f64().unwrap_or(f64::INFINITY);
-    v["held_up_max_ns"].as_f64().is_some_and(|ns| ns > 10.0 * period_ns)
+    ns > smiarc::conformance::HELD_UP_PERIODS * period_ns
+}
+
+/// A `smiarc conformance --json` report whose suite the host held up for more than
+/// [`smiarc::conformance::HELD_UP_PERIODS`] periods (its `held_up_max_ns`): the rows that
+/// time the plant's answers measured the host.
+pub fn suite_held_up(v: &serde_json::Value) -> bool {
+    v["held_up_max_ns"].as_f64().is_some_and(|ns| beyond_held_up_limit(v, ns))
 }
 
 /// A `smiarc conformance --json` report that measured the host, not the plant: the suite
@@ -123,8 +137,30 @@ pub fn conformance_host_stall(v: &serde_json::Value) -> bool {
     let only_timing = v["checks"]
         .as_array()
         .is_some_and(|c| c.iter().filter(|r| r["pass"] != true).all(|r| timing.iter().any(|t| r["name"] == *t)));
-    let plant_held_up = ns("lateness_p50_ns") < period_ns && ns("lateness_max_ns") > 10.0 * period_ns && only_timing;
+    let plant_held_up =
+        ns("lateness_p50_ns") < period_ns && beyond_held_up_limit(v, ns("lateness_max_ns")) && only_timing;
     suite_held_up(v) || plant_held_up
+}
+
+/// Why a drive bridge's failed conformance run (`v`, the bridge's plant.json `rep`) may
+/// be made again, if it may: a `cycle` (datagram, frame) answered too late, a gap in k the
+/// bridge counted and nothing else failed; or a host stall ([`conformance_host_stall`]).
+/// `None`: the failure is the bridge's.
+pub fn bridge_conformance_retry(v: &serde_json::Value, rep: &serde_json::Value, cycle: &str) -> Option<String> {
+    let failed = failed_rows(v);
+    let only_gaps = failed.len() == 1
+        && failed[0].contains("consecutive k")
+        && rep["samples_skipped_feedback_lost"].as_u64().unwrap_or(0) > 0;
+    if conformance_host_stall(v) {
+        Some(format!(
+            "HOST STALL: the host held the suite up for {} ns or the plant side for {} ns",
+            v["held_up_max_ns"], v["lateness_max_ns"]
+        ))
+    } else if only_gaps {
+        Some(format!("a late {cycle} made a counted gap"))
+    } else {
+        None
+    }
 }
 
 pub fn read_json(p: &Path) -> serde_json::Value {
