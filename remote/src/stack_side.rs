@@ -23,6 +23,7 @@ use crate::wire::{self, Pod};
 use crate::zio::{self, ZSub};
 use smiarc_contract::health::StackHealth;
 use smiarc_contract::messages::{control_command, sample_status, Bounds, PlantSample, ProcessStatus, RunControl};
+use smiarc_contract::validate::SeqCheck;
 use smiarc_contract::ExitCode;
 use smiarc_contract::Scenario;
 use smiarc_ipc::clock::{nap, now_ns};
@@ -75,7 +76,8 @@ pub struct StackSide {
     batch_opened_ns: u64,
     seq: u64,
     expected_k: Option<u64>,
-    last_bounds_seq: Option<u64>,
+    /// The far β's sequence numbers: their gaps are β lost on the way.
+    bounds_seq: SeqCheck,
     stop_ns: Option<u64>,
     last_beat_ns: u64,
     link: LinkWatch,
@@ -140,7 +142,7 @@ impl StackSide {
             batch_opened_ns: 0,
             seq: 0,
             expected_k: None,
-            last_bounds_seq: None,
+            bounds_seq: SeqCheck::new(run_id),
             stop_ns: None,
             last_beat_ns: 0,
             link: LinkWatch::new((a.link_timeout_ms * 1e6) as u64),
@@ -297,12 +299,8 @@ impl StackSide {
             any = true;
             for m in self.accept::<Bounds>(&b, now).unwrap_or_default() {
                 self.c.bounds_in += 1;
-                if let Some(prev) = self.last_bounds_seq {
-                    if m.header.seq > prev + 1 {
-                        self.c.bounds_lost += m.header.seq - prev - 1;
-                    }
-                }
-                self.last_bounds_seq = Some(m.header.seq);
+                self.c.bounds_lost += self.bounds_seq.gap(&m.header);
+                self.bounds_seq.accept(&m.header);
                 self.c.last_bounds_k = self.c.last_bounds_k.max(m.sample_k);
                 if send(&self.io.bounds, m).is_some() {
                     self.c.bounds_out += 1;
