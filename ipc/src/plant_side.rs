@@ -20,33 +20,6 @@ pub use runtime::{Answer, PlantSide};
 /// virtual CPU can take tens of µs; a nap must not make the plant miss its own schedule).
 pub const NAP_MARGIN_NS: u64 = 150_000;
 
-/// What the plant does between two empty polls for its command.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Pause {
-    /// Busy-poll for the intake's spin time after the sample's publication, then nap
-    /// where the deadline leaves room (the usual wait).
-    SpinThenNap,
-    /// Yield the core (`sched_yield`) after each empty poll: lock-step at an SMI instant,
-    /// where the answer needs the identifier, which shares the plant's core. A nap would
-    /// leave the core idle until its timer even when the answer is there, and a spin would
-    /// hold the core the identifier needs.
-    Yield,
-}
-
-impl Pause {
-    /// Lock-step: how to wait for the command of sample `k` (`smi_ratio` = T/h). At an
-    /// SMI instant (k = jT/h, j ≥ 1) the controller answers only after the identifier's β
-    /// of that very sample, and the identifier shares the plant's core, so the plant
-    /// yields it; between the instants it spins, as in real time.
-    pub fn lockstep(k: u64, smi_ratio: u64) -> Pause {
-        if k > 0 && k.is_multiple_of(smi_ratio.max(1)) {
-            Pause::Yield
-        } else {
-            Pause::SpinThenNap
-        }
-    }
-}
-
 /// Takes the commands of one plant: validation, and which sample they answer.
 pub struct CommandIntake {
     check: SeqCheck,
@@ -116,12 +89,13 @@ impl CommandIntake {
     /// Waits for the valid command answering sample `k` (published at `t_pub`) until `due`
     /// (CLOCK_MONOTONIC ns). Rejected commands are counted, late ones
     /// (answering an earlier sample) counted and ignored, future ones rejected. `stop` is
-    /// polled while waiting; it returns true to give up. `pause`: between empty polls.
+    /// polled while waiting; it returns true to give up.
     pub fn wait_for(
         &mut self,
         sub: &Sub<Command>,
-        (k, t_pub, due): (u64, u64, u64),
-        pause: Pause,
+        k: u64,
+        t_pub: u64,
+        due: u64,
         mut stop: impl FnMut() -> bool,
     ) -> Option<Command> {
         loop {
@@ -150,13 +124,8 @@ impl CommandIntake {
             if now >= due || stop() {
                 return None;
             }
-            match pause {
-                Pause::Yield => std::thread::yield_now(),
-                Pause::SpinThenNap => {
-                    if self.nap_ns > 0 && now > t_pub + self.spin_ns && due.saturating_sub(now) > NAP_MARGIN_NS {
-                        nap(self.nap_ns);
-                    }
-                }
+            if self.nap_ns > 0 && now > t_pub + self.spin_ns && due.saturating_sub(now) > NAP_MARGIN_NS {
+                nap(self.nap_ns);
             }
         }
     }
@@ -588,18 +557,5 @@ mod tests {
         r.force_safe_stop();
         assert_eq!(r.counters.periods_to_safe_stop, vec![0]);
         assert_eq!(r.status_bits() & sample_status::SAFE_STOP, sample_status::SAFE_STOP);
-    }
-
-    #[test]
-    fn lock_step_yields_only_at_the_smi_instants_where_the_identifier_answers() {
-        // the paper's rates: T/h = 200
-        assert_eq!(Pause::lockstep(0, 200), Pause::SpinThenNap, "no β is awaited at k = 0");
-        assert_eq!(Pause::lockstep(199, 200), Pause::SpinThenNap);
-        assert_eq!(Pause::lockstep(200, 200), Pause::Yield);
-        assert_eq!(Pause::lockstep(201, 200), Pause::SpinThenNap);
-        assert_eq!(Pause::lockstep(4000, 200), Pause::Yield);
-        // an SMI step every period; a ratio of 0 is taken as 1, not a division by zero
-        assert_eq!(Pause::lockstep(7, 1), Pause::Yield);
-        assert_eq!(Pause::lockstep(7, 0), Pause::Yield);
     }
 }

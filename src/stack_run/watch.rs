@@ -14,17 +14,6 @@ use smiarc_ipc::clock::{nap, now_ns};
 use smiarc_ipc::ports::recv;
 use smiarc_ipc::{signals, Mode};
 
-/// The launcher's nap when nothing arrived, real time: 2 periods at 10 kHz, so `top` and
-/// the health checks see the run as it goes.
-const REALTIME_NAP_NS: u64 = 200_000;
-
-/// The nap in lock-step: 1 ms. The telemetry stream is lossless there and its buffer
-/// holds 0.5 s of periods, so nothing is lost; each wake of the launcher preempts the
-/// plant on the core they share, and a lock-step period takes ~7 µs, so the shorter nap
-/// woke it every ~30 periods. Interleaved, 3 rounds of a 20 s lock-step run with the full
-/// trace: 1.52–1.64 s with 200 µs, 1.29–1.35 s with 1 ms, 1.23–1.37 s with 3 ms.
-const LOCKSTEP_NAP_NS: u64 = 1_000_000;
-
 /// What the run saw, for the summary.
 pub struct Watch<'a> {
     sc: &'a Scenario,
@@ -105,7 +94,7 @@ impl<'a> Watch<'a> {
                 self.last_connections_update = now;
             }
             if !any {
-                nap(if self.opts.mode == Mode::Lockstep { LOCKSTEP_NAP_NS } else { REALTIME_NAP_NS });
+                nap(200_000);
             }
         }
     }

@@ -10,7 +10,7 @@
 //! 5. [`PlantSide::after_period`]: the horizon that followed the command, off the critical
 //!    path, and now and then the control service.
 
-use super::{CommandIntake, Pause, PlantReport, PlantSideArgs, SafeStopRule};
+use super::{CommandIntake, PlantReport, PlantSideArgs, SafeStopRule};
 use crate::clock::{now_ns, seq_base, sleep_until};
 use crate::latency::Latency;
 use crate::lifecycle::Lifecycle;
@@ -55,8 +55,6 @@ pub struct PlantSide {
     realtime: bool,
     deadline_ns: u64,
     spin_ns: u64,
-    /// Samples per SMI step (T/h).
-    smi_ratio: u64,
     timeout_s: f64,
     start_ns: u64,
 }
@@ -97,7 +95,6 @@ impl PlantSide {
             realtime: !ctx.lockstep(),
             deadline_ns: (args.deadline_fraction.clamp(0.05, 1.0) * h_ns as f64) as u64,
             spin_ns,
-            smi_ratio: sc.smi_ratio().max(1),
             timeout_s: ctx.args.peer_timeout,
             start_ns: 0,
         })
@@ -179,10 +176,10 @@ impl PlantSide {
     pub fn await_command(&mut self, k: u64, t_k: u64, t_pub: u64, life: &mut Lifecycle) -> Answer {
         let got = if self.realtime {
             let due = t_k.max(t_pub) + self.deadline_ns;
-            self.intake.wait_for(&self.cmd_sub, (k, t_pub, due), Pause::SpinThenNap, || life.should_stop())
+            self.intake.wait_for(&self.cmd_sub, k, t_pub, due, || life.should_stop())
         } else {
             let due = t_pub + (self.timeout_s * 1e9) as u64;
-            self.intake.wait_for(&self.cmd_sub, (k, t_pub, due), Pause::lockstep(k, self.smi_ratio), || {
+            self.intake.wait_for(&self.cmd_sub, k, t_pub, due, || {
                 life.poll();
                 life.should_stop()
             })
