@@ -264,21 +264,23 @@ impl RoleStep for Identifier {
 
     /// Every sample waiting; then the stale check, and a nap if there was none.
     fn step(&mut self, life: &mut Lifecycle) -> Flow {
-        let mut last_k = None;
+        let mut any = false;
         while let Some(s) = self.next_sample() {
-            last_k = Some(s.k);
+            any = true;
+            if let Some(n) = self.lockstep_nap.as_mut() {
+                n.sample(s.k, s.header.stamp_ns);
+            }
             self.take(&s);
             if s.status & sample_status::FINAL != 0 {
                 return Flow::Completed;
             }
         }
         let now = now_ns();
-        let any = last_k.is_some();
-        if let Some(k) = last_k {
+        if any {
             self.last_sample_ns = now;
             self.got_any = true;
             if let Some(n) = self.lockstep_nap.as_mut() {
-                n.taken(k, now);
+                n.drained();
             }
         }
         self.polls += 1;
