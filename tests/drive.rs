@@ -79,8 +79,9 @@ fn the_echo_holds_when_the_test_controller_is_held_up() {
     // (no mismatch, a watchdog fault in the emulator's report) is reported and made again
     for (round, pause_ms) in [(1u64, [3u64, 6, 2, 5, 7, 4]), (2, [5, 2, 7, 3, 6, 4])] {
         for attempt in 1..=3 {
-            let (echo, emu) = held_up_run(round, attempt, &pause_ms);
-            let no_mismatch = echo["detail"].as_str().is_some_and(|d| d.contains(" samples checked"));
+            let (report, emu) = held_up_run(round, attempt, &pause_ms);
+            let echo = echo_row(&report);
+            let no_mismatch = report["echo_mismatches"] == 0;
             let watchdog = emu["watchdog_faults"].as_u64().unwrap_or(0) >= 1;
             if echo["pass"] != true && no_mismatch && watchdog && attempt < 3 {
                 eprintln!(
@@ -95,7 +96,13 @@ fn the_echo_holds_when_the_test_controller_is_held_up() {
     }
 }
 
-/// One held-up conformance run: its echo row and the emulator's report.
+/// The row "u_applied echoes the command applied" of a conformance report.
+fn echo_row(report: &serde_json::Value) -> serde_json::Value {
+    let rows = report["checks"].as_array().expect("the report's rows");
+    rows.iter().find(|r| r["name"] == "u_applied echoes the command applied").expect("the echo row").clone()
+}
+
+/// One held-up conformance run: its report and the emulator's.
 fn held_up_run(round: u64, attempt: u64, pause_ms: &[u64]) -> (serde_json::Value, serde_json::Value) {
     let dir = TempDir::new(&format!("drive-held{round}-{attempt}"));
     let mut emu = DriveEmu::start(None, "127.0.0.1:0", &[], &dir.join("emu.json"));
@@ -116,14 +123,12 @@ fn held_up_run(round: u64, attempt: u64, pause_ms: &[u64]) -> (serde_json::Value
     kill_prefix(&prefix);
     emu.stop();
     let v = json(&o);
-    let echo = v["checks"].as_array().unwrap().iter().find(|r| r["name"] == "u_applied echoes the command applied");
-    let echo = echo.expect("the echo row").clone();
     eprintln!(
         "held-up conformance {round} (run {attempt}): echo {} · failed rows {:?}",
-        echo["detail"],
+        echo_row(&v)["detail"],
         failed_rows(&v)
     );
-    (echo, read_json(&dir.join("emu.json")))
+    (v, read_json(&dir.join("emu.json")))
 }
 
 /// Runs `smiarc run` with the bridge (and `bridge_flags`) to the emulator at `emu_addr`;

@@ -87,6 +87,11 @@ impl Echo {
         }
     }
 
+    /// (armed samples checked, mismatches).
+    pub fn counts(&self) -> (u64, u64) {
+        (self.checked, self.bad.len() as u64)
+    }
+
     pub fn echo_row(&self, rows: &mut Rows, tol: f64) {
         let n = self.bad.len();
         let detail = if n == 0 {

@@ -92,6 +92,10 @@ pub struct ConformanceReport {
     /// Samples with DRIVE_ENABLED / DRIVE_FAULT (information: a drive bridge sets them).
     pub samples_drive_enabled: u64,
     pub samples_drive_fault: u64,
+    /// The echo row's counts: armed samples whose u_applied was the command the contract
+    /// says was applied, and those whose was not (outside the bad-command phase).
+    pub echo_checked: u64,
+    pub echo_mismatches: u64,
 }
 
 impl ConformanceReport {
@@ -221,6 +225,7 @@ pub fn run(sc: &Scenario, opts: &ConformanceOptions, dir: &Path) -> Result<Confo
     seen.poll();
     let stop_s = (now_ns() - t_stop) as f64 / 1e9;
     play.stats.finish(&play.stamps, sc.rates.control_period_s);
+    play.stats.echo = play.echo.counts();
     stream_rows(&mut rows, sc, &play, seen.running);
     phase_rows(&mut rows, sc, opts, &play);
     shutdown_row(&mut rows, code, stop_s, seen.finished);
@@ -378,6 +383,8 @@ struct Stats {
     samples: u64,
     drive_enabled: u64,
     drive_fault: u64,
+    /// The echo's (checked, mismatches), from [`basic::Echo::counts`].
+    echo: (u64, u64),
     lateness: Vec<u64>,
     held_up_max: u64,
     mean_period: f64,
@@ -431,6 +438,8 @@ fn report(
         plant_exit_code: code,
         samples_drive_enabled: st.drive_enabled,
         samples_drive_fault: st.drive_fault,
+        echo_checked: st.echo.0,
+        echo_mismatches: st.echo.1,
     }
 }
 
