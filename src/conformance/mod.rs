@@ -93,7 +93,9 @@ pub struct ConformanceReport {
     pub samples_drive_enabled: u64,
     pub samples_drive_fault: u64,
     /// The echo row's counts: armed samples whose u_applied was the command the contract
-    /// says was applied, and those whose was not (outside the bad-command phase).
+    /// says was applied, and samples (armed or not) whose was not, those answering the
+    /// suite's bad commands left out. Both 0 when the plant never came up: read them
+    /// together.
     pub echo_checked: u64,
     pub echo_mismatches: u64,
 }
