@@ -508,7 +508,16 @@ impl Scenario {
     pub fn smi_ratio(&self) -> u64 {
         (self.rates.smi_period_s / self.rates.control_period_s).round() as u64
     }
+}
 
+/// Whether sample `k` is an SMI instant with bounds: k = jT/h with j ≥ 1 (`ratio` =
+/// [`Scenario::smi_ratio`]). The identifier publishes β there, and a lock-step controller
+/// waits for that β before it answers sample k; at k = 0 there is no SMI step yet.
+pub fn is_smi_instant(k: u64, ratio: u64) -> bool {
+    k > 0 && k.is_multiple_of(ratio)
+}
+
+impl Scenario {
     /// Entries of the command horizon (`controller.horizon_s` in periods).
     pub fn horizon_len(&self) -> usize {
         (self.controller.horizon_s / self.rates.control_period_s).round() as usize

@@ -21,7 +21,7 @@ use smiarc_contract::messages::{
     bounds_evidence, command_status, horizon_predictor, sample_status, telemetry_flags, Bounds, Command, Header,
     Horizon, PlantSample, Telemetry, MAX_PARAMS,
 };
-use smiarc_contract::scenario::HorizonPredictor;
+use smiarc_contract::scenario::{is_smi_instant, HorizonPredictor};
 use smiarc_contract::validate::{check_bounds, check_sample, Limits, Reject, RejectCounts, SeqCheck};
 use smiarc_ipc::clock::now_ns;
 use smiarc_ipc::latency::Latency;
@@ -208,7 +208,7 @@ impl ControlLoop {
             return self.idle(life);
         };
         let mut flags = 0;
-        if self.cfg.wait_for_identifier && s.k > 0 && s.k.is_multiple_of(self.cfg.ratio) {
+        if self.cfg.wait_for_identifier && is_smi_instant(s.k, self.cfg.ratio) {
             flags |= self.wait_bounds(&s, life)?;
         }
         let out = self.step(&s);

@@ -10,7 +10,7 @@ use crate::filters::FilterBank;
 use crate::normalise::normalise;
 use crate::obe::{DivergenceReason, Obe, ObeOutcome};
 use nalgebra::DVector;
-use smiarc_contract::scenario::{DivergencePolicy, Scenario};
+use smiarc_contract::scenario::{is_smi_instant, DivergencePolicy, Scenario};
 use smiarc_contract::ModelStructure;
 
 /// What the identifier reports with each β.
@@ -137,7 +137,7 @@ impl SmiCore {
             // waits for this instant's bounds gets them.
             self.outliers += 1;
             self.last_bad_k = Some(index.div_ceil(self.ratio));
-            if index > 0 && index.is_multiple_of(self.ratio) {
+            if is_smi_instant(index, self.ratio) {
                 self.counters.no_data += 1;
                 return Some(SmiStep { k: index / self.ratio, status: SmiStatus::NoData, consistent: false });
             }
@@ -154,7 +154,7 @@ impl SmiCore {
         self.samples += 1;
         self.next_index = index + 1;
         let reg = self.filters.push(xbar, &self.neg_phi, delta, u_held);
-        if index == 0 || !index.is_multiple_of(self.ratio) {
+        if !is_smi_instant(index, self.ratio) {
             return None;
         }
         let k = index / self.ratio;

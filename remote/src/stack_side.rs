@@ -23,6 +23,7 @@ use crate::wire::{self, Pod};
 use crate::zio::{self, ZSub};
 use smiarc_contract::health::StackHealth;
 use smiarc_contract::messages::{control_command, sample_status, Bounds, PlantSample, ProcessStatus, RunControl};
+use smiarc_contract::scenario::is_smi_instant;
 use smiarc_contract::validate::SeqCheck;
 use smiarc_contract::ExitCode;
 use smiarc_contract::Scenario;
@@ -183,7 +184,7 @@ impl StackSide {
             }
             wire::push(&mut self.batch, &s);
             self.batch_len += 1;
-            let smi_instant = s.k > 0 && s.k.is_multiple_of(self.ratio);
+            let smi_instant = is_smi_instant(s.k, self.ratio);
             if smi_instant || s.status & sample_status::FINAL != 0 || self.batch_len >= MAX_BATCH {
                 self.flush();
             }
