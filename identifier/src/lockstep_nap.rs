@@ -20,6 +20,8 @@
 //! Timing only: which samples it takes and what it publishes are the same (lock-step
 //! stays bit-identical to `simulate`).
 
+use smiarc_contract::scenario::is_smi_instant;
+
 /// The shortest nap, ns.
 pub const MIN_NS: u64 = 20_000;
 /// The longest nap, ns (a lock-step run that stalls is polled at least this often).
@@ -39,6 +41,25 @@ const FASTER_WEIGHT: f64 = 0.5;
 /// naps from overshooting the instant.
 const SLOWER_WEIGHT: f64 = 0.05;
 
+/// Periods between consecutive samples: their sum and how many.
+#[derive(Debug, Clone, Copy, Default)]
+struct Periods {
+    ns: u64,
+    n: u64,
+}
+
+impl Periods {
+    fn add(&mut self, dt: u64) {
+        self.ns += dt;
+        self.n += 1;
+    }
+
+    /// The mean period, ns (`None` without one).
+    fn mean(&self) -> Option<f64> {
+        (self.n > 0).then(|| self.ns as f64 / self.n as f64)
+    }
+}
+
 /// The pace of the samples, and the nap it gives.
 #[derive(Debug, Clone)]
 pub struct LockstepNap {
@@ -47,13 +68,10 @@ pub struct LockstepNap {
     /// The last sample taken: k and its publication stamp (CLOCK_MONOTONIC ns); `None`
     /// before the first.
     last: Option<(u64, u64)>,
-    /// The periods of the current drain that count towards the pace: their sum, ns, and
-    /// how many.
-    drain_ns: u64,
-    drain_periods: u64,
-    /// The current drain's periods left out as stalls: their sum, ns, and how many.
-    stalled_ns: u64,
-    stalled_periods: u64,
+    /// The current drain's periods that count towards the pace.
+    paced: Periods,
+    /// The current drain's periods left out as stalls.
+    stalled: Periods,
     /// Drains in a row whose every period was left out as a stall.
     stalled_drains: u32,
     /// Smoothed wall time per sample, ns (0 = not known yet).
@@ -65,10 +83,8 @@ impl LockstepNap {
         LockstepNap {
             ratio: ratio.max(1),
             last: None,
-            drain_ns: 0,
-            drain_periods: 0,
-            stalled_ns: 0,
-            stalled_periods: 0,
+            paced: Periods::default(),
+            stalled: Periods::default(),
             stalled_drains: 0,
             per_sample_ns: 0.0,
         }
@@ -77,15 +93,13 @@ impl LockstepNap {
     /// Sample `k`, published at `stamp_ns`, was taken.
     pub fn sample(&mut self, k: u64, stamp_ns: u64) {
         if let Some((k0, s0)) = self.last {
-            let after_an_instant = k0 > 0 && k0.is_multiple_of(self.ratio);
+            let after_an_instant = is_smi_instant(k0, self.ratio);
             let dt = stamp_ns.saturating_sub(s0);
             if k == k0 + 1 && dt > 0 && !after_an_instant {
                 if self.per_sample_ns > 0.0 && dt as f64 > STALL_FACTOR * self.per_sample_ns {
-                    self.stalled_ns += dt;
-                    self.stalled_periods += 1;
+                    self.stalled.add(dt);
                 } else {
-                    self.drain_ns += dt;
-                    self.drain_periods += 1;
+                    self.paced.add(dt);
                 }
             }
         }
@@ -96,31 +110,22 @@ impl LockstepNap {
     /// down (every period of [`STALLED_DRAINS`] drains in a row a "stall") is taken at its
     /// word, so the pace cannot stay stuck below the plant's.
     pub fn drained(&mut self) {
-        let (sum, n) = if self.drain_periods > 0 {
+        let (paced, stalled) = (std::mem::take(&mut self.paced), std::mem::take(&mut self.stalled));
+        let dt = if let Some(dt) = paced.mean() {
             self.stalled_drains = 0;
-            (self.drain_ns, self.drain_periods)
-        } else if self.stalled_periods > 0 {
+            dt
+        } else if let Some(dt) = stalled.mean() {
             self.stalled_drains += 1;
             if self.stalled_drains < STALLED_DRAINS {
-                self.reset_drain();
                 return;
             }
             self.stalled_drains = 0;
-            (self.stalled_ns, self.stalled_periods)
+            dt
         } else {
             return;
         };
-        self.reset_drain();
-        let dt = sum as f64 / n as f64;
         let w = if dt < self.per_sample_ns { FASTER_WEIGHT } else { SLOWER_WEIGHT };
         self.per_sample_ns = if self.per_sample_ns == 0.0 { dt } else { (1.0 - w) * self.per_sample_ns + w * dt };
-    }
-
-    fn reset_drain(&mut self) {
-        self.drain_ns = 0;
-        self.drain_periods = 0;
-        self.stalled_ns = 0;
-        self.stalled_periods = 0;
     }
 
     /// The nap after a poll that found nothing, ns.
