@@ -23,15 +23,6 @@ fn broken_plant() -> String {
     env!("CARGO_BIN_EXE_broken-plant").to_string()
 }
 
-fn row<'a>(v: &'a serde_json::Value, name: &str) -> &'a serde_json::Value {
-    v["checks"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|c| c["name"].as_str().unwrap().starts_with(name))
-        .unwrap_or_else(|| panic!("no row `{name}` in {v}"))
-}
-
 #[test]
 fn plant_sim_conforms() {
     let _g = spin_lock();
@@ -69,7 +60,7 @@ fn a_plant_that_never_safe_stops_fails_with_a_clear_row() {
         "SAFE_STOP after the budget (on a longer horizon)",
         "leaky counter: one miss in two",
     ] {
-        let r = row(&v, stop);
+        let r = conformance_row(&v, stop);
         assert_eq!(r["pass"], false, "{r}");
         assert!(r["detail"].as_str().unwrap().contains("no SAFE_STOP"), "{r}");
     }
@@ -83,7 +74,7 @@ fn a_plant_that_never_safe_stops_fails_with_a_clear_row() {
         "leaky counter: one miss in four",
         "clean shutdown",
     ] {
-        assert_eq!(row(&v, ok)["pass"], true, "{ok}: {}", row(&v, ok));
+        assert_eq!(conformance_row(&v, ok)["pass"], true, "{ok}: {}", conformance_row(&v, ok));
     }
 }
 

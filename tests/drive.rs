@@ -97,9 +97,8 @@ fn the_echo_holds_when_the_test_controller_is_held_up() {
 }
 
 /// The row "u_applied echoes the command applied" of a conformance report.
-fn echo_row(report: &serde_json::Value) -> serde_json::Value {
-    let rows = report["checks"].as_array().expect("the report's rows");
-    rows.iter().find(|r| r["name"] == "u_applied echoes the command applied").expect("the echo row").clone()
+fn echo_row(report: &serde_json::Value) -> &serde_json::Value {
+    conformance_row(report, "u_applied echoes the command applied")
 }
 
 /// One held-up conformance run: its report and the emulator's.

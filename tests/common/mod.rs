@@ -104,6 +104,16 @@ pub fn json(out: &Output) -> serde_json::Value {
     })
 }
 
+/// The row of a `smiarc conformance --json` report whose name starts with `name`.
+pub fn conformance_row<'a>(v: &'a serde_json::Value, name: &str) -> &'a serde_json::Value {
+    v["checks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["name"].as_str().unwrap().starts_with(name))
+        .unwrap_or_else(|| panic!("no row `{name}` in {v}"))
+}
+
 /// The rows of a `smiarc conformance --json` report that failed, each as its JSON.
 pub fn failed_rows(v: &serde_json::Value) -> Vec<String> {
     v["checks"]
