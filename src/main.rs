@@ -80,13 +80,16 @@ struct StackRunArgs {
     /// time) or event (block on the plant's sample-ready event).
     #[arg(long, value_enum, default_value_t = WaitMode::Paced)]
     wait: WaitMode,
-    /// Controller core (default: the last core).
-    #[arg(long)]
+    /// Controller core, one of this machine's online cores 0..=N-1 (default: the last
+    /// core); any other is refused before the run starts.
+    #[arg(long, value_parser = smiarc_ipc::rt::parse_core)]
     core: Option<usize>,
-    /// Controller SCHED_FIFO priority (with mlockall); 0 = default scheduler. Where not
-    /// permitted it warns once and goes on. Do not combine with --wait spin unless the
-    /// host disables RT throttling (a spinning SCHED_FIFO task is stopped 50 ms a second).
-    #[arg(long, default_value_t = 70)]
+    /// Controller SCHED_FIFO priority (with mlockall), in the range sched_get_priority_min/max
+    /// give (1..=99 on Linux); 0 = default scheduler; any other value is refused before the
+    /// run starts. Where not permitted it warns once and goes on. Do not combine with --wait
+    /// spin unless the host disables RT throttling (a spinning SCHED_FIFO task is stopped
+    /// 50 ms a second).
+    #[arg(long, default_value_t = 70, value_parser = smiarc_ipc::rt::parse_rt_priority, allow_negative_numbers = true)]
     rt_priority: i32,
     /// Run id (default: a fresh one); messages of other runs are rejected.
     #[arg(long)]
@@ -177,8 +180,8 @@ struct ConformanceArgs {
     /// Tolerance of the u_applied echo, N (a drive quantises: half its force step).
     #[arg(long, default_value_t = 0.021)]
     u_tolerance: f64,
-    /// Core of the test controller (default: the last core).
-    #[arg(long)]
+    /// Core of the test controller, 0..=N-1 of this machine (default: the last core).
+    #[arg(long, value_parser = smiarc_ipc::rt::parse_core)]
     core: Option<usize>,
     /// Seconds to wait for READY.
     #[arg(long, default_value_t = 10.0)]

@@ -420,3 +420,55 @@ fn the_run_summary_shows_the_stacks_health_and_a_verdict() {
         assert!(text.contains(want), "no `{want}` in the summary:\n{text}");
     }
 }
+
+// Issue 32, "Every failure is named where the user looks": items 10 and 12 (the text of
+// messages), each through the CLI.
+
+/// This machine's online cores (as `smiarc` counts them) and SCHED_FIFO's range.
+fn cores_and_fifo_range() -> (usize, i32, i32) {
+    // SAFETY: plain queries without preconditions.
+    unsafe {
+        let n = libc::sysconf(libc::_SC_NPROCESSORS_ONLN).max(1) as usize;
+        (n, libc::sched_get_priority_min(libc::SCHED_FIFO), libc::sched_get_priority_max(libc::SCHED_FIFO))
+    }
+}
+
+/// Item 10: a `--core` this machine does not have and a `--rt-priority` outside SCHED_FIFO's
+/// range are refused before the run starts (no run folder, no process), naming the option
+/// and the valid range; so are the controller's own options; a core and priority in range
+/// run.
+#[test]
+fn item_10_a_core_or_priority_out_of_range_is_refused_before_the_run() {
+    let (n, lo, hi) = cores_and_fifo_range();
+    let d = TempDir::new("i32-10");
+    let dir = d.join("r");
+    let o = dir.to_str().unwrap();
+    let p = prefix("i32_10");
+    let (core, prio) = (n.to_string(), (hi + 1).to_string());
+    let cores = format!("(valid: 0..={}, its {n} online cores)", n - 1);
+    let prios = format!("(valid: 0 for the default scheduler, or a SCHED_FIFO priority {lo}..={hi})");
+    let cases: [(Vec<&str>, &str, &str); 6] = [
+        (vec!["run", "--core", &core, "--out", o, "--prefix", &p], "'--core <CORE>'", &cores),
+        (vec!["run", "--rt-priority", &prio, "--out", o, "--prefix", &p], "'--rt-priority <RT_PRIORITY>'", &prios),
+        (vec!["run", "--rt-priority", "-1", "--out", o, "--prefix", &p], "'--rt-priority <RT_PRIORITY>'", &prios),
+        (vec!["controller", "--core", &core, "--prefix", &p], "'--core <CORE>'", &cores),
+        (vec!["controller", "--rt-priority", &prio, "--prefix", &p], "'--rt-priority <RT_PRIORITY>'", &prios),
+        (vec!["conformance", "--plant", "smiarc plant-sim", "--core", &core, "--out", o], "'--core <CORE>'", &cores),
+    ];
+    for (args, option, range) in cases {
+        let out = run(&args, Duration::from_secs(10));
+        let err = stderr_of(&out);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(option) && err.contains(range), "{args:?}: {err}");
+        assert!(!dir.exists(), "{args:?} made its run folder");
+        assert!(pids_with_prefix(&p).is_empty(), "{args:?} started a process");
+    }
+    // the last core and 0 (the default scheduler) are valid, and run
+    let _g = spin_lock();
+    let _reaper = Reaper(p.clone());
+    let last = (n - 1).to_string();
+    let args = ["run", "--mode", "lockstep", "--duration", "0.05", "--core", &last, "--rt-priority", "0"];
+    let out = run(&[&args[..], &["--quiet", "--out", o, "--prefix", &p]].concat(), Duration::from_secs(60));
+    assert!(out.status.success(), "{}", stderr_of(&out));
+    assert_eq!(read_json(&dir.join("summary.json"))["controller_core"], n - 1);
+}

@@ -42,16 +42,17 @@ pub struct ControllerArgs {
     /// smi-arc, fixed-arc, drc or pid.
     #[arg(long, default_value = "smi-arc")]
     pub controller: String,
-    /// Core to pin to (default: the last core).
-    #[arg(long)]
+    /// Core to pin to, one of this machine's online cores 0..=N-1 (default: the last core).
+    #[arg(long, value_parser = smiarc_ipc::rt::parse_core)]
     pub core: Option<usize>,
-    /// SCHED_FIFO priority and mlockall (warns once and goes on where not permitted); none:
-    /// the default scheduler at `--nice`. `smiarc run` passes its `--rt-priority` (default
+    /// SCHED_FIFO priority (in the range sched_get_priority_min/max give, 1..=99 on Linux)
+    /// and mlockall (warns once and goes on where not permitted); none or 0: the default
+    /// scheduler at `--nice`. Any other value is refused. `smiarc run` passes its `--rt-priority` (default
     /// 70) in real time only, never in lock-step; `StackOptions::new` (the library's
     /// launcher, src/stack_run/) passes none unless its `rt_priority` is set.
     /// With `--wait spin` a SCHED_FIFO thread meets the kernel's RT throttling (950 ms of
     /// every second by default); `--wait paced` sleeps every period and never does.
-    #[arg(long)]
+    #[arg(long, value_parser = smiarc_ipc::rt::parse_rt_priority, allow_negative_numbers = true)]
     pub rt_priority: Option<i32>,
     /// paced (sleep after each command until shortly before the next sample, then
     /// busy-poll), spin (busy-poll all the time) or event (block on the plant's
@@ -162,7 +163,7 @@ fn schedule(args: &ControllerArgs, rep: &mut ControllerReport) {
     if let Some(c) = rep.core {
         rep.pinned = rt::pin_to_core(c);
     }
-    if let Some(p) = args.rt_priority {
+    if let Some(p) = args.rt_priority.filter(|p| *p > 0) {
         rep.realtime_priority = rt::realtime(p);
     } else if args.nice != 0 {
         // Under the default scheduler a busy-polling controller shares its core with any
