@@ -427,3 +427,41 @@ fn two_stacks_side_by_side_do_not_cross_talk() {
         assert_eq!(s["invalid_messages"], 0);
     }
 }
+
+/// The time of an event "`what` exited (…) X s into the run" of a summary.
+fn exit_time(s: &serde_json::Value, what: &str) -> f64 {
+    let events = s["events"].as_array().unwrap_or_else(|| panic!("no events: {s}"));
+    let e = events.iter().filter_map(|e| e.as_str()).find(|e| e.starts_with(what)).unwrap_or_else(|| panic!("{s}"));
+    let t = e.rsplit_once(") ").and_then(|(_, t)| t.strip_suffix(" s into the run")).unwrap_or_else(|| panic!("{e}"));
+    t.parse().unwrap_or_else(|_| panic!("{e}"))
+}
+
+/// Issue 32, item 11: a killed controller's exit is stamped with the last period it served
+/// (the end of its trace), not when the launcher noticed; controller.json names that period.
+#[test]
+fn item_11_the_controllers_exit_is_stamped_at_its_last_period() {
+    let _g = spin_lock();
+    let p = prefix("i32_11");
+    let _r = Reaper(p.clone());
+    let d = TempDir::new("i32-11");
+    let out = d.join("run");
+    let o = out.to_str().unwrap();
+    let args = ["run", "--scenario", "paper-1khz", "--duration", "30", "--csv", "--json", "--quiet"];
+    let stack = spawn(&[&args[..], &["--prefix", &p, "--out", o]].concat());
+    wait_until_run_time(&p, 1.0);
+    signal(&pids_of(&p, "controller"), libc::SIGKILL);
+    let killed = wait_output(stack, Duration::from_secs(30), &["run"]);
+    let s = json(&killed);
+    let t = trace_columns(&out.join("trace.csv"), &["t"]).remove(0);
+    let last = *t.last().expect("a trace");
+    let stamp = exit_time(&s, "controller exited (signal: 9");
+    assert!((stamp - last).abs() < 6e-4, "exit stamped {stamp} s, the trace ends at {last} s: {s}");
+    // a controller that ends normally says which period was its last
+    let lock = d.join("lock");
+    let args = ["run", "--mode", "lockstep", "--duration", "0.05", "--quiet", "--prefix", &p];
+    let ok = run(&[&args[..], &["--out", lock.to_str().unwrap()]].concat(), Duration::from_secs(60));
+    assert!(ok.status.success(), "{}", String::from_utf8_lossy(&ok.stderr));
+    let c = read_json(&lock.join("controller.json"));
+    assert_eq!(c["last_period_k"], 499, "{c:#}");
+    assert!((c["last_period_s"].as_f64().unwrap_or(f64::NAN) - 0.0499).abs() < 1e-9, "{c:#}");
+}

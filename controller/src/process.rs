@@ -108,6 +108,12 @@ pub struct ControllerReport {
     /// Samples never received (gaps in k): lost in transport.
     pub samples_lost: u64,
     pub commands_published: u64,
+    /// The last period this controller served (answered with a command): its sample index
+    /// and plant time, s (none: it answered no sample). Its end, as the trace shows it.
+    #[serde(default)]
+    pub last_period_k: Option<u64>,
+    #[serde(default)]
+    pub last_period_s: Option<f64>,
     /// Command horizons published (one after each command in real time).
     pub horizons_published: u64,
     pub publish_failures: u64,

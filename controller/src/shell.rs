@@ -213,6 +213,7 @@ impl ControlLoop {
         }
         let out = self.step(&s);
         let t_cmd = self.publish_command(&s, &out, flags, t_recv);
+        (self.rep.last_period_k, self.rep.last_period_s) = (Some(s.k), Some(s.t));
         self.publish_horizon(&s, &out);
         if !self.cfg.lockstep {
             flags |= self.take_bounds(&s, t_recv);

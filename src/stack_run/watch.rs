@@ -177,7 +177,9 @@ impl<'a> Watch<'a> {
         let recorded = self.events.len();
         for (r, st) in stack.kids.newly_exited() {
             let t_run = now.saturating_sub(self.started) as f64 / 1e9;
-            self.events.push(format!("{} exited ({st}) {t_run:.3} s into the run", r.name()));
+            // the controller's end is its last period served (the launcher may notice later)
+            let t_exit = self.last_tel.filter(|_| r == Role::Controller).map_or(t_run, |t| t.t);
+            self.events.push(format!("{} exited ({st}) {t_exit:.3} s into the run", r.name()));
             if r == Role::Plant {
                 self.plant_done_at.get_or_insert(now);
                 if !st.success() && self.failure.is_none() {
