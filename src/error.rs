@@ -33,9 +33,9 @@ pub enum Error {
     /// `--out` cannot be written into, or a run folder's summary read.
     #[error(transparent)]
     RunDir(#[from] crate::run_dir::RunDirError),
-    /// The recording would not fit on the disk.
+    /// The recording would not fit on the disk, or `--out` is not writable.
     #[error(transparent)]
-    NoSpace(#[from] crate::space::NoSpace),
+    Space(#[from] crate::space::SpaceError),
     /// A plant-side command line names no program.
     #[error(transparent)]
     PlantCmd(#[from] crate::plant_cmd::PlantCmdError),

@@ -137,16 +137,16 @@ impl Summary {
             "scenario {}  controller {}  {} s at {} Hz (SMI every {} s)\n",
             self.scenario,
             self.controller,
-            self.duration_s,
+            smiarc_contract::text::secs(self.duration_s),
             (1.0 / self.control_period_s).round(),
-            self.smi_period_s
+            smiarc_contract::text::secs(self.smi_period_s)
         ));
         if self.status != RunStatus::Ok || self.partial {
             s.push_str(&format!(
                 "  {:?}: {:.3} s of {} s recorded{}\n",
                 self.status,
                 self.duration_s,
-                self.duration_planned_s,
+                smiarc_contract::text::secs(self.duration_planned_s),
                 self.error.as_ref().map(|e| format!(" ({e})")).unwrap_or_default()
             ));
         }

@@ -473,3 +473,22 @@ fn foreign_peer(far: &Far, stack_prefix: &str, endpoint: &str) -> FarSide {
         .expect("start the foreign peer");
     FarSide { child, prefix }
 }
+
+/// Issue 32, item 12: `--remote` with no identifier on the far side says what it waited
+/// for (the identifier over Zenoh), the endpoint the bridge used, and what to start there.
+#[test]
+fn item_12_remote_without_identifier_says_what_it_waited_for() {
+    let _g = spin_lock();
+    let p = prefix("i32_12r");
+    let _r = Reaper(p.clone());
+    let d = TempDir::new("i32-12r");
+    let endpoint = format!("tcp/127.0.0.1:{}", port());
+    let args = ["run", "--remote", "--zenoh-listen", &endpoint, "--peer-timeout", "3", "--duration", "1", "--quiet"];
+    let out = run(&[&args[..], &["--prefix", &p, "--out", d.join("run").to_str().unwrap()]].concat(), Duration::from_secs(60));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{err}");
+    assert!(err.contains("identifier not ready within 3 s: no identifier answered over Zenoh"), "{err}");
+    assert!(err.contains(&format!("the stack-side bridge listened on {endpoint}")), "{err}");
+    let far = format!("smiarc zenoh-bridge --side identifier --spawn-identifier --stack-prefix {p} --prefix {p}-id --zenoh-connect {endpoint}");
+    assert!(err.contains(&far), "{err}");
+}

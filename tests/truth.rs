@@ -472,3 +472,83 @@ fn item_10_a_core_or_priority_out_of_range_is_refused_before_the_run() {
     assert!(out.status.success(), "{}", stderr_of(&out));
     assert_eq!(read_json(&dir.join("summary.json"))["controller_core"], n - 1);
 }
+
+/// Item 12: an `--out` that cannot be written is said to be not writable (not "0.0 MB
+/// free"), and nothing is made.
+#[test]
+fn item_12_an_unwritable_out_is_named_not_writable() {
+    let out = run(&["simulate", "--duration", "1", "--out", "/proc/smiarc-i32/run"], Duration::from_secs(10));
+    let err = stderr_of(&out);
+    assert!(!out.status.success(), "{err}");
+    assert!(err.contains("--out /proc/smiarc-i32/run: /proc is not writable ("), "{err}");
+    assert!(!err.contains("MB free"), "{err}");
+    assert!(!std::path::Path::new("/proc/smiarc-i32").exists());
+}
+
+/// Item 12: a TOML syntax error names the file and keeps toml's message as it is: the
+/// line, and the caret under the column.
+#[test]
+fn item_12_a_toml_syntax_error_names_the_file_and_keeps_the_caret() {
+    let d = TempDir::new("i32-12toml");
+    let f = d.join("bad.toml");
+    std::fs::write(&f, "name = \"bad\"\nduration_s = = 3\n").unwrap();
+    let out = run(&["simulate", "--scenario", f.to_str().unwrap(), "--out", d.join("r").to_str().unwrap()], Duration::from_secs(10));
+    let err = stderr_of(&out);
+    assert!(!out.status.success(), "{err}");
+    assert!(err.starts_with(&format!("smiarc: error: invalid scenario: {} is not valid TOML:\n", f.display())), "{err}");
+    let lines: Vec<&str> = err.lines().collect();
+    let at = lines.iter().position(|l| l.ends_with("| duration_s = = 3")).unwrap_or_else(|| panic!("{err}"));
+    assert_eq!(lines[at + 1].find('^'), lines[at].find("= 3"), "the caret is not under the column: {err}");
+    assert!(!d.join("r").exists());
+}
+
+/// Item 12: times computed from periods print without float noise (a plain CSV on a grid
+/// of 1.5·h: its second row, t = 1.5 · 1e-4 = 0.00015000000000000001, is named as 0.00015 s).
+#[test]
+fn item_12_times_in_messages_print_without_float_noise() {
+    let d = TempDir::new("i32-12noise");
+    let f = d.join("coarse.csv");
+    let rows: String = (0..50).map(|k| format!("{:?},0,0,0\n", k as f64 * 1.5 * 1e-4)).collect();
+    assert!(rows.contains("\n0.00015000000000000001,"), "the grid has its noise");
+    std::fs::write(&f, format!("t,x,v,u\n{rows}")).unwrap();
+    let out = run(&["identify", f.to_str().unwrap(), "--columns", "t=t,x=x,xdot=v,u=u"], Duration::from_secs(10));
+    let err = stderr_of(&out);
+    assert!(!out.status.success(), "{err}");
+    assert!(err.contains("row 2 (t = 0.00015 s) is not on the scenario's grid h = 0.0001 s"), "{err}");
+}
+
+/// Item 12: the scenario files and docs/unknown-bounds.md point at the project's notes on
+/// the paper (docs/paper-notes.md), and every document they name exists.
+#[test]
+fn item_12_scenario_comments_name_documents_that_exist() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    for f in ["scenarios/paper.toml", "scenarios/paper-1khz.toml", "docs/unknown-bounds.md"] {
+        let text = std::fs::read_to_string(root.join(f)).unwrap();
+        let named: Vec<&str> = text
+            .split(|c: char| c.is_whitespace() || "()[]`,:;".contains(c))
+            .filter(|w| w.ends_with(".md"))
+            .collect();
+        assert!(named.contains(&"docs/paper-notes.md"), "{f} does not cite docs/paper-notes.md");
+        for w in named {
+            assert!(root.join(w).is_file(), "{f} names {w}, which does not exist");
+        }
+    }
+}
+
+/// Item 12: the bridge's refusal of a drive with another cycle time says what to set on
+/// the drive (its cycle time object 0x60C2), in a finished sentence.
+#[test]
+fn item_12_the_cycle_time_refusal_says_what_to_set_on_the_drive() {
+    let _g = spin_lock();
+    let d = TempDir::new("i32-12cycle");
+    let emu = DriveEmu::start(None, "127.0.0.1:0", &[], &d.join("emu.json"));
+    let out = run_through_bridge(&emu, "paper", "i32_12cycle", &d.join("run"));
+    let err = stderr_of(&out);
+    assert!(!out.status.success(), "{err}");
+    let log = std::fs::read_to_string(d.join("run").join("plant.log")).unwrap_or_default();
+    let all = format!("{err}\n{log}");
+    assert!(
+        all.contains("or set the drive's cycle time (its object 0x60C2, interpolation time period) to the stack's period"),
+        "{all}"
+    );
+}

@@ -7,7 +7,8 @@
 //! * [`messages`], [`services`], [`validate`]: the messages between the processes, their
 //!   service names (all from one prefix) and their validation on receipt;
 //! * [`states`]: a process's role and life-cycle state, typed (`u32` on the wire);
-//! * [`exit`]: the processes' exit codes.
+//! * [`exit`]: the processes' exit codes;
+//! * [`text`]: numbers as messages print them (seconds without float noise).
 //!
 //! Nothing here knows about clocks, threads or IPC; it is plain data and pure functions
 //! (the messages only derive iceoryx2's `ZeroCopySend` marker trait).
@@ -19,6 +20,7 @@ pub mod model;
 pub mod scenario;
 pub mod services;
 pub mod states;
+pub mod text;
 pub mod validate;
 
 pub use exit::ExitCode;

@@ -32,6 +32,11 @@ impl ConfigError {
         let rule = rule.lines().map(str::trim).filter(|l| !l.is_empty()).collect::<Vec<_>>().join("; ");
         ConfigError { field: field.into(), rule }
     }
+
+    /// A parser's message kept as it is: its lines, and the caret under the column.
+    pub fn verbatim(field: impl Into<String>, rule: impl Into<String>) -> Self {
+        ConfigError { field: field.into(), rule: rule.into().trim_end().to_string() }
+    }
 }
 
 impl fmt::Display for ConfigError {
@@ -321,12 +326,22 @@ pub fn load_scenario(name_or_path: &str, overrides: &[String]) -> Result<Scenari
             )
         })?,
     };
-    parse_scenario(&text, overrides)
+    let source = if embedded(name_or_path).is_some() {
+        format!("the embedded scenario `{name_or_path}`")
+    } else {
+        name_or_path.to_string()
+    };
+    parse_scenario_from(&text, &source, overrides)
 }
 
 /// Parses scenario TOML text, applies overrides, deserialises and validates.
 pub fn parse_scenario(text: &str, overrides: &[String]) -> Result<Scenario, ConfigError> {
-    let mut doc = resolve_base(text, 0)?;
+    parse_scenario_from(text, "the scenario text", overrides)
+}
+
+/// [`parse_scenario`] of the text of `source` (a path; a syntax error names it).
+pub fn parse_scenario_from(text: &str, source: &str, overrides: &[String]) -> Result<Scenario, ConfigError> {
+    let mut doc = resolve_base(text, source, 0)?;
     for ov in overrides {
         apply_override(&mut doc, ov)?;
     }
@@ -394,9 +409,10 @@ pub fn apply_override(doc: &mut toml::Value, ov: &str) -> Result<(), ConfigError
 
 /// A scenario may start from another: `base = "paper"` (an embedded name or a path); its
 /// own tables are merged over the base's, key by key.
-fn resolve_base(text: &str, depth: usize) -> Result<toml::Value, ConfigError> {
+fn resolve_base(text: &str, source: &str, depth: usize) -> Result<toml::Value, ConfigError> {
+    // toml's message shows the line with a caret under the column: kept as it is
     let mut doc: toml::Value =
-        toml::from_str(text).map_err(|e| ConfigError::new("", format!("not valid TOML: {e}")))?;
+        toml::from_str(text).map_err(|e| ConfigError::verbatim("", format!("{source} is not valid TOML:\n{e}")))?;
     let base = match doc.as_table_mut().and_then(|t| t.remove("base")) {
         None => return Ok(doc),
         Some(toml::Value::String(b)) => b,
@@ -410,7 +426,8 @@ fn resolve_base(text: &str, depth: usize) -> Result<toml::Value, ConfigError> {
         None => std::fs::read_to_string(&base)
             .map_err(|e| ConfigError::new("base", format!("cannot read `{base}`: {e}")))?,
     };
-    let mut merged = resolve_base(&base_text, depth + 1)?;
+    let base_source = if embedded(&base).is_some() { format!("the embedded scenario `{base}`") } else { base.clone() };
+    let mut merged = resolve_base(&base_text, &base_source, depth + 1)?;
     merge(&mut merged, doc);
     Ok(merged)
 }
@@ -540,7 +557,7 @@ impl Scenario {
                     c.horizon_s,
                     self.horizon_len(),
                     crate::messages::MAX_HORIZON,
-                    crate::messages::MAX_HORIZON as f64 * r.control_period_s
+                    crate::text::secs(crate::messages::MAX_HORIZON as f64 * r.control_period_s)
                 ),
             ));
         }
@@ -758,6 +775,20 @@ mod tests {
         assert_eq!(p.rates.control_period_s, 1e-4);
         assert_eq!(p.duration_s, 20.0);
         assert_eq!(p.smi_ratio(), 200);
+    }
+
+    #[test]
+    fn a_toml_syntax_error_names_the_file_and_keeps_the_caret() {
+        let e = parse_scenario_from("name = \"x\"\nduration_s = = 3\n", "my.toml", &[]).unwrap_err();
+        let text = e.to_string();
+        assert!(text.starts_with("invalid scenario: my.toml is not valid TOML:\nTOML parse error at line 2"), "{text}");
+        // the line, and the caret under its column, each on a line of its own
+        let lines: Vec<&str> = text.lines().collect();
+        let at = lines.iter().position(|l| l.ends_with("| duration_s = = 3")).expect("the line");
+        assert_eq!(lines[at + 1].find('^'), lines[at].find("= 3"), "{text}");
+        // a base that is not valid TOML is named too
+        let e = parse_scenario_from("base = \"no/such/base.toml\"\n", "top.toml", &[]).unwrap_err();
+        assert!(e.to_string().contains("no/such/base.toml"), "{e}");
     }
 
     #[test]

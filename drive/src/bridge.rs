@@ -253,7 +253,7 @@ impl Bridge {
             link.note_error(t.error_code);
             if !t.cycle_time.same_as(self.cycle_time) {
                 return Err(Failure::no_peer(format!(
-                    "drive at {}: drive cycle time {} ≠ stack period {} (scenario {}); run the stack at the drive's period (e.g. --scenario paper-1khz) or set the drive's",
+                    "drive at {}: drive cycle time {} ≠ stack period {} (scenario {}); run the stack at the drive's period (e.g. --scenario paper-1khz) or set the drive's cycle time (its object 0x60C2, interpolation time period) to the stack's period",
                     self.link.rep.drive, t.cycle_time, self.cycle_time, self.scenario
                 )));
             }

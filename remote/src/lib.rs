@@ -11,6 +11,7 @@
 
 pub mod args;
 pub mod error;
+pub mod hint;
 pub mod identifier_side;
 pub mod journal;
 pub mod keys;

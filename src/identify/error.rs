@@ -2,6 +2,7 @@
 //! reads; the trace's name comes first where the error is about its content.
 
 use crate::record::RecordError;
+use smiarc_contract::text::secs;
 use std::path::PathBuf;
 
 /// A bad `--u-timing` or `--columns` option.
@@ -63,9 +64,9 @@ pub enum IdentifyError {
     #[error("a plain CSV is supported for second-order models (x, xdot); the model has order {0}")]
     PlainOrder(usize),
     /// Row `row` (1-based) is not a multiple of h after the first row's time.
-    #[error("{name}: row {row} (t = {t}) is not on the scenario's grid h = {h} s; give the recording's period with --set rates.control_period_s=…")]
+    #[error("{name}: row {row} (t = {} s) is not on the scenario's grid h = {} s; give the recording's period with --set rates.control_period_s=…", secs(*t), secs(*h))]
     OffGrid { name: String, row: usize, t: f64, h: f64 },
-    #[error("{name}: row {row}: time does not increase (t = {t})")]
+    #[error("{name}: row {row}: time does not increase (t = {} s)", secs(*t))]
     TimeNotIncreasing { name: String, row: usize, t: f64 },
     /// `--plot`: the figure could not be drawn.
     #[error("plot {}: {source}", path.display())]
@@ -82,6 +83,8 @@ mod tests {
         let e = IdentifyError::Csv { name: "a.csv".into(), source: CsvError::FieldCount { line: 3, got: 2, want: 4 } };
         assert_eq!(e.to_string(), "a.csv: line 3: 2 fields, the header has 4");
         let e = IdentifyError::TimeNotIncreasing { name: "a.csv".into(), row: 7, t: 0.5 };
-        assert_eq!(e.to_string(), "a.csv: row 7: time does not increase (t = 0.5)");
+        assert_eq!(e.to_string(), "a.csv: row 7: time does not increase (t = 0.5 s)");
+        let e = IdentifyError::OffGrid { name: "a.csv".into(), row: 3, t: 29672.0 * 1e-4, h: 3.0 * 1e-4 };
+        assert!(e.to_string().starts_with("a.csv: row 3 (t = 2.9672 s) is not on the scenario's grid h = 0.0003 s;"), "{e}");
     }
 }

@@ -8,7 +8,7 @@ use smiarc_contract::messages::{Bounds, ProcessStatus, Role, Telemetry};
 use smiarc_contract::Scenario;
 use smiarc_ipc::clock::now_ns;
 use smiarc_ipc::domain::Cleanup;
-use smiarc_ipc::launch::{await_ready, Children, ContractArgs, Controls};
+use smiarc_ipc::launch::{await_ready, Children, ContractArgs, Controls, LaunchError};
 use smiarc_ipc::ports::{publisher, subscriber, StackPorts, Sub};
 use smiarc_ipc::prefix_lock::PrefixLock;
 use smiarc_ipc::{rt, Domain, Mode, WaitMode};
@@ -80,7 +80,12 @@ impl Stack {
         // a remote identifier's READY comes back over the bridge, as the identifier's
         let roles: Vec<Role> =
             kids.roles().into_iter().map(|r| if r == Role::Bridge { Role::Identifier } else { r }).collect();
-        await_ready(&status, run_id, &mut kids, &roles, opts.peer_timeout)?;
+        await_ready(&status, run_id, &mut kids, &roles, opts.peer_timeout).map_err(|e| match (&e, &opts.remote) {
+            (LaunchError::NotReady { missing, timeout_s }, Some(z)) if missing[..] == [Role::Identifier] => {
+                crate::Error::Run(smiarc_remote::hint::identifier_not_ready(&opts.prefix, z, *timeout_s))
+            }
+            _ => e.into(),
+        })?;
         let start_ns = now_ns() + 5_000_000;
         controls.start(start_ns)?;
         Ok(Stack {

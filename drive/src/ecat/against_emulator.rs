@@ -163,6 +163,8 @@ fn a_master_with_another_cycle_time_is_refused_safe_op_with_the_al_code() {
     let err = master_t(&e, &skew, CycleTime { value: 1, index: -4 }, PdoVariant::Cst, 2.0).err().expect("refused");
     assert!(matches!(err, EcatError::RefusedWithCode { code: 0x0035, .. }), "{err:?}");
     assert!(err.to_string().contains("0x0035"), "{err}");
+    // the hint: the period the master set, and a scenario at the drive's
+    assert!(err.to_string().contains("the stack's period 0.1 ms") && err.to_string().contains("paper-1khz"), "{err}");
     assert_eq!(e.borrow().al.state, al::state::PRE_OP);
 }
 

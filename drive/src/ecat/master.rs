@@ -132,7 +132,7 @@ impl Master {
         }
         let group = match block_on(&mut pump, group.into_op(md), deadline) {
             Some(Ok(g)) => g,
-            Some(Err(e)) => return Err(refused(&mut pump, md, e, deadline)),
+            Some(Err(e)) => return Err(refused(&mut pump, md, e, ct, deadline)),
             None => return Err(EcatError::Timeout { what: "PRE-OP → OP" }),
         };
         let group: &'static OpGroup = Box::leak(Box::new(group));
@@ -174,10 +174,10 @@ impl Master {
 
 /// Why the drive refused SAFE-OP or OP: its AL status code (the first device's
 /// configured address is ethercrab's base address 0x1000).
-fn refused(pump: &mut Pump, md: &'static Md, source: Error, deadline: u64) -> EcatError {
+fn refused(pump: &mut Pump, md: &'static Md, source: Error, cycle: CycleTime, deadline: u64) -> EcatError {
     let read = ethercrab::Command::fprd(0x1000, RegisterAddress::AlStatusCode.into()).receive::<AlStatusCode>(md);
     match block_on(pump, read, deadline.max(now_ns() + 200_000_000)) {
-        Some(Ok(code)) => EcatError::RefusedWithCode { code: u16::from(code), text: code.to_string(), source },
+        Some(Ok(code)) => EcatError::RefusedWithCode { code: u16::from(code), text: code.to_string(), source, cycle },
         _ => EcatError::Refused(source),
     }
 }
