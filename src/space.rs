@@ -100,7 +100,8 @@ pub fn check_trace(dir: &Path, sc: &Scenario, rec: &crate::record::Recording) ->
     let need = if rec.csv { csv } else { 0 } + if rec.mcap { rows.saturating_mul(MCAP_BYTES_PER_PERIOD) } else { 0 };
     let folder = nearest_existing(dir);
     let Some(fs) = statvfs(folder) else { return Ok(()) };
-    let unwritable = |why: String| SpaceError::NotWritable { dir: dir.to_path_buf(), folder: folder.to_path_buf(), why };
+    let unwritable =
+        |why: String| SpaceError::NotWritable { dir: dir.to_path_buf(), folder: folder.to_path_buf(), why };
     if let Some(why) = not_writable(folder, &fs) {
         return Err(unwritable(why));
     }
@@ -109,7 +110,13 @@ pub fn check_trace(dir: &Path, sc: &Scenario, rec: &crate::record::Recording) ->
             // /proc, /sys: no storage behind them (they report 0 bytes free)
             return Err(unwritable("a virtual file system without storage, such as /proc or /sys".into()));
         }
-        return Err(SpaceError::NoSpace { duration_s: sc.duration_s, need, rows, dir: dir.to_path_buf(), free: fs.free });
+        return Err(SpaceError::NoSpace {
+            duration_s: sc.duration_s,
+            need,
+            rows,
+            dir: dir.to_path_buf(),
+            free: fs.free,
+        });
     }
     Ok(())
 }

@@ -484,7 +484,10 @@ fn item_12_remote_without_identifier_says_what_it_waited_for() {
     let d = TempDir::new("i32-12r");
     let endpoint = format!("tcp/127.0.0.1:{}", port());
     let args = ["run", "--remote", "--zenoh-listen", &endpoint, "--peer-timeout", "3", "--duration", "1", "--quiet"];
-    let out = run(&[&args[..], &["--prefix", &p, "--out", d.join("run").to_str().unwrap()]].concat(), Duration::from_secs(60));
+    let out = run(
+        &[&args[..], &["--prefix", &p, "--out", d.join("run").to_str().unwrap()]].concat(),
+        Duration::from_secs(60),
+    );
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success(), "{err}");
     assert!(err.contains("identifier not ready within 3 s: no identifier answered over Zenoh"), "{err}");

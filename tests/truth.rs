@@ -492,10 +492,16 @@ fn item_12_a_toml_syntax_error_names_the_file_and_keeps_the_caret() {
     let d = TempDir::new("i32-12toml");
     let f = d.join("bad.toml");
     std::fs::write(&f, "name = \"bad\"\nduration_s = = 3\n").unwrap();
-    let out = run(&["simulate", "--scenario", f.to_str().unwrap(), "--out", d.join("r").to_str().unwrap()], Duration::from_secs(10));
+    let out = run(
+        &["simulate", "--scenario", f.to_str().unwrap(), "--out", d.join("r").to_str().unwrap()],
+        Duration::from_secs(10),
+    );
     let err = stderr_of(&out);
     assert!(!out.status.success(), "{err}");
-    assert!(err.starts_with(&format!("smiarc: error: invalid scenario: {} is not valid TOML:\n", f.display())), "{err}");
+    assert!(
+        err.starts_with(&format!("smiarc: error: invalid scenario: {} is not valid TOML:\n", f.display())),
+        "{err}"
+    );
     let lines: Vec<&str> = err.lines().collect();
     let at = lines.iter().position(|l| l.ends_with("| duration_s = = 3")).unwrap_or_else(|| panic!("{err}"));
     assert_eq!(lines[at + 1].find('^'), lines[at].find("= 3"), "the caret is not under the column: {err}");
@@ -524,10 +530,8 @@ fn item_12_scenario_comments_name_documents_that_exist() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
     for f in ["scenarios/paper.toml", "scenarios/paper-1khz.toml", "docs/unknown-bounds.md"] {
         let text = std::fs::read_to_string(root.join(f)).unwrap();
-        let named: Vec<&str> = text
-            .split(|c: char| c.is_whitespace() || "()[]`,:;".contains(c))
-            .filter(|w| w.ends_with(".md"))
-            .collect();
+        let named: Vec<&str> =
+            text.split(|c: char| c.is_whitespace() || "()[]`,:;".contains(c)).filter(|w| w.ends_with(".md")).collect();
         assert!(named.contains(&"docs/paper-notes.md"), "{f} does not cite docs/paper-notes.md");
         for w in named {
             assert!(root.join(w).is_file(), "{f} names {w}, which does not exist");
@@ -548,7 +552,9 @@ fn item_12_the_cycle_time_refusal_says_what_to_set_on_the_drive() {
     let log = std::fs::read_to_string(d.join("run").join("plant.log")).unwrap_or_default();
     let all = format!("{err}\n{log}");
     assert!(
-        all.contains("or set the drive's cycle time (its object 0x60C2, interpolation time period) to the stack's period"),
+        all.contains(
+            "or set the drive's cycle time (its object 0x60C2, interpolation time period) to the stack's period"
+        ),
         "{all}"
     );
 }

@@ -1,6 +1,6 @@
 //! Numbers as messages print them. A time computed from periods (k·h, n·h) carries the
-//! float noise of the product (29672 · 1e-4 = 2.9672000000000005, 60000 · 1e-4 =
-//! 6.000000000000001); rounded to the nanosecond it prints as meant (2.9672, 6).
+//! float noise of the product (39816 · 1e-4 = 3.9816000000000003, 29665 · 1e-4 =
+//! 2.9665000000000004); rounded to the nanosecond it prints as meant (3.9816, 2.9665).
 
 /// `x` seconds rounded to the nanosecond, for `{}` in a message: the shortest form that
 /// reads back to it has at most 9 decimals. Non-finite values and values beyond 10⁹ s are
@@ -18,10 +18,11 @@ mod tests {
 
     #[test]
     fn periods_times_steps_print_as_meant() {
-        assert_eq!(format!("{}", 29672.0 * 1e-4), "2.9672000000000005");
-        assert_eq!(format!("{}", secs(29672.0 * 1e-4)), "2.9672");
-        assert_eq!(format!("{}", secs(60000.0 * 1e-4)), "6");
+        assert_eq!(format!("{}", 29665.0 * 1e-4), "2.9665000000000004");
+        assert_eq!(format!("{}", secs(29665.0 * 1e-4)), "2.9665");
+        assert_eq!(format!("{}", 39816.0 * 1e-4), "3.9816000000000003");
         assert_eq!(format!("{}", secs(39816.0 * 1e-4)), "3.9816");
+        assert_eq!(format!("{}", secs(0.1 + 0.2)), "0.3");
         assert_eq!(format!("{}", secs(1.5e-9)), "0.000000002");
         assert_eq!(format!("{}", secs(0.0001)), "0.0001");
         assert_eq!(secs(-0.25), -0.25);

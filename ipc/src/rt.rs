@@ -48,7 +48,8 @@ fn core_range() -> String {
 /// SCHED_FIFO's priorities on this machine (sched_get_priority_min/max; Linux: 1–99).
 pub fn fifo_range() -> (i32, i32) {
     // SAFETY: plain syscalls with a valid policy.
-    let (lo, hi) = unsafe { (libc::sched_get_priority_min(libc::SCHED_FIFO), libc::sched_get_priority_max(libc::SCHED_FIFO)) };
+    let (lo, hi) =
+        unsafe { (libc::sched_get_priority_min(libc::SCHED_FIFO), libc::sched_get_priority_max(libc::SCHED_FIFO)) };
     if lo < 0 || hi < lo {
         (1, 99)
     } else {
@@ -164,7 +165,13 @@ mod tests {
             assert_eq!(parse_rt_priority(&ok.to_string()), Ok(ok));
         }
         let e = parse_rt_priority(&(hi + 1).to_string()).unwrap_err();
-        assert_eq!(e, format!("{} is out of range (valid: 0 for the default scheduler, or a SCHED_FIFO priority {lo}..={hi})", hi + 1));
+        assert_eq!(
+            e,
+            format!(
+                "{} is out of range (valid: 0 for the default scheduler, or a SCHED_FIFO priority {lo}..={hi})",
+                hi + 1
+            )
+        );
         assert!(parse_rt_priority("-5").unwrap_err().starts_with("-5 is out of range"));
         assert!(parse_rt_priority("high").unwrap_err().starts_with("not a priority"));
     }

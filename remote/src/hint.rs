@@ -28,9 +28,7 @@ fn far_side_zenoh(zargs: &[String]) -> Vec<String> {
 
 /// The endpoints of `zargs` in words.
 fn endpoints(zargs: &[String]) -> String {
-    let pick = |flag: &str| -> Vec<&str> {
-        zargs.windows(2).filter(|w| w[0] == flag).map(|w| w[1].as_str()).collect()
-    };
+    let pick = |flag: &str| -> Vec<&str> { zargs.windows(2).filter(|w| w[0] == flag).map(|w| w[1].as_str()).collect() };
     let (listen, connect) = (pick("--zenoh-listen"), pick("--zenoh-connect"));
     let mut parts = vec![];
     if !listen.is_empty() {

@@ -85,6 +85,9 @@ mod tests {
         let e = IdentifyError::TimeNotIncreasing { name: "a.csv".into(), row: 7, t: 0.5 };
         assert_eq!(e.to_string(), "a.csv: row 7: time does not increase (t = 0.5 s)");
         let e = IdentifyError::OffGrid { name: "a.csv".into(), row: 3, t: 29672.0 * 1e-4, h: 3.0 * 1e-4 };
-        assert!(e.to_string().starts_with("a.csv: row 3 (t = 2.9672 s) is not on the scenario's grid h = 0.0003 s;"), "{e}");
+        assert!(
+            e.to_string().starts_with("a.csv: row 3 (t = 2.9672 s) is not on the scenario's grid h = 0.0003 s;"),
+            "{e}"
+        );
     }
 }

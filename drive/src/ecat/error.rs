@@ -57,17 +57,18 @@ mod tests {
     fn messages_name_the_step() {
         assert_eq!(EcatError::Timeout { what: "OP → INIT" }.to_string(), "EtherCAT OP → INIT: no answer in time");
         assert_eq!(EcatError::StaysIn(0x18).to_string(), "EtherCAT OP → INIT: the drive stays in AL status 0x0018");
-        let e = EcatError::RefusedWithCode {
-            code: 0x0035,
+        let refused = |code| EcatError::RefusedWithCode {
+            code,
             text: "Invalid sync cycle time".into(),
-            source: EthercrabError::Timeout,
+            source: EthercrabError::SendFrame,
             cycle: CycleTime { value: 1, index: -4 },
         };
-        let m = e.to_string();
-        assert!(m.starts_with("EtherCAT PRE-OP → OP refused by the drive: AL status code 0x0035 (Invalid sync cycle time)"));
+        let m = refused(0x0035).to_string();
+        assert!(
+            m.starts_with("EtherCAT PRE-OP → OP refused by the drive: AL status code 0x0035 (Invalid sync cycle time)")
+        );
         assert!(m.contains("does not run at the stack's period 0.1 ms") && m.contains("--scenario paper-1khz"), "{m}");
-        let other = EcatError::RefusedWithCode { code: 0x001D, cycle: CycleTime { value: 1, index: -4 }, ..e };
-        assert!(!other.to_string().contains("paper-1khz"), "{other}");
+        assert!(!refused(0x001D).to_string().contains("paper-1khz"));
         assert_eq!(
             EcatError::DeviceCount(2).to_string(),
             "EtherCAT: 2 devices on the segment, the bridge drives exactly one"
