@@ -41,5 +41,6 @@ pub mod stack_summary;
 pub mod summary;
 pub mod top;
 pub mod trace;
+pub mod verdict;
 
 pub use error::Error;

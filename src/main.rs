@@ -417,7 +417,8 @@ fn cmd_compare(run: &RunArgs) -> Result<(), Error> {
     Ok(())
 }
 
-fn cmd_run(run: &RunArgs, st: &StackRunArgs) -> Result<(), Error> {
+/// `smiarc run`; the exit code of its verdict (0 ok, 1 failed, 3 faulted, 130 interrupted).
+fn cmd_run(run: &RunArgs, st: &StackRunArgs) -> Result<u8, Error> {
     let kind: ControllerKind = st.controller.parse()?;
     let sc = scenario_of(run)?;
     if let Some(cmd) = &st.plant_cmd {
@@ -447,7 +448,7 @@ fn cmd_run(run: &RunArgs, st: &StackRunArgs) -> Result<(), Error> {
         Ok(s) => {
             print_summary(&s, run.json)?;
             print_figures(&figs, run.json);
-            Ok(())
+            Ok(s.verdict.exit_code())
         }
         Err(f) => {
             // --json always prints a summary, so scripts can read what was recorded
@@ -460,7 +461,9 @@ fn cmd_run(run: &RunArgs, st: &StackRunArgs) -> Result<(), Error> {
                 (None, false) => {}
             }
             print_figures(&figs, run.json);
-            Err(f.error)
+            let Some(s) = f.summary else { return Err(f.error) };
+            eprintln!("smiarc: error: {}", f.error);
+            Ok(s.verdict.exit_code())
         }
     }
 }
@@ -554,7 +557,10 @@ fn main() -> ExitCode {
             print!("{}", smiarc::catalog::listing());
             Ok(())
         }
-        Some(Command::Run { run, stack }) => cmd_run(&run, &stack),
+        Some(Command::Run { run, stack }) => match cmd_run(&run, &stack) {
+            Ok(code) => return ExitCode::from(code),
+            Err(e) => Err(e),
+        },
         Some(Command::Identify(a)) => cmd_identify(&a),
         Some(Command::Doctor(a)) => smiarc::doctor::run(&a),
         Some(Command::Conformance(a)) => match cmd_conformance(&a) {
@@ -616,7 +622,10 @@ fn main() -> ExitCode {
             // no arguments: `smiarc run` with its defaults (the paper scenario on the
             // three-process stack, in real time; SMIARC_PREFIX as for `run`)
             match Cli::parse_from(["smiarc", "run"]).command {
-                Some(Command::Run { run, stack }) => cmd_run(&run, &stack),
+                Some(Command::Run { run, stack }) => match cmd_run(&run, &stack) {
+                    Ok(code) => return ExitCode::from(code),
+                    Err(e) => Err(e),
+                },
                 _ => unreachable!("`smiarc run` parses as Run"),
             }
         }

@@ -14,8 +14,9 @@ use crate::feasibility_check::FeasibilityCheck;
 use crate::metrics::RunMetrics;
 use crate::record::mcap::Channel;
 use crate::record::{Period, Pipe, Recording, StepMeta};
-use crate::summary::{Bounds, RunStatus, Summary};
+use crate::summary::{Bounds, Summary};
 use crate::trace::TraceRow;
+use crate::verdict::{Event, EventKind};
 use smiarc_contract::messages::{Bounds as BoundsMsg, ProcessStatus};
 use smiarc_contract::Scenario;
 use smiarc_controller::bound_relocate::RelocationCounters;
@@ -162,24 +163,28 @@ impl Recorder {
         &self.metrics
     }
 
-    /// Closes the trace, writes `summary.json`, returns the summary.
-    /// Writes `summary.json` for a run that ran to its end.
+    /// Closes the trace, writes `summary.json` for a run that ran to its end with nothing
+    /// to report, returns the summary.
     pub fn finish(
         self,
         fin: &FinalState,
         stack: Option<crate::stack_summary::StackSummary>,
     ) -> std::io::Result<Summary> {
-        self.finish_as(fin, stack, RunStatus::Ok, None)
+        self.finish_as(fin, stack, RunEnd { events: vec![], reached_end: true, periods_run: None })
     }
 
-    /// Writes `summary.json` with how the run ended (`error`: why it did not end as planned).
+    /// Writes `summary.json` with how the run ended: its events (a run shorter than the
+    /// metrics' window adds its own), and from them the one verdict, `status` and `error`.
     pub fn finish_as(
         self,
         fin: &FinalState,
         stack: Option<crate::stack_summary::StackSummary>,
-        status: RunStatus,
-        error: Option<String>,
+        end: RunEnd,
     ) -> std::io::Result<Summary> {
+        let RunEnd { mut events, reached_end, periods_run } = end;
+        events.extend(crate::verdict::short_run(self.scenario.duration_s, crate::metrics::WINDOW_S));
+        let verdict = crate::verdict::verdict(&events);
+        let (status, error) = (verdict.status(), verdict.error());
         let mut pipe = self.pipe;
         let found = self.feasibility.finish();
         let end = format!(
@@ -201,8 +206,10 @@ impl Recorder {
             controller: self.kind.to_string(),
             status,
             error,
-            partial: status != RunStatus::Ok || m.steps() < sc.steps(),
-            duration_s: m.recorded_duration(),
+            partial: !reached_end,
+            verdict,
+            events,
+            duration_s: crate::verdict::round_ns(m.recorded_duration()),
             duration_planned_s: sc.duration_s,
             control_period_s: sc.rates.control_period_s,
             smi_period_s: sc.rates.smi_period_s,
@@ -238,7 +245,7 @@ impl Recorder {
             beta_entries_ignored: fin.beta_entries_ignored,
             bounds_frozen: fin.bounds_frozen,
             max_normalized_residual_true_theta: m.max_normalized_residual_true_theta(),
-            steps: m.steps(),
+            steps: periods_run.unwrap_or(m.steps()),
             trace_rows: rows,
             trace_sha256: sha,
             wall_time_s: self.started.elapsed().as_secs_f64(),
@@ -249,6 +256,15 @@ impl Recorder {
         std::fs::write(self.dir.join("summary.json"), json + "\n")?;
         Ok(summary)
     }
+}
+
+/// How a run ended, for its summary: what happened (typed), whether it reached its planned
+/// end, and the periods the plant ran (stack runs: the plant's count, which includes the
+/// periods whose telemetry the launcher never got; `simulate`: every recorded period).
+pub struct RunEnd {
+    pub events: Vec<Event>,
+    pub reached_end: bool,
+    pub periods_run: Option<u64>,
 }
 
 /// The channels of a `simulate` recording (no process status: `run` only).
@@ -355,10 +371,14 @@ pub fn simulate_until(
         bounds_frozen: ctrl.shrink_counters().frozen,
         relocation: ctrl.relocation_counters(),
     };
-    let (status, error) = if stopped {
-        (RunStatus::Interrupted, Some("interrupted (SIGINT or SIGTERM)".to_string()))
+    let events = if stopped {
+        vec![Event::new(
+            Some(rec.metrics().recorded_duration()),
+            EventKind::Interrupted,
+            "stopped by SIGINT or SIGTERM",
+        )]
     } else {
-        (RunStatus::Ok, None)
+        vec![]
     };
-    rec.finish_as(&fin, None, status, error).map(|s| (s, stopped))
+    rec.finish_as(&fin, None, RunEnd { events, reached_end: !stopped, periods_run: None }).map(|s| (s, stopped))
 }

@@ -82,10 +82,11 @@ pub struct StackSummary {
     pub controller_core: Option<usize>,
     pub controller_pinned: bool,
     pub interrupted: bool,
-    /// What happened, in order (a process that exited, the identifier lost, …).
-    pub events: Vec<String>,
+    /// A controller lost during the run was heard from again (a restarted one rejoined).
     pub controller_rejoined: bool,
     pub beta_entries_looser: u64,
+    /// Why the launcher ended the run before its planned end, if it did (the run's cause
+    /// is the summary's `verdict`).
     pub failure: Option<String>,
     pub children_killed: Vec<String>,
     pub exit_codes: BTreeMap<String, Option<i32>>,
@@ -126,11 +127,8 @@ pub struct Supervision {
     pub horizon_periods: u64,
     pub supervision_budget_periods: u64,
     pub supervision_miss_limit: u64,
-}
-
-impl StackSummary {
-    /// Safe-stopped, lost or rejected nothing: every late period was bridged.
-    pub fn healthy(&self) -> bool {
-        self.safe_stops == 0 && self.samples_lost == 0
-    }
+    /// Periods the plant spent safe-stopped (u = 0), whatever stopped it.
+    pub periods_in_safe_stop: u64,
+    /// Safe stops forced by a plant-side fault (the rest are the supervision's).
+    pub fault_stops: u64,
 }

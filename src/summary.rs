@@ -52,6 +52,9 @@ pub enum RunStatus {
     Interrupted,
     /// A process failed or the run could not go on (`error` says why).
     Failed,
+    /// The plant side faulted (a drive, encoder or device fault: the plant safe-stopped at
+    /// once; `events` names the fault and its code).
+    Faulted,
 }
 
 impl RunStatus {
@@ -61,6 +64,7 @@ impl RunStatus {
             RunStatus::Ok => "ok",
             RunStatus::Interrupted => "interrupted",
             RunStatus::Failed => "failed",
+            RunStatus::Faulted => "faulted",
         }
     }
 }
@@ -72,8 +76,16 @@ pub struct Summary {
     pub status: RunStatus,
     /// Why the run did not end as planned (with `status` ≠ ok).
     pub error: Option<String>,
-    /// Fewer periods were recorded than planned (interrupted, failed, or data lost).
+    /// The run stopped before its planned end (interrupted, failed, or a plant side that
+    /// ended early). Periods whose telemetry was superseded or lost do not make a run
+    /// partial: `steps` and `trace_rows` tell them apart.
     pub partial: bool,
+    /// The one verdict (healthy, short, degraded, interrupted, faulted, failed) and its
+    /// sentence, from `events` ([`crate::verdict::verdict`]): `status`, `error` and the exit
+    /// code come from it.
+    pub verdict: crate::verdict::Verdict,
+    /// What happened, typed, in time order (counts over the whole run last).
+    pub events: Vec<crate::verdict::Event>,
     /// The data recorded, s (from the first to the last recorded period).
     pub duration_s: f64,
     /// The scenario's duration.
@@ -141,13 +153,10 @@ impl Summary {
             (1.0 / self.control_period_s).round(),
             self.smi_period_s
         ));
-        if self.status != RunStatus::Ok || self.partial {
+        if self.partial {
             s.push_str(&format!(
-                "  {:?}: {:.3} s of {} s recorded{}\n",
-                self.status,
-                self.duration_s,
-                self.duration_planned_s,
-                self.error.as_ref().map(|e| format!(" ({e})")).unwrap_or_default()
+                "  partial: {:.3} s of {} s recorded (the run stopped before its end)\n",
+                self.duration_s, self.duration_planned_s
             ));
         }
         let m = |v: Option<f64>| v.map(|v| format!("{v:.3e} m")).unwrap_or_else(|| "— (no data)".into());
@@ -194,19 +203,24 @@ impl Summary {
         if let Some(st) = &self.stack {
             s.push_str(&stack_health(st));
         }
+        if !self.events.is_empty() {
+            s.push_str("  events:\n");
+            for e in &self.events {
+                s.push_str(&format!("    {}\n", e.line()));
+            }
+        }
+        s.push_str(&format!("  verdict: {} (status {})\n", self.verdict.text, self.status.as_str()));
         s.push_str(&format!("  trace {} ({} rows)  wall {:.2} s\n", self.run_dir, self.trace_rows, self.wall_time_s));
         s
     }
 }
 
 /// The stack's health in the human summary: late periods and how they were bridged, safe
-/// stops, samples lost, and a one-line verdict.
+/// stops, samples lost (the verdict is the summary's own, from its events).
 fn stack_health(st: &crate::stack_summary::StackSummary) -> String {
     let sv = &st.supervision;
     let samples = st.samples_published.max(1);
     let late = sv.late_periods;
-    let stops = st.safe_stops;
-    let lost = st.samples_lost;
     let mut s = format!(
         "  stack: {} late periods ({:.2} %), {} on the horizon, {} held, longest open loop {} periods\n",
         late,
@@ -216,18 +230,15 @@ fn stack_health(st: &crate::stack_summary::StackSummary) -> String {
         sv.longest_open_loop
     );
     s.push_str(&format!(
-        "         {} safe stops ({} budget, {} horizon, {} counter), {} samples lost, {} invalid messages\n",
-        stops, sv.budget_exhaustions, sv.horizon_exhaustions, sv.counter_trips, lost, st.invalid_messages
+        "         {} safe stops ({} budget, {} horizon, {} counter, {} fault), {} periods in safe stop, {} samples lost, {} invalid messages\n",
+        st.safe_stops,
+        sv.budget_exhaustions,
+        sv.horizon_exhaustions,
+        sv.counter_trips,
+        sv.fault_stops,
+        sv.periods_in_safe_stop,
+        st.samples_lost,
+        st.invalid_messages
     ));
-    let verdict = if stops == 0 && lost == 0 {
-        "healthy: every late period was bridged".to_string()
-    } else if stops == 0 {
-        format!("degraded: {lost} samples lost in transport")
-    } else {
-        format!(
-            "degraded: {stops} safe stops (a stall longer than the budget, or frequent misses); see `smiarc doctor`"
-        )
-    };
-    s.push_str(&format!("  verdict: {verdict}\n"));
     s
 }

@@ -238,6 +238,20 @@ fn ok(out: &Output, cmd: &str) -> String {
     stdout
 }
 
+/// The printed summary and summary.json say one thing (issue 32): the printed `verdict:`
+/// line is the file's verdict and status, `healthy` is printed only for a healthy run, and
+/// every event of the file is in the printed list.
+fn assert_no_contradiction(cmd: &str, stdout: &str, s: &serde_json::Value) {
+    let line = stdout.lines().find(|l| l.trim_start().starts_with("verdict:"));
+    let line = line.unwrap_or_else(|| panic!("`{cmd}` printed no verdict:\n{stdout}")).trim();
+    let (text, status) = (s["verdict"]["text"].as_str().unwrap(), s["status"].as_str().unwrap());
+    assert_eq!(line, format!("verdict: {text} (status {status})"), "`{cmd}`");
+    assert_eq!(stdout.contains("healthy"), s["verdict"]["kind"] == "healthy", "`{cmd}`:\n{stdout}");
+    for e in s["events"].as_array().unwrap() {
+        assert!(stdout.contains(e["text"].as_str().unwrap()), "`{cmd}`: event {e} not printed:\n{stdout}");
+    }
+}
+
 fn summary_of(dir: &Path) -> serde_json::Value {
     let text = std::fs::read_to_string(dir.join("summary.json")).expect("summary.json");
     serde_json::from_str(&text).expect("summary.json is JSON")
@@ -371,9 +385,10 @@ fn the_readme_simulate_commands_give_the_results_table() {
             assert_eq!(String::from_utf8_lossy(&out.stderr).trim(), expected, "`{cmd}`");
             continue;
         }
-        ok(&out, &cmd);
+        let stdout = ok(&out, &cmd);
         let dir = place.newest_run();
         let s = summary_of(&dir);
+        assert_no_contradiction(&cmd, &stdout, &s);
         let label = row_label(s["controller"].as_str().unwrap(), epsilon_of(&dir));
         if let Some((_, cells)) = table.iter().find(|(l, _)| *l == label) {
             check_row(&label, cells, &s);
@@ -469,6 +484,7 @@ fn the_readme_main_job_and_what_reads_its_folder() {
     // the paper's claim where the stack kept the run healthy; a host stall longer than the
     // budget is a safe stop (the designed answer), whose transient the verdict must own
     check_tracking_or_degraded("cargo run --release", &s, &stdout);
+    assert_no_contradiction("cargo run --release", &stdout, &s);
     for f in ["summary.json", "fig1.png", "fig2.png", "latency.png", "plant_round_trip.hgrm"] {
         assert!(dir.join(f).exists(), "the main job left no {f}");
     }
@@ -534,6 +550,7 @@ fn the_readme_run_commands_do_what_they_say() {
             "`{cmd}`"
         );
         check_tracking_or_degraded(&cmd, &s, &stdout);
+        assert_no_contradiction(&cmd, &stdout, &s);
         check_run_flags(&cmd, &dir, &s, &place);
     }
 }

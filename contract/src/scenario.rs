@@ -565,6 +565,16 @@ impl Scenario {
             ));
         }
         self.validate_rates()?;
+        // shorter than one SMI period, a run has no SMI step and no figure worth its name
+        if self.duration_s < self.rates.smi_period_s * (1.0 - 1e-9) {
+            return Err(ConfigError::new(
+                "duration_s",
+                format!(
+                    "must be at least one SMI period (rates.smi_period_s = {} s): a shorter run identifies nothing (got {} s)",
+                    self.rates.smi_period_s, self.duration_s
+                ),
+            ));
+        }
         self.validate_model()?;
         self.validate_plant()?;
         self.validate_trajectory()?;

@@ -45,7 +45,7 @@ use smiarc_contract::{ExitCode, Role};
 use smiarc_ipc::clock::{now_ns, sleep_until};
 use smiarc_ipc::latency::{Latency, Percentiles};
 use smiarc_ipc::lifecycle::Lifecycle;
-use smiarc_ipc::plant_side::{Answer, PlantReport, PlantSide, PlantSideArgs};
+use smiarc_ipc::plant_side::{cia402_error_text, Answer, FaultKind, PlantReport, PlantSide, PlantSideArgs};
 use smiarc_ipc::shell::{self, Context, Failure, Flow, Outcome, RoleStep, ShellError};
 use smiarc_ipc::Mode;
 
@@ -279,6 +279,7 @@ impl Bridge {
     /// the previous sample (consecutive samples only: across a gap the mean-velocity
     /// estimate is not good enough).
     fn feedback(&mut self, k: u64, t_k: u64) -> Feedback {
+        let mut faults: Vec<(FaultKind, Option<u16>, String)> = Vec::new();
         let link = &mut self.link;
         let fresh = link.poll() || link.wait_answer(t_k + self.grace_ns);
         if !fresh {
@@ -296,10 +297,9 @@ impl Bridge {
                     if !self.encoder_latched {
                         self.encoder_latched = true;
                         link.rep.encoder_faults += 1;
-                        eprintln!(
-                            "drive-bridge: encoder step implausible at k = {k} (Δx = {:.6} m in one period)",
-                            x - xp
-                        );
+                        let what = format!("position step of {:.6} m in one period", x - xp);
+                        eprintln!("drive-bridge: encoder step implausible at k = {k} ({what})");
+                        faults.push((FaultKind::Encoder, None, what));
                     }
                 }
             }
@@ -317,12 +317,18 @@ impl Bridge {
                     link.rep.drive_faults += 1;
                 }
                 self.fault_latched = true;
+                faults.push((FaultKind::Device, None, why.to_string()));
             }
         }
         if state.is_fault() && !self.fault_latched {
             self.fault_latched = true;
             link.rep.drive_faults += 1;
-            eprintln!("drive-bridge: drive fault at k = {k}: error code 0x{:04X}", fb.error_code);
+            let text = cia402_error_text(fb.error_code);
+            eprintln!("drive-bridge: drive fault at k = {k}: error code 0x{:04X} ({text})", fb.error_code);
+            faults.push((FaultKind::Drive, Some(fb.error_code), text.to_string()));
+        }
+        for (kind, code, text) in faults {
+            self.side.fault(kind, k, code, &text);
         }
         Feedback { publish, state, x, v, torque_actual: fb.torque_actual }
     }
@@ -496,6 +502,13 @@ impl RoleStep for Bridge {
     fn report(&mut self, outcome: &Outcome) -> Report {
         let link = &self.link;
         let mut r = Report { plant: self.side.report(outcome, &self.final_x), drive: link.rep.clone() };
+        if let Some((code, text)) = link.t.device_fault_code() {
+            // read at the close: the device fault's AL status code, and what it means
+            for f in r.plant.faults.iter_mut().filter(|f| f.kind == FaultKind::Device && f.code.is_none()) {
+                f.code = Some(format!("0x{code:04X}"));
+                f.text = format!("{}: AL status code {text}", f.text);
+            }
+        }
         link.t.report(&mut r.drive);
         r.drive.cycle_round_trip = link.rtt.percentiles();
         r.drive.final_drive_state = link.state().name().into();

@@ -12,8 +12,10 @@ use smiarc_contract::messages::{command_status, sample_status, Command, Horizon,
 use smiarc_contract::validate::{check_command, check_horizon, Limits, Reject, RejectCounts, SeqCheck};
 
 mod args;
+mod fault;
 mod runtime;
 pub use args::{PlantReport, PlantSideArgs};
+pub use fault::{cia402_error_text, FaultKind, PlantFault};
 pub use runtime::{Answer, PlantSide};
 
 /// A nap is only taken when the deadline is further away than this (waking a halted
@@ -160,6 +162,10 @@ pub struct SafeStopCounters {
     pub miss_counter_max: u64,
     /// Horizons received (valid) and rejected.
     pub horizons_received: u64,
+    /// Safe stops forced at once by a fault of the plant side (a drive, encoder or device
+    /// fault: `PlantReport::faults` says which), not by the supervision.
+    #[serde(default)]
+    pub fault_stops: u64,
 }
 
 /// The supervision parameters in periods (from the scenario's `[supervision]`).
@@ -382,6 +388,7 @@ impl SafeStopRule {
         if self.armed {
             self.armed = false;
             self.counters.safe_stops += 1;
+            self.counters.fault_stops += 1;
             self.counters.periods_to_safe_stop.push(0);
             self.clear_horizons();
         }

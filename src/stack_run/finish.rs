@@ -8,6 +8,7 @@ use super::StackOptions;
 use crate::run_dir::files;
 use crate::simulate::FinalState;
 use crate::stack_summary::{InvalidByProcess, StackLatency, StackSummary, Supervision};
+use crate::verdict::{Event, EventKind};
 use smiarc_contract::messages::{Bounds, Role, Telemetry};
 use smiarc_contract::Scenario;
 use smiarc_controller::bound_relocate::RelocationCounters;
@@ -138,8 +139,7 @@ pub fn stack_summary(
         controller_core: ctl.core,
         controller_pinned: ctl.pinned,
         interrupted: w.interrupted,
-        events: events(w, ctl).into_iter().chain(remote_events(r.bridge.as_ref())).collect(),
-        controller_rejoined: ctl.samples_received > 0 && w.events.iter().any(|e| e.starts_with("controller exited")),
+        controller_rejoined: w.losses.iter().any(|l| l.role == Role::Controller && w.rejoined(l)),
         beta_entries_looser: ctl.beta_entries_looser,
         failure: w.failure.clone(),
         children_killed: e.killed.iter().map(|r| r.name().to_string()).collect(),
@@ -155,10 +155,36 @@ pub fn stack_summary(
 }
 
 /// A remote identifier's link events (both bridges'), for the summary's `events`.
-fn remote_events(bridge: Option<&BridgeReport>) -> Vec<String> {
+fn remote_events(bridge: Option<&BridgeReport>) -> Vec<Event> {
     let Some(b) = bridge else { return vec![] };
     let far = b.far.iter().flat_map(|f| f.events.iter());
-    b.events.iter().chain(far).map(|e| format!("zenoh: {e}")).collect()
+    b.events.iter().chain(far).map(|e| Event::new(None, EventKind::Link, format!("zenoh: {e}"))).collect()
+}
+
+/// The run's events, typed: what the launcher saw (in time order, with the losses and
+/// whether each lost process rejoined), the plant side's faults, the interruption, then
+/// the counts over the whole run (safe stops, samples lost, plant outages) and the link's
+/// events.
+pub fn run_events(w: &Watch, r: &Reports) -> Vec<Event> {
+    let (plant, ctl) = (&r.plant, &r.controller);
+    let ss = &plant.safe_stop;
+    let mut timed: Vec<Event> = w.events.clone();
+    timed.extend(w.losses.iter().map(|l| w.loss_event(l, ss.periods_in_safe_stop)));
+    timed.extend(plant.faults.iter().map(Event::plant_fault));
+    timed.sort_by(|a, b| a.t_s.unwrap_or(f64::MAX).total_cmp(&b.t_s.unwrap_or(f64::MAX)));
+    if w.interrupted {
+        timed.push(Event::new(None, EventKind::Interrupted, "stopped by SIGINT or SIGTERM"));
+    }
+    let lost = r.identifier.samples_lost + ctl.samples_lost;
+    timed.extend(crate::verdict::count_events(ss, lost, (ctl.plant_outages, ctl.longest_plant_silence_ms)));
+    timed.extend(remote_events(r.bridge.as_ref()));
+    timed
+}
+
+/// Whether the run reached its planned end: the plant completed it, or its last period's
+/// telemetry was recorded.
+pub fn reached_end(sc: &Scenario, w: &Watch, r: &Reports) -> bool {
+    r.plant.completed || w.last_tel.is_some_and(|t| t.sample_k + 1 >= sc.steps())
 }
 
 fn wait_name(w: WaitMode) -> &'static str {
@@ -187,6 +213,8 @@ fn supervision(sc: &Scenario, r: &Reports) -> Supervision {
         horizon_periods: sc.horizon_len() as u64,
         supervision_budget_periods: sc.supervision.budget_periods(h),
         supervision_miss_limit: sc.supervision.limit(h),
+        periods_in_safe_stop: ss.periods_in_safe_stop,
+        fault_stops: ss.fault_stops,
     }
 }
 
@@ -237,16 +265,4 @@ pub fn final_state(
             evidence_conflicts: ctl.evidence_conflicts,
         },
     }
-}
-
-/// The launcher's events, and the plant outages the controller rode out.
-fn events(w: &Watch, ctl: &ControllerReport) -> Vec<String> {
-    let mut e = w.events.clone();
-    if ctl.plant_outages > 0 {
-        e.push(format!(
-            "controller: {} plant outage(s) ridden out, the longest {:.1} ms without a sample",
-            ctl.plant_outages, ctl.longest_plant_silence_ms
-        ));
-    }
-    e
 }

@@ -18,8 +18,8 @@ mod finish;
 mod start;
 mod watch;
 
-use crate::simulate::Recorder;
-use crate::summary::{RunStatus, Summary};
+use crate::simulate::{Recorder, RunEnd};
+use crate::summary::Summary;
 use smiarc_contract::Scenario;
 use smiarc_controller::ControllerKind;
 use smiarc_ipc::{Mode, WaitMode};
@@ -147,20 +147,14 @@ pub fn run_stack_with_progress(
     let reports = finish::Reports::read(dir);
     let fin = finish::final_state(sc, watch.last_tel.as_ref(), watch.last_bounds.as_ref(), &reports.controller);
     let stack = finish::stack_summary(sc, opts, run_id, &watch, &reports, &ended);
-    let (status, error) = match (&watch.failure, watch.interrupted) {
-        (_, true) => (RunStatus::Interrupted, Some("interrupted (SIGINT or SIGTERM)".to_string())),
-        (Some(f), false) => (RunStatus::Failed, Some(f.clone())),
-        (None, false) => (RunStatus::Ok, None),
+    let end = RunEnd {
+        events: finish::run_events(&watch, &reports),
+        reached_end: finish::reached_end(sc, &watch, &reports),
+        periods_run: (reports.plant.periods_run > 0).then_some(reports.plant.periods_run),
     };
-    let Watch { rec, failure, interrupted, .. } = watch;
-    let summary =
-        rec.finish_as(&fin, Some(stack), status, error).map_err(crate::Error::io("cannot write the summary"))?;
-    let what = match (interrupted, failure) {
-        (true, _) => "interrupted".to_string(),
-        (false, Some(f)) => f,
-        (false, None) => return Ok(summary),
-    };
-    let error = format!("{what}; partial results in {}", dir.display()).into();
+    let summary = watch.rec.finish_as(&fin, Some(stack), end).map_err(crate::Error::io("cannot write the summary"))?;
+    let Some(why) = summary.error.clone() else { return Ok(summary) };
+    let error = format!("{why}; results in {}", dir.display()).into();
     Err(RunFailure { error, summary: Some(Box::new(summary)) })
 }
 

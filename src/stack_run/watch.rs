@@ -5,6 +5,7 @@
 use super::start::Stack;
 use super::StackOptions;
 use crate::simulate::{Recorder, StepRecord};
+use crate::verdict::{Event, EventKind};
 use iceoryx2::port::update_connections::UpdateConnections;
 use smiarc_contract::messages::{fail_reason, telemetry_flags, Bounds, ProcessState, ProcessStatus, Role, Telemetry};
 use smiarc_contract::validate::SeqCheck;
@@ -28,8 +29,16 @@ pub struct Watch<'a> {
     pub telemetry_lost: u64,
     pub telemetry_rejected: u64,
     pub interrupted: bool,
+    /// Why the launcher ends the run early (a failure it saw).
     pub failure: Option<String>,
-    pub events: Vec<String>,
+    /// What happened while the run went on (typed; the losses are in `losses`).
+    pub events: Vec<Event>,
+    /// Processes that exited before the run's end.
+    pub losses: Vec<Loss>,
+    /// When telemetry and bounds were last received (wall clock, ns): a lost controller or
+    /// identifier heard from after its loss rejoined.
+    last_tel_ns: u64,
+    last_bounds_ns: u64,
     done_at: Option<u64>,
     plant_done_at: Option<u64>,
     started: u64,
@@ -54,6 +63,9 @@ impl<'a> Watch<'a> {
             interrupted: false,
             failure: None,
             events: vec![],
+            losses: vec![],
+            last_tel_ns: 0,
+            last_bounds_ns: 0,
             done_at: None,
             plant_done_at: None,
             started: now,
@@ -113,8 +125,8 @@ impl<'a> Watch<'a> {
                 self.telemetry_lost += t.sample_k - self.expected_k;
                 if self.opts.mode == Mode::Lockstep && self.failure.is_none() {
                     // cannot happen (lock-step telemetry is lossless): say so if it does
-                    self.failure =
-                        Some(format!("lock-step lost telemetry before sample {}: the trace is incomplete", t.sample_k));
+                    let why = format!("lock-step lost telemetry before sample {}: the trace is incomplete", t.sample_k);
+                    self.abort(why);
                 }
             }
             self.expected_k = t.sample_k + 1;
@@ -124,6 +136,7 @@ impl<'a> Watch<'a> {
             }
             self.rec.step(&step_record(&t, n, p)).map_err(crate::Error::io("cannot write the trace"))?;
             self.last_tel = Some(t);
+            self.last_tel_ns = now_ns();
         }
         Ok(any)
     }
@@ -142,6 +155,7 @@ impl<'a> Watch<'a> {
             }
             self.rec.bounds(&b);
             self.last_bounds = Some(b);
+            self.last_bounds_ns = now_ns();
             any = true;
         }
         any
@@ -165,7 +179,10 @@ impl<'a> Watch<'a> {
             if state == ProcessState::Failed && self.failure.is_none() {
                 let what =
                     if st.detail == fail_reason::PEER_STALE { "found its input stale" } else { "reported a failure" };
-                self.failure = Some(format!("{} {what} (see {}.log)", role.name(), role.name()));
+                let text = format!("{} {what} (see {}.log)", role.name(), role.name());
+                let kind = EventKind::ProcessFailed { role: role.name().into(), reason: what.into() };
+                self.events.push(Event::new(Some(self.run_time(now_ns())), kind, text.clone()));
+                self.failure = Some(text);
             }
         }
     }
@@ -174,26 +191,80 @@ impl<'a> Watch<'a> {
     /// identifier degrades (ρ̂ held), any other loss before the end fails the run (unless
     /// `keep_going`).
     fn watch_children(&mut self, stack: &mut Stack, now: u64) {
-        let recorded = self.events.len();
-        for (r, st) in stack.kids.newly_exited() {
-            let t_run = now.saturating_sub(self.started) as f64 / 1e9;
-            self.events.push(format!("{} exited ({st}) {t_run:.3} s into the run", r.name()));
+        let exited = stack.kids.newly_exited();
+        // the plant's end (its FINISHED, or its exit 0) is the run's: what exits with or
+        // after it has not been lost
+        if exited.iter().any(|(r, st)| *r == Role::Plant && st.success()) {
+            self.plant_done_at.get_or_insert(now);
+        }
+        for (r, st) in exited {
+            let t_run = self.run_time(now);
+            let how = st.to_string();
+            let early = self.done_at.is_none() && self.plant_done_at.is_none();
+            let text = if early {
+                format!("{} lost ({how}) {t_run:.3} s into the run", r.name())
+            } else {
+                format!("{} exited ({how}) {t_run:.3} s into the run", r.name())
+            };
+            self.rec.event(now.saturating_sub(stack.start_ns) as f64 / 1e9, &text);
             if r == Role::Plant {
                 self.plant_done_at.get_or_insert(now);
-                if !st.success() && self.failure.is_none() {
-                    self.failure = Some(format!("the plant exited ({st}); see plant.log"));
-                }
-            } else if (r == Role::Identifier || r == Role::Bridge) && !self.opts.stop_on_identifier_loss {
-                // degrade, do not stop: ρ̂ is held by the controller, a restarted
-                // identifier rejoins
-                self.events.push(format!("identifier lost {t_run:.3} s into the run: ρ̂ held until it rejoins"));
-            } else if self.done_at.is_none() && !self.opts.keep_going && self.failure.is_none() {
-                self.failure = Some(format!("{} exited early ({st}); see {}.log", r.name(), r.name()));
             }
+            if !early {
+                let kind = EventKind::ProcessExited { role: r.name().into(), how };
+                self.events.push(Event::new(Some(t_run), kind, text));
+                continue;
+            }
+            let ends_run = match r {
+                Role::Plant => true,
+                Role::Identifier | Role::Bridge => self.opts.stop_on_identifier_loss,
+                _ => !self.opts.keep_going,
+            };
+            if ends_run && self.failure.is_none() {
+                self.failure = Some(format!("{} exited early ({how}); see {}.log", r.name(), r.name()));
+            }
+            self.losses.push(Loss { role: r, how, at_ns: now, t_s: t_run, ends_run });
         }
-        for e in &self.events[recorded..] {
-            self.rec.event(now.saturating_sub(stack.start_ns) as f64 / 1e9, e);
+    }
+
+    /// A loss's event: whether the process rejoined (was heard from after it), and what
+    /// the loss cost.
+    pub fn loss_event(&self, l: &Loss, periods_in_safe_stop: u64) -> Event {
+        let rejoined = self.rejoined(l);
+        let name = l.role.name();
+        let what = match l.role {
+            Role::Plant => "the run ended without its plant".to_string(),
+            Role::Controller if rejoined => "the plant safe-stopped until a restarted controller rejoined".into(),
+            Role::Controller => format!(
+                "it never came back: the run ended without its controller, the plant sat {periods_in_safe_stop} periods in safe stop"
+            ),
+            _ if rejoined => "ρ̂ held until a restarted identifier rejoined".into(),
+            _ => "ρ̂ held from then on (it did not rejoin)".into(),
+        };
+        let text = format!("{name} lost ({}) {:.3} s into the run: {what}", l.how, l.t_s);
+        let kind = EventKind::ProcessLost { role: name.into(), how: l.how.clone(), rejoined, ends_run: l.ends_run };
+        Event::new(Some(l.t_s), kind, text)
+    }
+
+    /// Whether a lost process was heard from after its loss (a restarted one rejoined).
+    pub fn rejoined(&self, l: &Loss) -> bool {
+        match l.role {
+            Role::Controller => self.last_tel_ns > l.at_ns,
+            Role::Identifier | Role::Bridge => self.last_bounds_ns > l.at_ns,
+            _ => false,
         }
+    }
+
+    /// Seconds since the launcher started watching.
+    fn run_time(&self, now: u64) -> f64 {
+        now.saturating_sub(self.started) as f64 / 1e9
+    }
+
+    /// The launcher ends the run: its event, and the failure.
+    fn abort(&mut self, why: String) {
+        let kind = EventKind::Aborted { reason: why.clone() };
+        self.events.push(Event::new(Some(self.run_time(now_ns())), kind, why.clone()));
+        self.failure = Some(why);
     }
 
     /// Whether the run has ended: every period recorded (`done_at`) (and the identifier's last bounds,
@@ -223,15 +294,27 @@ impl<'a> Watch<'a> {
             Mode::Lockstep => u64::MAX,
         };
         if now - self.started > wall_limit_ns {
-            self.failure = Some("the run exceeded its wall-clock limit".into());
+            self.abort("the run exceeded its wall-clock limit".into());
             return true;
         }
         if self.opts.mode == Mode::Lockstep && now - self.last_progress > (self.opts.peer_timeout * 1e9) as u64 * 2 {
-            self.failure = Some("no progress in lock-step mode".into());
+            self.abort("no progress in lock-step mode".into());
             return true;
         }
         false
     }
+}
+
+/// A process that exited before the run's end.
+#[derive(Debug, Clone)]
+pub struct Loss {
+    pub role: Role,
+    /// How it ended (`exit status: 1`, `signal: 9 (SIGKILL)`).
+    pub how: String,
+    at_ns: u64,
+    t_s: f64,
+    /// The launcher ended the run for it.
+    ends_run: bool,
 }
 
 /// A telemetry message as the recorder's row (the same as `simulate` writes).

@@ -35,6 +35,8 @@ pub struct Ecat<F: Future<Output = Response>> {
     sent_at: Option<u64>,
     state: Option<SubDeviceState>,
     fault: Option<String>,
+    /// The AL status code of a device fault, read at close.
+    al_code: Option<(u16, String)>,
     exchange_errors: u64,
 }
 
@@ -49,6 +51,7 @@ pub fn transport(m: Master, cycle_time: CycleTime) -> Box<dyn Transport> {
         sent_at: None,
         state: None,
         fault: None,
+        al_code: None,
         exchange_errors: 0,
     })
 }
@@ -139,6 +142,10 @@ impl<F: Future<Output = Response> + 'static> Transport for Ecat<F> {
         self.fault.as_deref()
     }
 
+    fn device_fault_code(&self) -> Option<(u16, String)> {
+        self.al_code.clone()
+    }
+
     fn report(&self, rep: &mut DriveReport) {
         let c = self.m.pump.counts;
         rep.link = "ethercat".into();
@@ -154,6 +161,9 @@ impl<F: Future<Output = Response> + 'static> Transport for Ecat<F> {
 
     fn close(&mut self) {
         self.slot.set(None);
+        if self.fault.is_some() {
+            self.al_code = self.m.al_status_code();
+        }
         if let Err(e) = self.m.stop() {
             eprintln!("drive-bridge: {e}");
         } else {

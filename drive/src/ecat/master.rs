@@ -153,6 +153,17 @@ impl Master {
         Ok(Master { md, group, pump, pdo, startup })
     }
 
+    /// The drive's AL status code (register 0x0134), read once off the cycle (a drive that
+    /// left OP says why there), with its meaning; None when it does not answer in 200 ms.
+    pub fn al_status_code(&mut self) -> Option<(u16, String)> {
+        let read =
+            ethercrab::Command::fprd(0x1000, RegisterAddress::AlStatusCode.into()).receive::<AlStatusCode>(self.md);
+        match block_on(&mut self.pump, read, now_ns() + 200_000_000) {
+            Some(Ok(code)) => Some((u16::from(code), code.to_string())),
+            _ => None,
+        }
+    }
+
     /// Ordered stop: AL control INIT, waited for (bounded).
     pub fn stop(&mut self) -> Result<(), EcatError> {
         let (md, g) = (self.md, self.group);

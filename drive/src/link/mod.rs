@@ -41,6 +41,11 @@ pub trait Transport {
     fn device_fault(&self) -> Option<&str> {
         None
     }
+    /// The code of that fault and its meaning (EtherCAT: the AL status code, read when the
+    /// link is closed, since the drive keeps it until acknowledged).
+    fn device_fault_code(&self) -> Option<(u16, String)> {
+        None
+    }
     /// The transport's part of the report.
     fn report(&self, _rep: &mut DriveReport) {}
     /// Ordered end of the link (EtherCAT: OP → INIT).

@@ -94,4 +94,11 @@ pub struct PlantReport {
     pub stopped_early: bool,
     pub failure: Option<String>,
     pub final_state: Vec<f64>,
+    /// Periods the plant ran (their input applied), whether or not their sample reached the
+    /// controller in time: the run's `steps`.
+    #[serde(default)]
+    pub periods_run: u64,
+    /// The faults it saw, in order (each safe-stopped it at once).
+    #[serde(default)]
+    pub faults: Vec<super::PlantFault>,
 }

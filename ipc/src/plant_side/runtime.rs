@@ -230,7 +230,21 @@ impl PlantSide {
 
     /// The input to apply over [t_k, t_{k+1}].
     pub fn input(&mut self) -> f64 {
+        self.rep.periods_run += 1;
         self.rule.input()
+    }
+
+    /// A fault of the plant behind this side, seen in period k: recorded for `plant.json`
+    /// and safe-stopped at once (a latched fault is recorded once, when first seen).
+    pub fn fault(&mut self, kind: super::FaultKind, k: u64, code: Option<u16>, text: &str) {
+        self.rep.faults.push(super::PlantFault {
+            kind,
+            k,
+            t_s: k as f64 * self.h,
+            code: code.map(|c| format!("0x{c:04X}")),
+            text: text.to_string(),
+        });
+        self.rule.force_safe_stop();
     }
 
     /// After the period's input went out: the horizon that followed its command, and now

@@ -1,0 +1,256 @@
+//! Issue 32, "Every failure is named where the user looks", items 1–5, each through the
+//! CLI: a drive fault (UDP and EtherCAT) is `faulted` with its code in `events`, the printed
+//! summary and the exit code; a controller that never comes back fails a `--keep-going`
+//! run and its time in safe stop is counted; a lost process is named in the printed
+//! summary with its time, and the printed verdict is summary.json's; runs shorter than an
+//! SMI period are refused and runs shorter than the metrics' window are `short`, never
+//! `healthy`; a healthy real-time run is not `partial`.
+//!
+//! A host stall can add a fault of its own on top of an injected one (the drive's
+//! watchdog, 0x8130): such a run is said so on stderr and made again (at most 3 runs); the
+//! claim itself is never weakened.
+
+mod common;
+use common::*;
+use std::process::Output;
+use std::time::Duration;
+
+/// The run's printed verdict line (`  verdict: …`), from stdout.
+fn printed_verdict(out: &Output) -> String {
+    let text = String::from_utf8_lossy(&out.stdout);
+    let line = text.lines().find(|l| l.trim_start().starts_with("verdict:"));
+    line.unwrap_or_else(|| panic!("no verdict line in the printed summary:\n{text}")).trim().to_string()
+}
+
+/// One verdict everywhere: the printed line is summary.json's `verdict.text` and `status`,
+/// and the exit code is the status's.
+fn assert_one_verdict(out: &Output, s: &serde_json::Value) {
+    let line = printed_verdict(out);
+    let (text, status) = (s["verdict"]["text"].as_str().unwrap(), s["status"].as_str().unwrap());
+    assert_eq!(line, format!("verdict: {text} (status {status})"), "{s:#}");
+    let code = match status {
+        "ok" => 0,
+        "failed" => 1,
+        "faulted" => 3,
+        "interrupted" => 130,
+        other => panic!("unknown status {other}"),
+    };
+    assert_eq!(out.status.code(), Some(code), "status {status}: {}", String::from_utf8_lossy(&out.stderr));
+    if status != "ok" {
+        assert!(!line.contains("healthy"), "{line}");
+        assert_eq!(s["error"].as_str(), Some(text), "{s:#}");
+    }
+}
+
+/// The events of a kind.
+fn events<'a>(s: &'a serde_json::Value, kind: &str) -> Vec<&'a serde_json::Value> {
+    s["events"].as_array().unwrap().iter().filter(|e| e["kind"] == kind).collect()
+}
+
+/// A `run` of paper-1khz for `secs` s with the plant side `plant` (None: plant-sim) into
+/// `dir`, its human summary on stdout; `during(prefix)` runs while it goes.
+fn run_1khz(
+    tag: &str,
+    secs: &str,
+    plant: Option<&str>,
+    extra: &[&str],
+    during: impl FnOnce(&str),
+) -> (Output, serde_json::Value) {
+    let p = prefix(tag);
+    let _r = Reaper(p.clone());
+    let d = TempDir::new(tag);
+    let out_dir = d.join("run");
+    let mut args = vec!["run", "--scenario", "paper-1khz", "--duration", secs, "--prefix", &p, "--quiet"];
+    args.extend(["--trace-every", "0", "--out", out_dir.to_str().unwrap()]);
+    if let Some(cmd) = plant {
+        args.extend(["--plant-cmd", cmd]);
+    }
+    args.extend(extra);
+    let child = spawn(&args);
+    during(&p);
+    let out = wait_output(child, Duration::from_secs(90), &args);
+    kill_prefix(&p);
+    let file = out_dir.join("summary.json");
+    assert!(file.exists(), "no summary: {}", String::from_utf8_lossy(&out.stderr));
+    (out, read_json(&file))
+}
+
+/// Whether the first fault in `events` is the drive's watchdog (0x8130): the host held
+/// the bridge past it before the injected fault (a host stall, not the claim under test).
+fn watchdog_first(s: &serde_json::Value) -> bool {
+    events(s, "plant_fault").first().is_some_and(|f| f["code"] == "0x8130")
+}
+
+/// A drive trip (0x2310 at cycle 1500) is `faulted`: named with its code as the verdict's
+/// cause, in `events`, in the printed summary; exit 3; no stall hint.
+fn assert_faulted_by_the_trip(out: &Output, s: &serde_json::Value) {
+    assert_eq!(s["status"], "faulted", "{s:#}");
+    assert_eq!(s["verdict"]["kind"], "faulted", "{s:#}");
+    let faults = events(s, "plant_fault");
+    let trip = faults.iter().find(|f| f["code"] == "0x2310").unwrap_or_else(|| panic!("no 0x2310 event: {s:#}"));
+    assert_eq!(trip["fault"], "drive", "{trip}");
+    let t = trip["t_s"].as_f64().unwrap();
+    assert!((1.4..=1.6).contains(&t), "the trip at cycle 1500 of a 1 kHz drive is at ~1.5 s, not {t}");
+    let v = s["verdict"]["text"].as_str().unwrap();
+    assert!(v.contains("drive fault 0x2310 (continuous over-current)"), "{v}");
+    assert!(!v.contains("doctor") && !v.contains("stall"), "a drive fault is not a stall: {v}");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("events:") && stdout.contains("drive fault 0x2310"), "{stdout}");
+    assert_one_verdict(out, s);
+    // the stop's cause: a fault, not the supervision
+    assert!(s["fault_stops"].as_u64().unwrap() >= 1, "{s:#}");
+    assert!(s["periods_in_safe_stop"].as_u64().unwrap() >= 1000, "{s:#}");
+}
+
+/// Item 1, UDP: `drive-emu --trip-at 1500` through `drive-bridge --drive`.
+#[test]
+fn item_1_a_drive_fault_over_udp_is_faulted_never_ok() {
+    let _g = spin_lock();
+    for attempt in 1..=3 {
+        let d = TempDir::new(&format!("named-trip{attempt}"));
+        let mut emu = DriveEmu::start(None, "127.0.0.1:0", &["--trip-at", "1500"], &d.join("emu.json"));
+        let plant = format!("{} drive-bridge --drive {} --bind 127.0.0.1:0", smiarc(), emu.addr);
+        let (out, s) = run_1khz(&format!("named_trip{attempt}"), "3", Some(&plant), &[], |_| {});
+        emu.stop();
+        if watchdog_first(&s) && attempt < 3 {
+            eprintln!(
+                "HOST STALL: run {attempt}: the host held the bridge past the drive's watchdog before the trip; again"
+            );
+            continue;
+        }
+        assert_faulted_by_the_trip(&out, &s);
+        return;
+    }
+    panic!("three runs, each stalled past the drive's watchdog before the trip");
+}
+
+/// Item 1, EtherCAT: the same trip in `ecat-emu` (the error code comes in the PDO, 0x603F),
+/// through `drive-bridge --ethercat` across a veth pair. CI runs as root: a namespace that
+/// cannot be made is a broken set-up, and fails.
+#[test]
+fn item_1_a_drive_fault_over_ethercat_is_faulted_never_ok() {
+    let _g = spin_lock();
+    let n = Netns::create().unwrap_or_else(|e| panic!("cannot make a network namespace with a veth pair: {e}"));
+    for attempt in 1..=3 {
+        let d = TempDir::new(&format!("named-ecat{attempt}"));
+        let mut emu = EcatEmu::start(&n, &["--trip-at", "1500"], &d.join("emu.json"));
+        let plant = format!("{} drive-bridge --ethercat {}", smiarc(), n.veth);
+        let (out, s) = run_1khz(&format!("named_ecat{attempt}"), "3", Some(&plant), &[], |_| {});
+        emu.stop();
+        if (watchdog_first(&s) || events(&s, "plant_fault").first().is_some_and(|f| f["fault"] == "device"))
+            && attempt < 3
+        {
+            eprintln!("HOST STALL: EtherCAT run {attempt}: a watchdog or device fault came before the trip; again");
+            continue;
+        }
+        assert_faulted_by_the_trip(&out, &s);
+        return;
+    }
+    panic!("three EtherCAT runs, each with a host-caused fault before the trip");
+}
+
+/// SIGKILL of the stack's process `sub` (its command line names it) of prefix `p`.
+fn kill_role(p: &str, sub: &str) {
+    let pids = pids_of(p, sub);
+    assert_eq!(pids.len(), 1, "{sub} of {p}: {pids:?}");
+    // SAFETY: plain kill(2) of a process this test started.
+    unsafe { libc::kill(pids[0], libc::SIGKILL) };
+}
+
+/// Waits until the run of prefix `p` has run `t` s, then kills its `sub`.
+fn kill_at(p: &str, sub: &str, t: f64) {
+    wait_until_run_time(p, t);
+    kill_role(p, sub);
+}
+
+/// Item 2: `--keep-going` and a controller killed for good: the run ended without its
+/// controller, so it failed; its time in safe stop is counted.
+#[test]
+fn item_2_keep_going_without_the_controller_fails_and_counts_the_safe_stop() {
+    let _g = spin_lock();
+    let (out, s) = run_1khz("named_keep", "4", None, &["--keep-going"], |p| kill_at(p, "controller", 1.0));
+    assert_eq!(s["status"], "failed", "{s:#}");
+    let lost = events(&s, "process_lost");
+    let ctl = lost.iter().find(|e| e["role"] == "controller").unwrap_or_else(|| panic!("{s:#}"));
+    assert_eq!(ctl["rejoined"], false, "{ctl}");
+    assert!(ctl["text"].as_str().unwrap().contains("never came back"), "{ctl}");
+    // killed ~1 s in, the 4 s run sat ~3 s (3000 periods at 1 kHz) in safe stop
+    let periods = s["periods_in_safe_stop"].as_u64().unwrap_or_else(|| panic!("periods_in_safe_stop: {s:#}"));
+    assert!(periods >= 2000, "{periods} periods in safe stop: {s:#}");
+    assert!(s["verdict"]["text"].as_str().unwrap().contains("controller lost"), "{s:#}");
+    assert_one_verdict(&out, &s);
+}
+
+/// Item 3: each lost process is named in the printed summary with its time, and the one
+/// verdict is printed: a plant or controller killed fails the run (no `doctor` hint), an
+/// identifier killed degrades it.
+#[test]
+fn item_3_a_lost_process_is_named_and_the_verdict_is_one() {
+    let _g = spin_lock();
+    for (sub, role, verdict) in [
+        ("plant-sim", "plant", "failed"),
+        ("identifier", "identifier", "degraded"),
+        ("controller", "controller", "failed"),
+    ] {
+        let (out, s) = run_1khz(&format!("named_kill_{role}"), "3", None, &[], |p| kill_at(p, sub, 1.0));
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        assert_eq!(s["verdict"]["kind"], verdict, "{role}: {s:#}");
+        let lost = events(&s, "process_lost");
+        let e = lost.iter().find(|e| e["role"] == role).unwrap_or_else(|| panic!("{role}: {s:#}"));
+        let t = e["t_s"].as_f64().unwrap();
+        assert!((0.9..2.5).contains(&t), "{role} killed ~1 s in, reported at {t}");
+        let named = format!("{role} lost");
+        assert!(stdout.contains(&named) && stdout.contains("events:"), "{role}: not named in the summary:\n{stdout}");
+        assert!(!stdout.contains("healthy"), "{role}: {stdout}");
+        assert!(!stdout.contains("doctor"), "a lost {role} is not a stall:\n{stdout}");
+        assert_one_verdict(&out, &s);
+    }
+}
+
+/// Item 4: shorter than one SMI period is refused (run and simulate), naming the field and
+/// the period; shorter than the metrics' 2 s window is `short`, never `healthy`.
+#[test]
+fn item_4_runs_too_short_are_refused_or_called_short() {
+    let d = TempDir::new("named-short");
+    for (cmd, dur) in [("run", "0.00005"), ("run", "1e-5"), ("simulate", "0.00005")] {
+        let out_dir = d.join(&format!("{cmd}-{dur}"));
+        let out =
+            run(&[cmd, "--duration", dur, "--out", out_dir.to_str().unwrap(), "--quiet"], Duration::from_secs(30));
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{cmd} --duration {dur}: {err}");
+        assert!(err.contains("duration_s") && err.contains("at least one SMI period"), "{err}");
+        assert!(!err.contains("trace-every"), "an option that was never given: {err}");
+        assert!(!out_dir.join("summary.json").exists(), "nothing ran, nothing is reported");
+    }
+    let out_dir = d.join("sim-1s");
+    let out =
+        run(&["simulate", "--duration", "1", "--out", out_dir.to_str().unwrap(), "--quiet"], Duration::from_secs(60));
+    let s = read_json(&out_dir.join("summary.json"));
+    assert_eq!(s["verdict"]["kind"], "short", "{s:#}");
+    assert!(events(&s, "short_run").len() == 1, "{s:#}");
+    assert!(printed_verdict(&out).starts_with("verdict: too short"), "{}", printed_verdict(&out));
+    assert_one_verdict(&out, &s);
+}
+
+/// Item 5: a healthy real-time run that reached its end is not `partial`, whatever the
+/// controller superseded; `steps` is the periods the plant ran.
+#[test]
+fn item_5_a_run_that_reached_its_end_is_not_partial() {
+    let _g = spin_lock();
+    let (out, s) = run_1khz("named_partial", "2.5", None, &[], |_| {});
+    assert_eq!(s["partial"], false, "{s:#}");
+    assert_eq!(s["steps"], 2500, "the plant's periods: {s:#}");
+    assert!(s["trace_rows"].as_u64().unwrap() <= 2500, "{s:#}");
+    assert_eq!(s["duration_planned_s"], 2.5);
+    assert_one_verdict(&out, &s);
+    // the same run interrupted is partial
+    let (out, s) = run_1khz("named_partial_int", "30", None, &[], |p| {
+        wait_until_run_time(p, 1.0);
+        for pid in pids_of(p, "run") {
+            // SAFETY: plain kill(2) of a process this test started.
+            unsafe { libc::kill(pid, libc::SIGINT) };
+        }
+    });
+    assert_eq!((s["partial"].clone(), s["status"].clone()), (true.into(), "interrupted".into()), "{s:#}");
+    assert_one_verdict(&out, &s);
+}
