@@ -174,13 +174,16 @@ impl Verdict {
     }
 }
 
+/// The healthy verdict's sentence.
+pub const HEALTHY: &str = "healthy: no fault, no process lost, no safe stop, no sample lost";
+
 /// The verdict of a run with these events: the first of the most severe is the cause; the
 /// others of the same severity are counted in the sentence.
 pub fn verdict(events: &[Event]) -> Verdict {
     let worst = events.iter().map(Event::severity).max().unwrap_or(Severity::Info);
     let mut causes = events.iter().filter(|e| e.severity() == worst);
     let Some(first) = causes.next().filter(|_| worst > Severity::Info) else {
-        return Verdict { kind: VerdictKind::Healthy, text: "healthy: every late period was bridged".into() };
+        return Verdict { kind: VerdictKind::Healthy, text: HEALTHY.into() };
     };
     let more = causes.count();
     // the time, where the event's sentence does not say it already

@@ -248,7 +248,7 @@ fn frames_stopped_longer_than_the_watchdog_fault_the_drive_and_the_bridge_stays_
     // the drive's watchdog at 30 ms here and the master stalled for 60 ms: with the default
     // 100 ms watchdog the stall would also be one of the controller's plant outages (over
     // 100 ms without a sample), and this test watches the drive's fault alone
-    let (_s, p, e) = run_stack(&n, "ecat_wd", "4", &["--sm-watchdog-ms", "30"], |pre| {
+    let (s, p, e) = run_stack(&n, "ecat_wd", "4", &["--sm-watchdog-ms", "30"], |pre| {
         stall_bridge(pre, Duration::from_millis(2500), 60)
     });
     eprintln!(
@@ -268,6 +268,14 @@ fn frames_stopped_longer_than_the_watchdog_fault_the_drive_and_the_bridge_stays_
     assert_eq!(p["fault_resets_sent"], 0, "{p:#}");
     assert!(p["periods_in_safe_stop"].as_u64().unwrap() >= 1000, "{p:#}");
     assert_eq!(e["final_state"], "fault", "{e:#}");
+    // the run names it (issue 32): a device fault with the drive's AL status code, and the
+    // run is faulted, never ok
+    let faults: Vec<&serde_json::Value> =
+        s["events"].as_array().unwrap().iter().filter(|f| f["kind"] == "plant_fault").collect();
+    let device = faults.iter().find(|f| f["fault"] == "device").unwrap_or_else(|| panic!("{s:#}"));
+    assert_eq!(device["code"], "0x001B", "the AL status code of an SM watchdog: {device}");
+    assert!(device["text"].as_str().unwrap().contains("SAFE-OP"), "{device}");
+    assert_eq!(s["status"], "faulted", "{s:#}");
 }
 
 #[test]

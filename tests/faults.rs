@@ -106,7 +106,11 @@ fn identifier_killed_then_restarted_only_tightens() {
     let _g = spin_lock();
     let (s, _d, out, _r) = kill_and_restart("fid", "7001", "identifier", &[], 1500);
     assert!(s["identifier_lost_events"].as_u64().unwrap() >= 1, "the controller did not notice: {s}");
-    assert!(s["events"].to_string().contains("identifier exited"), "{}", s["events"]);
+    // the loss is an event with its time, and the restarted identifier rejoined
+    let lost: Vec<&serde_json::Value> =
+        s["events"].as_array().unwrap().iter().filter(|e| e["kind"] == "process_lost").collect();
+    assert!(lost.iter().any(|e| e["role"] == "identifier" && e["rejoined"] == true), "{}", s["events"]);
+    assert_eq!(s["verdict"]["kind"], "degraded", "{}", s["verdict"]);
     assert_eq!(s["theta_inside_bounds_always"], true);
     assert!(s["max_abs_u"].as_f64().unwrap() <= 20.0);
     // keeps tracking: bounded well inside the trajectory's 0.5 m (a quiet machine gives
@@ -220,8 +224,11 @@ fn a_plant_stalled_for_half_a_second_is_ridden_out() {
     assert!(s["plant_outages"].as_u64().unwrap() >= 1, "{s:#}");
     let longest = s["longest_plant_silence_ms"].as_f64().unwrap();
     assert!((400.0..2000.0).contains(&longest), "longest silence {longest} ms for a 500 ms stop: {s:#}");
-    let events: Vec<String> = serde_json::from_value(s["events"].clone()).unwrap();
-    assert!(events.iter().any(|e| e.contains("plant outage")), "{events:?}");
+    let events = s["events"].as_array().unwrap();
+    assert!(
+        events.iter().any(|e| e["kind"] == "plant_outages" && e["text"].as_str().unwrap().contains("plant outage")),
+        "{events:?}"
+    );
     let ctl = read_json(&out.join("controller.json"));
     assert_eq!(ctl["completed"], true, "{ctl:#}");
 }
