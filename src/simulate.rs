@@ -214,6 +214,7 @@ impl Recorder {
             control_period_s: sc.rates.control_period_s,
             smi_period_s: sc.rates.smi_period_s,
             parameter_names: sc.model.parameter_names.clone(),
+            parameter_units: sc.model.units(),
             max_abs_error_last2s: m.max_abs_error_last2s(),
             rms_error_last2s: m.rms_error_last2s(),
             max_abs_error: m.max_abs_error(),

@@ -93,6 +93,8 @@ pub struct Summary {
     pub control_period_s: f64,
     pub smi_period_s: f64,
     pub parameter_names: Vec<String>,
+    /// θ's units, in the same order (`model.parameter_units`, or derived from the basis).
+    pub parameter_units: Vec<String>,
     /// Over the last 2 s of the recorded data; null without data.
     pub max_abs_error_last2s: Option<f64>,
     pub rms_error_last2s: Option<f64>,
@@ -188,11 +190,12 @@ impl Summary {
             "  OBE updates {} skipped {} divergences {}   max true residual {:.3}\n",
             self.obe_updates, self.obe_skipped, self.obe_divergences, self.max_normalized_residual_true_theta
         ));
-        s.push_str("  parameter      true    θ̂ final     ρ̂_l        ρ̂_u     width/initial\n");
+        s.push_str("  parameter  unit        true    θ̂ final     ρ̂_l        ρ̂_u     width/initial\n");
         for (i, name) in self.parameter_names.iter().enumerate() {
             s.push_str(&format!(
-                "  {:<8} {:>9.4} {:>10.4} {:>10.4} {:>10.4} {:>10.4}\n",
+                "  {:<8} {:<8} {:>9.4} {:>10.4} {:>10.4} {:>10.4} {:>10.4}\n",
                 name,
+                self.parameter_units.get(i).map(String::as_str).unwrap_or(""),
                 self.theta_true[i],
                 self.theta_hat_final[i],
                 self.bounds_final.lower[i],

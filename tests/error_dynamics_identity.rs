@@ -173,6 +173,7 @@ fn random_system(rng: &mut SplitMix, n: usize) -> (ModelStructure, ClassOnePlant
         delta: 1.0,
         basis,
         parameter_names: (0..=m).map(|j| format!("theta{j}")).collect(),
+        parameter_units: vec![],
     };
     let unc = Uncertainty {
         cogging_amplitude: rng.range(0.0, 0.5),

@@ -63,12 +63,38 @@ pub struct ModelStructure {
     pub basis: Vec<Basis>,
     /// Names of θ = [θ_xn, θ_φ…] for reports (p = m + 1 entries).
     pub parameter_names: Vec<String>,
+    /// Units of θ for reports, summaries, figures and `top` (p entries, e.g. `["kg",
+    /// "N·s/m", "N", "N"]`). Empty: derived from the basis for x in m and u in N
+    /// ([`ModelStructure::units`]); set it for any other units.
+    #[serde(default)]
+    pub parameter_units: Vec<String>,
 }
 
 impl ModelStructure {
     /// p = m + 1: the number of unknown parameters.
     pub fn n_params(&self) -> usize {
         self.basis.len() + 1
+    }
+
+    /// θ's units: `parameter_units`, or, where it is empty, the units the basis gives for x
+    /// in m and u in N: θ_xn multiplies x^(n) (N/(m/sⁿ)), a `neg_state` term x^(i) gives
+    /// N/(m/sⁱ), the friction, constant and cogging terms (dimensionless φ) give N.
+    pub fn units(&self) -> Vec<String> {
+        if !self.parameter_units.is_empty() {
+            return self.parameter_units.clone();
+        }
+        let per_derivative = |i: usize| match i {
+            0 => "N/m".to_string(),
+            1 => "N·s/m".to_string(),
+            2 => "kg".to_string(),
+            i => format!("N·s^{i}/m"),
+        };
+        let mut u = vec![per_derivative(self.order)];
+        u.extend(self.basis.iter().map(|b| match *b {
+            Basis::NegState { index } => per_derivative(index),
+            Basis::NegFriction { .. } | Basis::NegConstant | Basis::NegSinPosition { .. } => "N".to_string(),
+        }));
+        u
     }
 
     /// Writes φ(x̄) into `out` (length m). Allocates nothing.

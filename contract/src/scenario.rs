@@ -641,6 +641,12 @@ impl Scenario {
                 format!("must name all {p} parameters [θ_xn, θ_φ…]"),
             ));
         }
+        if !m.parameter_units.is_empty() && m.parameter_units.len() != p {
+            return Err(ConfigError::new(
+                "model.parameter_units",
+                format!("must give the unit of all {p} parameters [θ_xn, θ_φ…], or be left out (derived from the basis for x in m, u in N)"),
+            ));
+        }
         Ok(())
     }
 
@@ -768,6 +774,25 @@ mod tests {
         assert_eq!(p.rates.control_period_s, 1e-4);
         assert_eq!(p.duration_s, 20.0);
         assert_eq!(p.smi_ratio(), 200);
+    }
+
+    #[test]
+    fn parameter_units_are_given_or_derived_from_the_basis() {
+        let p = paper();
+        assert_eq!(p.model.units(), ["kg", "N·s/m", "N", "N"]);
+        // left out: the paper's basis gives the same for x in m and u in N
+        let s = load_scenario("paper", &["model.parameter_units=[]".into()]).unwrap();
+        assert_eq!(s.model.units(), ["kg", "N·s/m", "N", "N"]);
+        let e = load_scenario("paper", &["model.parameter_units=[\"kg\"]".into()]).unwrap_err();
+        assert_eq!(e.field, "model.parameter_units", "{e}");
+    }
+
+    #[test]
+    fn a_run_shorter_than_one_smi_period_is_refused() {
+        let e = load_scenario("paper", &["duration_s=0.00005".into()]).unwrap_err();
+        assert_eq!(e.field, "duration_s", "{e}");
+        assert!(e.to_string().contains("at least one SMI period (rates.smi_period_s = 0.02 s)"), "{e}");
+        assert!(load_scenario("paper", &["duration_s=0.02".into()]).is_ok());
     }
 
     #[test]

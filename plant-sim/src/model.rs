@@ -224,6 +224,7 @@ pub fn linear_motor_structure(sigma: f64, delta: f64) -> ModelStructure {
         delta,
         basis: vec![Basis::NegState { index: 1 }, Basis::NegFriction { index: 1, sigma }, Basis::NegConstant],
         parameter_names: vec!["M".into(), "B".into(), "A_f".into(), "d_bar".into()],
+        parameter_units: vec![],
     }
 }
 
@@ -294,6 +295,7 @@ mod tests {
             delta: 0.1,
             basis: vec![Basis::NegConstant],
             parameter_names: vec!["M".into(), "d".into()],
+            parameter_units: vec![],
         };
         let mut p = ClassOnePlant::new(&s, &[2.0, 0.0], Uncertainty::NONE, &[0.0, 0.0], 1e-3, 3);
         for _ in 0..1000 {
@@ -313,6 +315,7 @@ mod tests {
             delta: 0.1,
             basis: vec![Basis::NegState { index: 0 }, Basis::NegState { index: 1 }],
             parameter_names: vec!["M".into(), "K".into(), "B".into()],
+            parameter_units: vec![],
         };
         let run = |sub: u32| {
             let mut p = ClassOnePlant::new(&s, &[1.0, 400.0, 2.0], Uncertainty::NONE, &[1.0, 0.0], 1e-2, sub);
