@@ -30,7 +30,10 @@
 //!
 //! Samples are placed on the scenario's grid h (index = round((t − t_0)/h)); a time that
 //! is off the grid by more than h/100 is an error (give the scenario's rate with `--set
-//! rates.control_period_s=…`). Missing samples (gaps) restart the filters, as in the
+//! rates.control_period_s=…`), and so is a recording whose rows are as a rule several
+//! periods apart (a `--trace-every N` recording, or a run at a slower rate than the
+//! scenario's: every sample would be a gap, and β would stay the initial ellipsoid).
+//! Missing samples (gaps) restart the filters, as in the
 //! identifier process; they are counted. A row with a non-finite value (NaN, ±inf) in a
 //! column the identifier uses is a gap too, as in the live identifier (which rejects such
 //! a sample on receipt): it is left out before any derivative or integral, counted
@@ -440,20 +443,12 @@ struct Replayed {
 /// Feeds the samples of `sig` to `smi` on the scenario's grid h (missing samples are gaps:
 /// the SMI restarts its filters).
 fn replay(sig: &Signals, smi: &mut SmiCore, h: f64, every: u64, name: &str) -> Result<Replayed, IdentifyError> {
-    let t0 = sig.t[0];
+    let indices = grid_indices(&sig.t, h, name)?;
+    check_every_period(&indices, h, name)?;
     let mut r = Replayed { history: vec![], full_history: vec![], missing: 0, smi_steps: 0 };
     let mut prev_index: Option<u64> = None;
-    for (i, &t) in sig.t.iter().enumerate() {
-        let rel = t - t0;
-        let idx_f = (rel / h).round();
-        if !rel.is_finite() || idx_f < 0.0 || (rel - idx_f * h).abs() > h / 100.0 {
-            return Err(IdentifyError::OffGrid { name: name.into(), row: i + 1, t, h });
-        }
-        let index = idx_f as u64;
+    for (i, (&t, &index)) in sig.t.iter().zip(&indices).enumerate() {
         if let Some(p) = prev_index {
-            if index <= p {
-                return Err(IdentifyError::TimeNotIncreasing { name: name.into(), row: i + 1, t });
-            }
             r.missing += index - p - 1;
         }
         let u_held = match sig.u_timing {
@@ -490,6 +485,50 @@ fn replay(sig: &Signals, smi: &mut SmiCore, h: f64, every: u64, name: &str) -> R
         }
     }
     Ok(r)
+}
+
+/// The index on the scenario's grid h of every row (round((t − t_0)/h)): an error for a
+/// time off the grid by more than h/100, or one that does not increase.
+fn grid_indices(t: &[f64], h: f64, name: &str) -> Result<Vec<u64>, IdentifyError> {
+    let t0 = t.first().copied().unwrap_or(0.0);
+    let mut out: Vec<u64> = Vec::with_capacity(t.len());
+    for (i, &ti) in t.iter().enumerate() {
+        let rel = ti - t0;
+        let idx_f = (rel / h).round();
+        if !rel.is_finite() || idx_f < 0.0 || (rel - idx_f * h).abs() > h / 100.0 {
+            return Err(IdentifyError::OffGrid { name: name.into(), row: i + 1, t: ti, h });
+        }
+        let index = idx_f as u64;
+        if out.last().is_some_and(|p| index <= *p) {
+            return Err(IdentifyError::TimeNotIncreasing { name: name.into(), row: i + 1, t: ti });
+        }
+        out.push(index);
+    }
+    Ok(out)
+}
+
+/// The identifier needs one sample per period h: a recording whose rows are, as a rule
+/// (the median step), several periods apart is not on the scenario's grid — a
+/// `--trace-every N` recording, or a run at a slower rate than the scenario's. Replayed,
+/// every sample would be a gap and the result the initial ellipsoid; it is an error.
+/// Occasional gaps (lost samples, non-finite rows) leave the median at one period.
+fn check_every_period(indices: &[u64], h: f64, name: &str) -> Result<(), IdentifyError> {
+    let mut steps: Vec<u64> = indices.windows(2).map(|w| w[1] - w[0]).collect();
+    if steps.is_empty() {
+        return Ok(());
+    }
+    let mid = steps.len() / 2;
+    let step = *steps.select_nth_unstable(mid).1;
+    if step <= 1 {
+        return Ok(());
+    }
+    let spacing = short_decimal(step as f64 * h);
+    Err(IdentifyError::NotEveryPeriod { name: name.into(), step, spacing, h })
+}
+
+/// `x` to 10 significant digits, printed in shortest form (0.001, not 0.0010000000000000002).
+fn short_decimal(x: f64) -> f64 {
+    format!("{x:.9e}").parse().unwrap_or(x)
 }
 
 /// The columns the identification reads (t, the states, u), for the finiteness check.
@@ -614,6 +653,25 @@ mod tests {
         assert_eq!(ColumnMap::parse("x=a,u=b"), Err(OptionError::Required("t")));
         assert_eq!(ColumnMap::parse("t=a,x"), Err(OptionError::NotKeyValue("x".into())));
         assert_eq!("fwd".parse::<UTiming>(), Err(OptionError::UTiming("fwd".into())));
+    }
+
+    #[test]
+    fn rows_several_periods_apart_are_not_on_the_grid() {
+        let h = 1e-4;
+        let every_10: Vec<f64> = (0..50).map(|k| (10 * k) as f64 * h).collect();
+        let idx = grid_indices(&every_10, h, "a").unwrap();
+        assert_eq!(idx[..3], [0, 10, 20]);
+        let e = check_every_period(&idx, h, "a").unwrap_err();
+        assert!(matches!(e, IdentifyError::NotEveryPeriod { step: 10, .. }), "{e:?}");
+        let text = e.to_string();
+        assert!(text.contains("(0.001 s)") && text.contains("not on the scenario's grid h = 0.0001 s"), "{text}");
+        // occasional gaps leave the median at one period
+        let gapped: Vec<u64> = (0..100).filter(|k| k % 7 != 3).collect();
+        assert!(check_every_period(&gapped, h, "a").is_ok());
+        assert!(check_every_period(&[5], h, "a").is_ok());
+        // off the grid and not increasing are still their own errors
+        assert!(matches!(grid_indices(&[0.0, 1.5e-4], h, "a"), Err(IdentifyError::OffGrid { row: 2, .. })));
+        assert!(matches!(grid_indices(&[0.0, 0.0], h, "a"), Err(IdentifyError::TimeNotIncreasing { row: 2, .. })));
     }
 
     #[test]

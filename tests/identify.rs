@@ -147,3 +147,63 @@ fn wrong_files_fail_with_one_clear_line() {
     assert!(matches!(e, IdentifyError::OffGrid { .. }), "{e:?}");
     assert!(e.to_string().contains("not on the scenario's grid"), "{e}");
 }
+
+/// `smiarc identify ARGS` (the real binary): (exit code, stdout, stderr).
+fn identify_cli(args: &[&str]) -> (Option<i32>, String, String) {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_smiarc"))
+        .arg("identify")
+        .args(args)
+        .stdin(std::process::Stdio::null())
+        .output()
+        .unwrap();
+    let text = |b: &[u8]| String::from_utf8_lossy(b).into_owned();
+    (out.status.code(), text(&out.stdout), text(&out.stderr))
+}
+
+/// `smiarc simulate ARGS --out DIR --json --quiet`, which must succeed.
+fn simulate_cli(dir: &std::path::Path, args: &[&str]) {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_smiarc"))
+        .arg("simulate")
+        .args(args)
+        .args(["--out", dir.to_str().unwrap(), "--json", "--quiet"])
+        .stdin(std::process::Stdio::null())
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "simulate {args:?}: {}", String::from_utf8_lossy(&out.stderr));
+}
+
+/// Issue 32, item 6: a recording that is not one row per period of the scenario's grid (a
+/// `--trace-every 10` recording; a paper-1khz run identified with `--scenario paper`) is
+/// refused with the grid error, exit 1, through run.mcap as through trace.csv, instead of
+/// "succeeding" with the initial ellipsoid. The recording of the right scenario is taken.
+#[test]
+fn item_6_identify_refuses_a_recording_off_the_scenarios_grid() {
+    let d = tempdir("item6");
+    let every10 = d.0.join("every10");
+    simulate_cli(&every10, &["--duration", "0.5", "--trace-every", "10", "--csv"]);
+    for input in [every10.clone(), every10.join("run.mcap"), every10.join("trace.csv")] {
+        let (code, out, err) = identify_cli(&[input.to_str().unwrap()]);
+        assert_eq!(code, Some(1), "{}: {err}{out}", input.display());
+        assert!(out.is_empty(), "no report on stdout: {out}");
+        assert_eq!(err.lines().count(), 1, "{err}");
+        assert!(err.starts_with("smiarc: error: "), "{err}");
+        for want in ["10 periods apart", "not on the scenario's grid h = 0.0001 s", "--trace-every 1"] {
+            assert!(err.contains(want), "{}: `{want}` not in: {err}", input.display());
+        }
+    }
+    let khz = d.0.join("khz");
+    simulate_cli(&khz, &["--scenario", "paper-1khz", "--duration", "1"]);
+    let (code, out, err) = identify_cli(&[khz.to_str().unwrap(), "--scenario", "paper"]);
+    assert_eq!(code, Some(1), "{err}{out}");
+    assert!(
+        err.contains("not on the scenario's grid h = 0.0001 s") && err.contains("--set rates.control_period_s"),
+        "{err}"
+    );
+    // the same recording with its own scenario (scenario.toml of the folder) is identified
+    let (code, out, err) = identify_cli(&[khz.to_str().unwrap(), "--json"]);
+    assert_eq!(code, Some(0), "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["samples_missing"], 0, "{v}");
+    assert!(v["smi_steps"].as_u64().unwrap() > 0 && v["obe_updates"].as_u64().unwrap() > 0, "{v}");
+    assert_ne!(v["beta_final"], v["beta_initial"], "β moved off the initial ellipsoid");
+}

@@ -65,6 +65,9 @@ pub enum IdentifyError {
     /// Row `row` (1-based) is not a multiple of h after the first row's time.
     #[error("{name}: row {row} (t = {t}) is not on the scenario's grid h = {h} s; give the recording's period with --set rates.control_period_s=…")]
     OffGrid { name: String, row: usize, t: f64, h: f64 },
+    /// The rows are as a rule (the median) `step` periods h apart (`spacing` s), not one.
+    #[error("{name}: the rows are {step} periods apart ({spacing} s): the recording is not on the scenario's grid h = {h} s, which needs one row per period; for a run at another rate give its period with --set rates.control_period_s=…, for a --trace-every {step} recording record every period (--trace-every 1)")]
+    NotEveryPeriod { name: String, step: u64, spacing: f64, h: f64 },
     #[error("{name}: row {row}: time does not increase (t = {t})")]
     TimeNotIncreasing { name: String, row: usize, t: f64 },
     /// `--plot`: the figure could not be drawn.
