@@ -313,7 +313,8 @@ enum Command {
     },
     /// Re-render the figures of a run folder (or of a comparison folder).
     Plot {
-        /// A run folder (with summary.json and run.mcap or trace.csv) or a `compare` folder.
+        /// A run folder (with summary.json and run.mcap or trace.csv) or a comparison folder
+        /// of `smiarc compare` (with compare.md); any other folder is refused.
         dir: PathBuf,
     },
     /// List the embedded scenarios and what each shows.
@@ -367,13 +368,14 @@ fn cmd_simulate(run: &RunArgs, controller: &str) -> Result<bool, Error> {
         .map_err(Error::io(format!("simulate failed ({})", dir.display())))?;
     bar.finish();
     let figs = figures::after_run(&dir, &sc);
-    if stopped {
-        eprintln!("smiarc: interrupted; partial results in {}", dir.display());
-        return Ok(false);
-    }
+    // interrupted: the partial summary (status `interrupted`) as `run` prints it, so a
+    // script reading --json gets what was recorded
     print_summary(&s, run.json)?;
     print_figures(&figs, run.json);
-    Ok(true)
+    if stopped {
+        eprintln!("smiarc: interrupted; partial results in {}", dir.display());
+    }
+    Ok(!stopped)
 }
 
 /// Names the figures written, after the human summary.

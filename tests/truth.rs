@@ -420,3 +420,45 @@ fn the_run_summary_shows_the_stacks_health_and_a_verdict() {
         assert!(text.contains(want), "no `{want}` in the summary:\n{text}");
     }
 }
+
+/// Issue 32, item 8: `simulate --json` stopped by SIGINT prints the partial summary as one
+/// JSON object on stdout (as `run --json` does), `status` `interrupted`, exit 130, and it
+/// is the summary.json of the run folder.
+#[test]
+fn item_8_simulate_json_interrupted_prints_the_partial_summary() {
+    let _g = spin_lock(); // a busy core each: not next to a stack test
+    let d = TempDir::new("truth-item8");
+    let dir = d.join("r");
+    let child = spawn(&[
+        "simulate",
+        "--duration",
+        "5000",
+        "--trace-every",
+        "100",
+        "--csv",
+        "--json",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    // wait until rows are being written, then interrupt
+    let trace = dir.join("trace.csv");
+    let t0 = std::time::Instant::now();
+    while std::fs::metadata(&trace).map(|m| m.len()).unwrap_or(0) < 100_000 && t0.elapsed() < Duration::from_secs(30) {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    // SAFETY: plain kill(2) of our own child.
+    unsafe {
+        libc::kill(child.id() as i32, libc::SIGINT);
+    }
+    let out = wait_output(child, Duration::from_secs(20), &["simulate --json (SIGINT)"]);
+    let err = stderr_of(&out);
+    assert_eq!(out.status.code(), Some(130), "{err}");
+    let v = json(&out);
+    assert_eq!(v["status"], "interrupted", "{v:#}");
+    assert_eq!(v["partial"], true, "{v:#}");
+    let steps = v["steps"].as_u64().unwrap();
+    assert!(steps > 0 && steps < 50_000_000, "{v:#}");
+    let s = read_json(&dir.join("summary.json"));
+    assert_eq!((&s["steps"], &s["status"], &s["trace_sha256"]), (&v["steps"], &v["status"], &v["trace_sha256"]));
+    assert!(err.contains("smiarc: interrupted; partial results in"), "{err}");
+}
