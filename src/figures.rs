@@ -101,8 +101,10 @@ pub fn render_overlay(runs: &[(String, PathBuf)], title: &str, out: &Path) -> Re
     Ok(smiarc_plots::overlay(&traces, title, out)?)
 }
 
-/// `smiarc plot DIR`: re-renders a run folder, or a comparison folder (its runs and the
-/// overlay). Returns the files written.
+/// `smiarc plot DIR`: re-renders a run folder (it has `summary.json`), or a comparison
+/// folder (it has `compare.md`: its runs and the overlay). Any other folder is refused,
+/// also one that merely holds run folders (e.g. `runs/`): it is not a comparison.
+/// Returns the files written.
 pub fn plot_dir(dir: &Path) -> Result<Vec<PathBuf>, crate::Error> {
     if !dir.is_dir() {
         return Err(format!("{} is not a folder", dir.display()).into());
@@ -110,9 +112,20 @@ pub fn plot_dir(dir: &Path) -> Result<Vec<PathBuf>, crate::Error> {
     if dir.join("summary.json").exists() {
         return render(dir);
     }
+    if !dir.join(crate::compare::TABLE_FILE).is_file() {
+        return Err(format!(
+            "{} is neither a run folder (no summary.json) nor a comparison folder (no {}); give one run's folder, e.g. {}",
+            dir.display(),
+            crate::compare::TABLE_FILE,
+            dir.join("<id>").display()
+        )
+        .into());
+    }
     let runs = crate::compare::runs_in(dir);
     if runs.is_empty() {
-        return Err(format!("{} holds neither a run (summary.json) nor a comparison", dir.display()).into());
+        return Err(
+            format!("{}: a comparison folder without any run (no sub-folder has summary.json)", dir.display()).into()
+        );
     }
     let mut files = vec![];
     for (_, d) in &runs {

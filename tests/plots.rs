@@ -145,3 +145,35 @@ fn the_bar_does_not_change_the_trace() {
     assert!(std::fs::read(a.join("trace.csv")).unwrap() == std::fs::read(b.join("trace.csv")).unwrap());
     assert!(std::fs::read(a.join("run.mcap")).unwrap() == std::fs::read(b.join("run.mcap")).unwrap());
 }
+
+/// Issue 32, item 7: `smiarc plot DIR` takes a folder with compare.md as a comparison;
+/// a folder that only holds run folders (here `runs/` with one run) is refused: exit 1, one
+/// line naming compare.md, nothing drawn. With compare.md it is drawn as a comparison.
+#[test]
+fn item_7_plot_refuses_a_folder_without_compare_md() {
+    let d = TempDir::new("plots-item7");
+    let runs = d.join("runs");
+    let one = runs.join("a");
+    let out =
+        run(&["simulate", "--duration", "0.2", "--out", one.to_str().unwrap(), "--json"], Duration::from_secs(60));
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    std::fs::remove_file(one.join("fig1.png")).unwrap();
+    let out = run(&["plot", runs.to_str().unwrap()], Duration::from_secs(60));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.starts_with("smiarc: error: ") && err.contains("compare.md") && err.contains("summary.json"), "{err}");
+    assert!(out.stdout.is_empty(), "{}", String::from_utf8_lossy(&out.stdout));
+    assert!(!runs.join("overlay.png").exists(), "no overlay for a folder that is not a comparison");
+    assert!(!one.join("fig1.png").exists(), "the runs in it are not redrawn");
+    // an empty folder too
+    let empty = d.join("empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    let out = run(&["plot", empty.to_str().unwrap()], Duration::from_secs(60));
+    assert_eq!(out.status.code(), Some(1));
+    // the same folder with compare.md is a comparison: its runs and the overlay
+    std::fs::write(runs.join("compare.md"), "| controller |\n").unwrap();
+    let out = run(&["plot", runs.to_str().unwrap()], Duration::from_secs(60));
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(runs.join("overlay.png").exists() && one.join("fig1.png").exists());
+}
