@@ -146,6 +146,90 @@ fn the_bar_does_not_change_the_trace() {
     assert!(std::fs::read(a.join("run.mcap")).unwrap() == std::fs::read(b.join("run.mcap")).unwrap());
 }
 
+/// Pixels of `path` within 30 (per channel) of `rgb`, among rows [y0, y1) of the image.
+fn pixels_near(path: &Path, rgb: [u8; 3], rows: std::ops::Range<f64>) -> usize {
+    let f = std::fs::File::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut dec = png::Decoder::new(std::io::BufReader::new(f));
+    dec.set_transformations(png::Transformations::EXPAND | png::Transformations::STRIP_16);
+    let mut reader = dec.read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    let (w, h, ch) = (info.width as usize, info.height as f64, info.color_type.samples());
+    let (y0, y1) = ((rows.start * h) as usize, (rows.end * h) as usize);
+    buf[..info.buffer_size()]
+        .chunks_exact(ch)
+        .enumerate()
+        .filter(|(i, _)| (y0..y1).contains(&(i / w)))
+        .filter(|(_, c)| c.iter().zip(rgb).all(|(a, b)| (*a as i32 - b as i32).abs() <= 30))
+        .count()
+}
+
+/// The plots' colours (plots/src/lib.rs): the applied force and β, θ̂, the true θ.
+const ORANGE: [u8; 3] = [230, 120, 0];
+const BLUE: [u8; 3] = [31, 94, 196];
+const GREEN: [u8; 3] = [0, 150, 70];
+
+/// Issue 32, "figures that show what happened": where the applied force differs from the
+/// command (here a safe stop written into the trace: u_applied = 0 from t = 0.25 s on),
+/// Fig. 1 draws it (orange, in the input panel); a healthy run's Fig. 1 has no such line.
+#[test]
+fn figures_fig1_draws_the_applied_force_where_it_differs_from_the_command() {
+    let d = TempDir::new("plots-applied");
+    let dir = d.join("r");
+    let out = run(
+        &["simulate", "--duration", "0.5", "--no-mcap", "--csv", "--out", dir.to_str().unwrap(), "--json"],
+        Duration::from_secs(120),
+    );
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let fig1 = dir.join("fig1.png");
+    let healthy = pixels_near(&fig1, ORANGE, 0.0..1.0);
+    assert!(healthy < 20, "a healthy run's Fig. 1 draws no applied force: {healthy} orange pixels");
+    // the plant stops applying the command half-way
+    let trace = dir.join("trace.csv");
+    let text = std::fs::read_to_string(&trace).unwrap();
+    let mut lines = text.lines();
+    let header = lines.next().unwrap();
+    let ua = header.split(',').position(|c| c == "u_applied").expect("trace.csv has u_applied");
+    let mut edited = format!("{header}\n");
+    for l in lines {
+        let mut f: Vec<String> = l.split(',').map(str::to_string).collect();
+        if f[0].parse::<f64>().unwrap() >= 0.25 {
+            f[ua] = "0".into();
+        }
+        edited.push_str(&(f.join(",") + "\n"));
+    }
+    std::fs::write(&trace, edited).unwrap();
+    let out = run(&["plot", dir.to_str().unwrap()], Duration::from_secs(60));
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    check_png(&fig1, smiarc_plots::FIG1_SIZE);
+    // the input panel is the lowest third; the applied force is drawn there, and only there
+    let drawn = pixels_near(&fig1, ORANGE, 2.0 / 3.0..1.0);
+    assert!(drawn > 300, "the applied force is not drawn: {drawn} orange pixels in the input panel");
+    assert_eq!(pixels_near(&fig1, ORANGE, 0.0..2.0 / 3.0), 0, "orange outside the input panel");
+}
+
+/// Issue 32, "figures that show what happened": PID has no θ̂ and no ρ̂, so its Fig. 2
+/// draws none (no θ-estimate blue, which smi-arc's Fig. 2 has), only β and the true θ.
+#[test]
+fn figures_fig2_for_pid_draws_no_theta_hat_or_rho() {
+    let d = TempDir::new("plots-pid");
+    let mut blue = vec![];
+    for c in ["pid", "smi-arc"] {
+        let dir = d.join(c);
+        let out = run(
+            &["simulate", "--controller", c, "--duration", "0.5", "--out", dir.to_str().unwrap(), "--json"],
+            Duration::from_secs(120),
+        );
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let fig2 = dir.join("fig2.png");
+        check_png(&fig2, smiarc_plots::FIG2_SIZE);
+        assert!(pixels_near(&fig2, GREEN, 0.0..1.0) > 100, "{c}: the true θ is drawn");
+        blue.push(pixels_near(&fig2, BLUE, 0.0..1.0));
+    }
+    assert!(blue[0] < 20, "pid's Fig. 2 draws a θ estimate: {} blue pixels", blue[0]);
+    assert!(blue[1] > 500, "smi-arc's Fig. 2 draws its θ estimate: {} blue pixels", blue[1]);
+}
+
 /// Issue 32, item 7: `smiarc plot DIR` takes a folder with compare.md as a comparison;
 /// a folder that only holds run folders (here `runs/` with one run) is refused: exit 1, one
 /// line naming compare.md, nothing drawn. With compare.md it is drawn as a comparison.

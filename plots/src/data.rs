@@ -105,6 +105,8 @@ pub struct RunInfo {
     pub width_ratio_final: Option<Vec<f64>>,
     /// `lockstep` / `realtime` for stack runs.
     pub mode: Option<String>,
+    /// The control period h, s (`control_period_s`).
+    pub control_period_s: Option<f64>,
 }
 
 impl RunInfo {
@@ -151,6 +153,7 @@ impl RunInfo {
             bounds_initial: (lo, hi),
             width_ratio_final,
             mode: v["mode"].as_str().map(str::to_string),
+            control_period_s: v["control_period_s"].as_f64().filter(|h| h.is_finite() && *h > 0.0),
         })
     }
 }

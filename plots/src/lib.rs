@@ -1,9 +1,11 @@
 //! The figures of a smiarc run, as PNG files:
 //!
 //! * [`fig1`] — the paper's Fig. 1: tracking error e(t) (linear), |e|(t) on a log scale, and
-//!   the input u(t) with ±u_max;
+//!   the input u(t) with ±u_max, with the applied force where it differs from the command
+//!   (a safe stop, a drive fault);
 //! * [`fig2`] — the paper's Fig. 2: one panel per parameter with θ̂, the controller's bounds
-//!   ρ̂_l / ρ̂_u, the SMI bounds β_l / β_u and the true value;
+//!   ρ̂_l / ρ̂_u (for controllers that have them: not `pid`), the SMI bounds β_l / β_u and
+//!   the true value;
 //! * [`latency`] — latency against percentile (log 1/(1−q) axis) from a stack run's `.hgrm`
 //!   tables;
 //! * [`overlay`] — |e|(t) of several runs on one log chart;
@@ -16,10 +18,13 @@
 mod beta;
 pub mod data;
 mod decimate;
+mod fig2;
+mod input;
 
 pub use beta::{beta_history, BetaHistory};
 pub use data::{parse_hgrm, read_hgrm, DataError, HgrmPoint, RunInfo, Trace};
 pub use decimate::minmax;
+pub use fig2::{controller_has_estimate, fig2};
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -217,7 +222,8 @@ fn run_title(info: &RunInfo) -> String {
     }
 }
 
-/// Fig. 1: e(t), |e|(t) on a log scale, u(t) with ±u_max (when given).
+/// Fig. 1: e(t), |e|(t) on a log scale, u(t) with ±u_max (when given) and, where it
+/// differs from the command (a safe stop, a drive fault), the applied force `u_applied`.
 pub fn fig1(trace: &Trace, info: &RunInfo, u_max: Option<f64>, out: &Path) -> Result<(), PlotError> {
     let t = trace.need("t")?;
     let e = trace.need("e")?;
@@ -229,210 +235,86 @@ pub fn fig1(trace: &Trace, info: &RunInfo, u_max: Option<f64>, out: &Path) -> Re
     let e_pts = minmax(t, e, BUCKETS);
     let abs_e: Vec<f64> = e.iter().map(|v| v.abs()).collect();
     let abs_pts = minmax(t, &abs_e, BUCKETS);
-    let u_pts = minmax(t, u, BUCKETS);
+    let input = input::Input::new(t, u, trace.col("u_applied"), info.control_period_s, u_max);
     render(out, FIG1_SIZE, |root| {
         let root = root.titled(&format!("Fig. 1 — tracking error and input · {}", run_title(info)), font(26))?;
         let panels = root.split_evenly((3, 1));
-
-        // the scale of the run after its first 10 % (the start-up transient is shown on the
-        // log panel): otherwise a 0.1 m transient flattens a 1e-6 m steady state to a line
-        let full = padded_range(e_pts.iter().map(|p| p.1), 0.05).unwrap_or((-1.0, 1.0));
-        let late = padded_range(e_pts.iter().filter(|p| p.0 >= 0.1 * t_end).map(|p| p.1), 0.1).unwrap_or(full);
-        let clipped = (full.1 - full.0) > 3.0 * (late.1 - late.0);
-        let (lo, hi) = if clipped { late } else { full };
-        let caption = if clipped {
-            format!(
-                "tracking error e(t) = x − x_d  (scale of t ≥ {} s; the start-up transient is off scale)",
-                tick(0.1 * t_end)
-            )
-        } else {
-            "tracking error e(t) = x − x_d".to_string()
-        };
-        let fx = ticks(t_end);
-        let fy = ticks(hi - lo);
-        let mut c = ChartBuilder::on(&panels[0])
-            .caption(caption, font(19))
-            .margin(12)
-            .x_label_area_size(38)
-            .y_label_area_size(90)
-            .build_cartesian_2d(0.0..t_end, lo..hi)?;
-        c.configure_mesh()
-            .x_desc("t [s]")
-            .y_desc("e [m]")
-            .label_style(font(15))
-            .axis_desc_style(font(16))
-            .x_label_formatter(&fx)
-            .y_label_formatter(&fy)
-            .light_line_style(RGBColor(238, 238, 238))
-            .max_light_lines(2)
-            .draw()?;
-        for seg in decimate::segments(&e_pts, lo, hi) {
-            c.draw_series(LineSeries::new(seg, BLUE_.stroke_width(1)))?;
-        }
-
-        let (lo, hi) = log_range(abs_pts.iter().map(|p| p.1), 8.0).unwrap_or((1e-12, 1.0));
-        let floor = lo;
-        let mut c = ChartBuilder::on(&panels[1])
-            .caption("|e|(t), log scale", font(19))
-            .margin(12)
-            .x_label_area_size(38)
-            .y_label_area_size(90)
-            .build_cartesian_2d(0.0..t_end, (lo..hi).log_scale())?;
-        c.configure_mesh()
-            .x_desc("t [s]")
-            .y_desc("|e| [m]")
-            .label_style(font(15))
-            .axis_desc_style(font(16))
-            .x_label_formatter(&fx)
-            .y_label_formatter(&|v| tick_log(*v))
-            .light_line_style(RGBColor(238, 238, 238))
-            .max_light_lines(2)
-            .draw()?;
-        c.draw_series(LineSeries::new(abs_pts.iter().map(|&(x, y)| (x, y.max(floor))), BLUE_.stroke_width(1)))?;
-
-        let (lo, hi) = match u_max {
-            Some(m) if m.is_finite() && m > 0.0 => (-1.15 * m, 1.15 * m),
-            _ => padded_range(u_pts.iter().map(|p| p.1), 0.05).unwrap_or((-1.0, 1.0)),
-        };
-        let fy = ticks(hi - lo);
-        let mut c = ChartBuilder::on(&panels[2])
-            .caption("control input u(t)", font(19))
-            .margin(12)
-            .x_label_area_size(38)
-            .y_label_area_size(90)
-            .build_cartesian_2d(0.0..t_end, lo..hi)?;
-        c.configure_mesh()
-            .x_desc("t [s]")
-            .y_desc("u [N]")
-            .label_style(font(15))
-            .axis_desc_style(font(16))
-            .x_label_formatter(&fx)
-            .y_label_formatter(&fy)
-            .light_line_style(RGBColor(238, 238, 238))
-            .max_light_lines(2)
-            .draw()?;
-        c.draw_series(LineSeries::new(u_pts.iter().copied(), BLUE_.stroke_width(1)))?
-            .label("u")
-            .legend(legend_line(BLUE_));
-        if let Some(m) = u_max.filter(|m| m.is_finite() && *m > 0.0) {
-            for (i, s) in [m, -m].into_iter().enumerate() {
-                let a = c.draw_series(DashedLineSeries::new([(0.0, s), (t_end, s)], 10, 6, RED_.stroke_width(2)))?;
-                if i == 0 {
-                    a.label(format!("±u_max = ±{}", tick(m))).legend(legend_line(RED_));
-                }
-            }
-        }
-        c.configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .label_font(font(15))
-            .background_style(WHITE.mix(0.85))
-            .border_style(GREY_)
-            .draw()?;
-        Ok(())
+        error_panel(&panels[0], &e_pts, t_end)?;
+        abs_error_panel(&panels[1], &abs_pts, t_end)?;
+        input.draw(&panels[2], t_end)
     })
 }
 
-/// Fig. 2: per parameter, θ̂, ρ̂_l and ρ̂_u, the SMI bounds β_l and β_u, and the true value.
-pub fn fig2(trace: &Trace, info: &RunInfo, out: &Path) -> Result<(), PlotError> {
-    let t = trace.need("t")?;
-    if t.is_empty() {
-        return Err(PlotError::new("the trace has no rows (run with --trace-every 0?)"));
-    }
-    let p = info.parameter_names.len();
-    if p == 0 {
-        return Err(PlotError::new("the run has no parameters"));
-    }
-    let t_end = t[t.len() - 1].max(1e-9);
-    struct Panel {
-        caption: String,
-        truth: f64,
-        range: (f64, f64),
-        theta: Vec<(f64, f64)>,
-        rho: [Vec<(f64, f64)>; 2],
-        beta: [Vec<(f64, f64)>; 2],
-    }
-    let mut panels = Vec::with_capacity(p);
-    for (i, name) in info.parameter_names.iter().enumerate() {
-        let col = |prefix: &str| trace.need(&format!("{prefix}_{name}")).map(|c| minmax(t, c, BUCKETS));
-        let theta = col("theta_hat")?;
-        let rho = [col("rho_l")?, col("rho_u")?];
-        let beta = [col("beta_l")?, col("beta_u")?];
-        let (l0, u0) = (info.bounds_initial.0[i], info.bounds_initial.1[i]);
-        let truth = info.theta_true[i];
-        // the initial bounds set the scale; β starts far outside them and is cut off
-        let range = padded_range(
-            [l0, u0, truth].into_iter().chain(theta.iter().map(|q| q.1)).chain(rho.iter().flatten().map(|q| q.1)),
-            0.08,
+/// Fig. 1's first panel: e(t), on the scale of the run after its first 10 % (the start-up
+/// transient is shown on the log panel): otherwise a 0.1 m transient flattens a 1e-6 m
+/// steady state to a line.
+fn error_panel(
+    area: &DrawingArea<BitMapBackend<'_>, Shift>,
+    e_pts: &[(f64, f64)],
+    t_end: f64,
+) -> Result<(), PlotError> {
+    let full = padded_range(e_pts.iter().map(|p| p.1), 0.05).unwrap_or((-1.0, 1.0));
+    let late = padded_range(e_pts.iter().filter(|p| p.0 >= 0.1 * t_end).map(|p| p.1), 0.1).unwrap_or(full);
+    let clipped = (full.1 - full.0) > 3.0 * (late.1 - late.0);
+    let (lo, hi) = if clipped { late } else { full };
+    let caption = if clipped {
+        format!(
+            "tracking error e(t) = x − x_d  (scale of t ≥ {} s; the start-up transient is off scale)",
+            tick(0.1 * t_end)
         )
-        .unwrap_or((-1.0, 1.0));
-        let caption = match info.width_ratio_final.as_ref().map(|w| w[i]) {
-            Some(w) if w < 1.0 => format!("{name} — true {}, final ρ width {} of initial", tick(truth), sig2(w)),
-            _ => format!("{name} — true {}", tick(truth)),
-        };
-        panels.push(Panel { caption, truth, range, theta, rho, beta });
+    } else {
+        "tracking error e(t) = x − x_d".to_string()
+    };
+    let fx = ticks(t_end);
+    let fy = ticks(hi - lo);
+    let mut c = ChartBuilder::on(area)
+        .caption(caption, font(19))
+        .margin(12)
+        .x_label_area_size(38)
+        .y_label_area_size(90)
+        .build_cartesian_2d(0.0..t_end, lo..hi)?;
+    c.configure_mesh()
+        .x_desc("t [s]")
+        .y_desc("e [m]")
+        .label_style(font(15))
+        .axis_desc_style(font(16))
+        .x_label_formatter(&fx)
+        .y_label_formatter(&fy)
+        .light_line_style(RGBColor(238, 238, 238))
+        .max_light_lines(2)
+        .draw()?;
+    for seg in decimate::segments(e_pts, lo, hi) {
+        c.draw_series(LineSeries::new(seg, BLUE_.stroke_width(1)))?;
     }
-    let cols = if p == 1 { 1 } else { 2 };
-    let rows = p.div_ceil(cols);
-    render(out, FIG2_SIZE, |root| {
-        let root = root.titled(&format!("Fig. 2 — parameter estimates and bounds · {}", run_title(info)), font(26))?;
-        let areas = root.split_evenly((rows, cols));
-        for (k, pn) in panels.iter().enumerate() {
-            let (lo, hi) = pn.range;
-            let fx = ticks(t_end);
-            let fy = ticks(hi - lo);
-            let mut c = ChartBuilder::on(&areas[k])
-                .caption(&pn.caption, font(19))
-                .margin(12)
-                .x_label_area_size(38)
-                .y_label_area_size(70)
-                .build_cartesian_2d(0.0..t_end, lo..hi)?;
-            c.configure_mesh()
-                .x_desc("t [s]")
-                .label_style(font(14))
-                .axis_desc_style(font(15))
-                .x_label_formatter(&fx)
-                .y_label_formatter(&fy)
-                .light_line_style(RGBColor(238, 238, 238))
-                .max_light_lines(2)
-                .draw()?;
-            let mut first = true;
-            for side in &pn.beta {
-                for seg in decimate::segments(side, lo, hi) {
-                    let a = c.draw_series(LineSeries::new(seg, ORANGE_.stroke_width(2)))?;
-                    if first && k == 0 {
-                        a.label("β_l, β_u (SMI bounds)").legend(legend_line(ORANGE_));
-                    }
-                    first = false;
-                }
-            }
-            for (j, side) in pn.rho.iter().enumerate() {
-                let a = c.draw_series(LineSeries::new(side.iter().copied(), BLACK.stroke_width(2)))?;
-                if j == 0 && k == 0 {
-                    a.label("ρ_l, ρ_u (controller bounds)").legend(legend_line(BLACK));
-                }
-            }
-            let a = c.draw_series(DashedLineSeries::new(
-                [(0.0, pn.truth), (t_end, pn.truth)],
-                10,
-                6,
-                GREEN_.stroke_width(2),
-            ))?;
-            if k == 0 {
-                a.label("true θ").legend(legend_line(GREEN_));
-            }
-            let a = c.draw_series(LineSeries::new(pn.theta.iter().copied(), BLUE_.stroke_width(2)))?;
-            if k == 0 {
-                a.label("θ estimate").legend(legend_line(BLUE_));
-                c.configure_series_labels()
-                    .position(SeriesLabelPosition::UpperRight)
-                    .label_font(font(14))
-                    .background_style(WHITE.mix(0.85))
-                    .border_style(GREY_)
-                    .draw()?;
-            }
-        }
-        Ok(())
-    })
+    Ok(())
+}
+
+/// Fig. 1's second panel: |e|(t) on a log scale.
+fn abs_error_panel(
+    area: &DrawingArea<BitMapBackend<'_>, Shift>,
+    abs_pts: &[(f64, f64)],
+    t_end: f64,
+) -> Result<(), PlotError> {
+    let (lo, hi) = log_range(abs_pts.iter().map(|p| p.1), 8.0).unwrap_or((1e-12, 1.0));
+    let fx = ticks(t_end);
+    let mut c = ChartBuilder::on(area)
+        .caption("|e|(t), log scale", font(19))
+        .margin(12)
+        .x_label_area_size(38)
+        .y_label_area_size(90)
+        .build_cartesian_2d(0.0..t_end, (lo..hi).log_scale())?;
+    c.configure_mesh()
+        .x_desc("t [s]")
+        .y_desc("|e| [m]")
+        .label_style(font(15))
+        .axis_desc_style(font(16))
+        .x_label_formatter(&fx)
+        .y_label_formatter(&|v| tick_log(*v))
+        .light_line_style(RGBColor(238, 238, 238))
+        .max_light_lines(2)
+        .draw()?;
+    c.draw_series(LineSeries::new(abs_pts.iter().map(|&(x, y)| (x, y.max(lo))), BLUE_.stroke_width(1)))?;
+    Ok(())
 }
 
 /// Latency text: 850 ns, 12.3 µs, 1.20 ms.
