@@ -16,14 +16,17 @@ pub fn controller_has_estimate(controller: &str) -> bool {
     controller != "pid"
 }
 
+/// A drawn line: (t, value) points.
+type Line = Vec<(f64, f64)>;
+
 /// One parameter's panel.
 struct Panel {
     caption: String,
     truth: f64,
     range: (f64, f64),
     /// θ̂ and [ρ̂_l, ρ̂_u]; None for a controller without them.
-    estimate: Option<(Vec<(f64, f64)>, [Vec<(f64, f64)>; 2])>,
-    beta: [Vec<(f64, f64)>; 2],
+    estimate: Option<(Line, [Line; 2])>,
+    beta: [Line; 2],
 }
 
 /// The panel of parameter `i`.
