@@ -252,24 +252,13 @@ fn trace_every_0_warns_that_no_figures_are_drawn() {
     assert!(!d.join("r").join("fig1.png").exists());
 }
 
-/// Item 11: SIGINT stops `simulate` as it stops `run`: a message, exit 130, the trace and
-/// a summary of what ran.
-#[test]
-fn simulate_stops_on_sigint_with_partial_results() {
-    let _g = spin_lock(); // a busy core each: not next to a stack test
-    let d = TempDir::new("truth-sigint");
-    let dir = d.join("r");
-    let mut child = spawn(&[
-        "simulate",
-        "--duration",
-        "5000",
-        "--trace-every",
-        "100",
-        "--csv",
-        "--quiet",
-        "--out",
-        dir.to_str().unwrap(),
-    ]);
+/// `smiarc simulate` of a long run into `dir` (every 100th period, with trace.csv, and
+/// `extra`), interrupted by SIGINT once its trace.csv has 100 kB; its output.
+fn interrupted_simulate(dir: &std::path::Path, extra: &[&str]) -> std::process::Output {
+    let mut args =
+        vec!["simulate", "--duration", "5000", "--trace-every", "100", "--csv", "--out", dir.to_str().unwrap()];
+    args.extend_from_slice(extra);
+    let mut child = spawn(&args);
     // wait until rows are being written, then interrupt
     let trace = dir.join("trace.csv");
     let t0 = std::time::Instant::now();
@@ -281,7 +270,18 @@ fn simulate_stops_on_sigint_with_partial_results() {
         libc::kill(child.id() as i32, libc::SIGINT);
     }
     let _ = child.stdin.take();
-    let out = wait_output(child, Duration::from_secs(10), &["simulate (SIGINT)"]);
+    wait_output(child, Duration::from_secs(10), &["simulate (SIGINT)"])
+}
+
+/// Item 11: SIGINT stops `simulate` as it stops `run`: a message, exit 130, the trace and
+/// a summary of what ran.
+#[test]
+fn simulate_stops_on_sigint_with_partial_results() {
+    let _g = spin_lock(); // a busy core each: not next to a stack test
+    let d = TempDir::new("truth-sigint");
+    let dir = d.join("r");
+    let trace = dir.join("trace.csv");
+    let out = interrupted_simulate(&dir, &["--quiet"]);
     let err = stderr_of(&out);
     assert_eq!(out.status.code(), Some(130), "{err}");
     assert!(err.contains(&format!("smiarc: interrupted; partial results in {}", dir.display())), "{err}");
@@ -429,28 +429,7 @@ fn item_8_simulate_json_interrupted_prints_the_partial_summary() {
     let _g = spin_lock(); // a busy core each: not next to a stack test
     let d = TempDir::new("truth-item8");
     let dir = d.join("r");
-    let child = spawn(&[
-        "simulate",
-        "--duration",
-        "5000",
-        "--trace-every",
-        "100",
-        "--csv",
-        "--json",
-        "--out",
-        dir.to_str().unwrap(),
-    ]);
-    // wait until rows are being written, then interrupt
-    let trace = dir.join("trace.csv");
-    let t0 = std::time::Instant::now();
-    while std::fs::metadata(&trace).map(|m| m.len()).unwrap_or(0) < 100_000 && t0.elapsed() < Duration::from_secs(30) {
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    // SAFETY: plain kill(2) of our own child.
-    unsafe {
-        libc::kill(child.id() as i32, libc::SIGINT);
-    }
-    let out = wait_output(child, Duration::from_secs(20), &["simulate --json (SIGINT)"]);
+    let out = interrupted_simulate(&dir, &["--json"]);
     let err = stderr_of(&out);
     assert_eq!(out.status.code(), Some(130), "{err}");
     let v = json(&out);
