@@ -5,7 +5,7 @@
 //! * [`fig2`] — the paper's Fig. 2: one panel per parameter with θ̂, the controller's bounds
 //!   ρ̂_l / ρ̂_u, the SMI bounds β_l / β_u and the true value;
 //! * [`latency`] — latency against percentile (log 1/(1−q) axis) from a stack run's `.hgrm`
-//!   tables;
+//!   tables, each series its own colour and dash pattern ([`series_style`]);
 //! * [`overlay`] — |e|(t) of several runs on one log chart;
 //! * [`beta_history`] — the SMI bounds β over time (`smiarc identify --plot`).
 //!
@@ -16,6 +16,7 @@
 mod beta;
 pub mod data;
 mod decimate;
+pub mod series_style;
 
 pub use beta::{beta_history, BetaHistory};
 pub use data::{parse_hgrm, read_hgrm, DataError, HgrmPoint, RunInfo, Trace};
@@ -208,6 +209,12 @@ fn font(size: u32) -> TextStyle<'static> {
 
 fn legend_line(c: RGBColor) -> impl Fn((i32, i32)) -> PathElement<(i32, i32)> {
     move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], c.stroke_width(3))
+}
+
+/// A legend entry 24 px long (the room plotters leaves before the label) in the series' dash pattern (solid: one dash longer than it).
+fn legend_dashed(c: RGBColor, dash: Option<(u32, u32)>) -> impl Fn((i32, i32)) -> plotters::element::DashedPathElement<std::vec::IntoIter<(i32, i32)>, u32> {
+    let (d, g) = dash.unwrap_or((64, 1));
+    move |(x, y)| plotters::element::DashedPathElement::new(vec![(x, y), (x + 24, y)], d, g, c.stroke_width(3))
 }
 
 fn run_title(info: &RunInfo) -> String {
@@ -503,7 +510,8 @@ pub fn latency(series: &[(String, Vec<HgrmPoint>)], title: &str, out: &Path) -> 
             .max_light_lines(2)
             .draw()?;
         for (i, (label, pts)) in series.iter().enumerate() {
-            let colour = PALETTE[i % PALETTE.len()];
+            let style = series_style::latency_style(i);
+            let colour = RGBColor(style.colour.0, style.colour.1, style.colour.2);
             let line: Vec<(f64, f64)> = pts
                 .iter()
                 .filter(|r| r.quantile < 1.0 && r.value_ns > 0.0)
@@ -516,7 +524,11 @@ pub fn latency(series: &[(String, Vec<HgrmPoint>)], title: &str, out: &Path) -> 
                 fmt_ns(value_at(pts, 0.999).unwrap_or(0.0)),
                 fmt_ns(max)
             );
-            c.draw_series(LineSeries::new(line, colour.stroke_width(2)))?.label(text).legend(legend_line(colour));
+            let anno = match style.dash {
+                None => c.draw_series(LineSeries::new(line, colour.stroke_width(2)))?,
+                Some((dash, gap)) => c.draw_series(DashedLineSeries::new(line, dash, gap, colour.stroke_width(2)))?,
+            };
+            anno.label(text).legend(legend_dashed(colour, style.dash));
         }
         c.configure_series_labels()
             .position(SeriesLabelPosition::LowerRight)

@@ -4,11 +4,14 @@
 //! cargo run --release -p smiarc-bench --bin latency -- [--quick] [--json] [--out DIR]
 //! ```
 //!
-//! Seven cases, run in repeated rounds (each round runs every case once, in a rotated
-//! order, with a third of its round trips; histograms merged), so that the machine's drift
-//! hits all alike: `stack-spin`, `iceoryx2-raw`, `uds`, `crossbeam`, `stack-event`,
-//! `cacheline`, `stack-spin-top` (stack-spin with `smiarc top` attached). Then the throughput of `simulate` and of a lock-step stack run. Results
-//! go to `bench/results/` (or `--out`): `latency.md`, `latency.json`, `latency.png`,
+//! The cases of `report::CASES` (nine: `stack-spin`, `iceoryx2-raw`, `uds`, `crossbeam`,
+//! `stack-event`, `cacheline`, `iceoryx2-paced`, `stack-default`, `stack-spin-top`), run in
+//! repeated rounds (each round runs every case once, in a rotated order, with a third of
+//! its round trips; histograms merged), so that the machine's drift hits all alike. Then
+//! the throughput of `simulate` and of a lock-step stack run (`--quick`'s 1 s runs are
+//! reported, not judged against the ≥ 300× target: `report::throughput_verdict`). Results
+//! go to `bench/results/` (or `--out`): `latency.md` (with the exact command line that was
+//! run), `latency.json`, `latency.png` (each case its own colour and dash),
 //! `hgrm/<case>.hgrm`, and each stack run's folder under `runs/`. `--json` prints the JSON
 //! object on stdout (and nothing else); otherwise the markdown.
 //!
@@ -16,12 +19,12 @@
 //! side of a ping-pong), `latency top …` (the monitor of `stack-spin-top`) and `latency plant-sim|controller|identifier …` (the stack's
 //! children, started by the launcher with the same code as `smiarc`'s subcommands).
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use hdrhistogram::Histogram;
 use smiarc_bench::error::BenchError;
 use smiarc_bench::hist::{curve, new_hist, percentile_table, Pcts};
 use smiarc_bench::pingpong::{self, IoxVariant, Plan};
-use smiarc_bench::report::{self, CaseResult, JsonCase, Machine, CASES};
+use smiarc_bench::report::{self, CaseResult, JsonCase, JsonThroughput, Machine, CASES};
 use smiarc_bench::stack::{self, StackRun, Throughput};
 use smiarc_ipc::WaitMode;
 use std::path::{Path, PathBuf};
@@ -30,7 +33,8 @@ use std::process::ExitCode;
 #[derive(Parser, Debug)]
 #[command(name = "latency", about = "smiarc latency benchmark: the stack against its transport's floor (issue 4)")]
 struct Cli {
-    /// A few thousand round trips per case and a 1 s stack run, one round (for CI).
+    /// A few thousand round trips per case, a 1 s stack run, one round, 1 s throughput runs
+    /// (reported, too short to judge against the ≥ 300× target) (for CI).
     #[arg(long)]
     quick: bool,
     /// Print one JSON object on stdout (nothing else).
@@ -48,10 +52,7 @@ struct Cli {
     /// Seconds of real-time stack run per stack case, over all rounds (default 10.5; 1 with --quick).
     #[arg(long)]
     stack_seconds: Option<f64>,
-    /// Cases to run, comma-separated (default: the seven). Analysis variants: iceoryx2-paced,
-    /// iceoryx2-paced-spin, iceoryx2-copy, iceoryx2-buf2, iceoryx2-2sub, iceoryx2-paced-2sub,
-    /// iceoryx2-exp4, stack-spin-plantspin (the plant spins through its whole period),
-    /// stack-paced (`smiarc run`'s default: paced controller, SCHED_FIFO 70).
+    /// Cases to run (the help text is `report::cases_help()`, set in `cli_command`).
     #[arg(long, value_delimiter = ',')]
     cases: Vec<String>,
     /// iceoryx2 prefix base (each run adds a suffix); default bench<pid>.
@@ -149,8 +150,14 @@ struct Acc {
     errors: Vec<String>,
 }
 
+/// The benchmark's command: [`Cli`] with the help of `--cases` made from the list of cases.
+fn cli_command() -> clap::Command {
+    Cli::command().mut_arg("cases", |a| a.help(report::cases_help()))
+}
+
 fn main() -> ExitCode {
-    let args: Vec<String> = std::env::args().collect();
+    // lossy: an argument that is not UTF-8 reaches clap (which names it), never a panic here
+    let args: Vec<String> = std::env::args_os().map(|a| a.to_string_lossy().into_owned()).collect();
     // the stack's children (started by run_stack with this executable) and the pongs
     match args.get(1).map(String::as_str) {
         Some("plant-sim") => {
@@ -168,8 +175,11 @@ fn main() -> ExitCode {
         Some("top") => return observer(TopCli::parse_from(&args[1..])),
         _ => {}
     }
-    let cli = Cli::parse();
-    match run(&cli) {
+    let cli = match cli_command().try_get_matches().and_then(|m| Cli::from_arg_matches(&m)) {
+        Ok(c) => c,
+        Err(e) => e.exit(),
+    };
+    match run(&cli, &args) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("latency: error: {e}");
@@ -215,7 +225,8 @@ fn pong(p: PongCli) -> ExitCode {
     }
 }
 
-fn run(cli: &Cli) -> Result<(), BenchError> {
+/// The benchmark; `argv` is the command line that was run (for the report).
+fn run(cli: &Cli, argv: &[String]) -> Result<(), BenchError> {
     let rounds = cli.rounds.unwrap_or(if cli.quick { 1 } else { 3 }).max(1);
     let total_rt = cli.round_trips.unwrap_or(if cli.quick { 3_000 } else { 120_000 }).max(rounds);
     let stack_s = cli.stack_seconds.unwrap_or(if cli.quick { 1.0 } else { 10.5 });
@@ -315,7 +326,18 @@ fn run(cli: &Cli) -> Result<(), BenchError> {
             errors: a.errors.clone(),
         })
         .collect();
-    write_outputs(cli, &out, &machine, rounds, &accs, &cases, &stack_runs, &throughput, &throughput_errors)
+    let outputs = Outputs {
+        cli,
+        argv,
+        machine: &machine,
+        rounds,
+        accs: &accs,
+        cases: &cases,
+        stack_runs: &stack_runs,
+        throughput: &throughput,
+        throughput_errors: &throughput_errors,
+    };
+    outputs.write(&out)
 }
 
 /// The throughput runs: `simulate` per recording, and the lock-step stack (their errors as
@@ -341,34 +363,6 @@ fn throughput_runs(quick: bool, base: &str, runs_dir: &std::path::Path) -> (Vec<
         Err(e) => errors.push(format!("lock-step: {e}")),
     }
     (throughput, errors)
-}
-
-fn throughput_table(t: &[Throughput]) -> String {
-    let mut s = String::from(
-        "| run | simulated s | wall s (each repetition) | simulated s per wall s | ≥ 300× | note |\n|---|---|---|---|---|---|\n",
-    );
-    for x in t {
-        let walls: Vec<String> = x.wall_s.iter().map(|w| format!("{w:.3}")).collect();
-        let target = if x.what.starts_with("simulate") {
-            if x.realtime_factor >= 300.0 {
-                "met"
-            } else {
-                "**missed**"
-            }
-        } else {
-            "—"
-        };
-        s.push_str(&format!(
-            "| {} | {} | {} | {:.0}× | {} | {} |\n",
-            x.what,
-            x.simulated_s,
-            walls.join(", "),
-            x.realtime_factor,
-            target,
-            x.note
-        ));
-    }
-    s
 }
 
 fn stack_runs_table(runs: &[StackRun]) -> String {
@@ -408,100 +402,139 @@ fn stack_runs_table(runs: &[StackRun]) -> String {
     s
 }
 
-#[allow(clippy::too_many_arguments)]
-fn write_outputs(
-    cli: &Cli,
-    out: &Path,
-    machine: &Machine,
+/// What the benchmark measured, and how it was run: the report's input.
+struct Outputs<'a> {
+    cli: &'a Cli,
+    /// The command line that was run.
+    argv: &'a [String],
+    machine: &'a Machine,
     rounds: usize,
-    accs: &[Acc],
-    cases: &[CaseResult],
-    stack_runs: &[StackRun],
-    throughput: &[Throughput],
-    throughput_errors: &[String],
-) -> Result<(), BenchError> {
-    let w = |name: &str, text: &str| {
-        std::fs::write(out.join(name), text)
-            .map_err(BenchError::io(format!("cannot write {}", out.join(name).display())))
-    };
-    let hdir = out.join("hgrm");
-    std::fs::create_dir_all(&hdir).map_err(BenchError::io("cannot create the histogram folder"))?;
-    for a in accs {
-        std::fs::write(hdir.join(format!("{}.hgrm", a.name)), percentile_table(&a.hist, None))
-            .map_err(BenchError::io(format!("cannot write the histogram of {}", a.name)))?;
-    }
-    let targets = report::latency_targets(cases);
-    let cmdline: Vec<String> = std::env::args().skip(1).collect();
-    let mut md = String::new();
-    md.push_str("# smiarc latency benchmark\n\n");
-    md.push_str(&format!(
-        "Machine: {} × {}, kernel {}, clocksource {}; load average {} at the start, {} at the end.\n\n",
-        machine.nproc,
-        machine.cpu_model,
-        machine.kernel,
-        machine.clocksource,
-        machine.loadavg_start,
-        machine.loadavg_end
-    ));
-    md.push_str(&format!(
-        "Command: `cargo run --release -p smiarc-bench --bin latency -- {}`; {} round(s), cases interleaved.\n\n",
-        cmdline.join(" "),
-        rounds
-    ));
-    md.push_str("## Round trips (sample published → command received)\n\n");
-    md.push_str(&report::markdown_table(cases));
-    md.push_str(
-        "\nStack cases: the plant's own histogram (commands that arrived within the 90 µs deadline; \
-         the misses are counted beside it), merged across rounds from each run's percentile table \
-         (an upper bound within one table step).\n\n",
-    );
-    for c in cases.iter().filter(|c| !c.errors.is_empty()) {
-        md.push_str(&format!("- {}: {}\n", c.name, c.errors.join("; ")));
-    }
-    md.push_str("\n## Targets\n\n");
-    md.push_str(&report::targets_table(&targets));
-    if !stack_runs.is_empty() {
-        md.push_str("\n## Stack runs\n\n");
-        md.push_str(&stack_runs_table(stack_runs));
-    }
-    if !throughput.is_empty() || !throughput_errors.is_empty() {
-        md.push_str("\n## Throughput (paper scenario, 10 kHz)\n\n");
-        md.push_str(&throughput_table(throughput));
-        for e in throughput_errors {
-            md.push_str(&format!("- error: {e}\n"));
+    accs: &'a [Acc],
+    cases: &'a [CaseResult],
+    stack_runs: &'a [StackRun],
+    throughput: &'a [Throughput],
+    throughput_errors: &'a [String],
+}
+
+impl Outputs<'_> {
+    /// latency.md.
+    fn markdown(&self, targets: &[report::Target]) -> String {
+        let (m, cases) = (self.machine, self.cases);
+        let mut md = String::from("# smiarc latency benchmark\n\n");
+        md.push_str(&format!(
+            "Machine: {} × {}, kernel {}, clocksource {}; load average {} at the start, {} at the end.\n\n",
+            m.nproc, m.cpu_model, m.kernel, m.clocksource, m.loadavg_start, m.loadavg_end
+        ));
+        md.push_str(&format!(
+            "Command: `{}`; {} round(s), cases interleaved.\n\n",
+            report::command_line(self.argv),
+            self.rounds
+        ));
+        md.push_str("## Round trips (sample published → command received)\n\n");
+        md.push_str(&report::markdown_table(cases));
+        md.push_str(
+            "\nStack cases: the plant's own histogram (commands that arrived within the 90 µs deadline; \
+             the misses are counted beside it), merged across rounds from each run's percentile table \
+             (an upper bound within one table step).\n\n",
+        );
+        for c in cases.iter().filter(|c| !c.errors.is_empty()) {
+            md.push_str(&format!("- {}: {}\n", c.name, c.errors.join("; ")));
         }
+        md.push_str("\n## Targets\n\n");
+        md.push_str(&report::targets_table(targets));
+        if !self.stack_runs.is_empty() {
+            md.push_str("\n## Stack runs\n\n");
+            md.push_str(&stack_runs_table(self.stack_runs));
+        }
+        if !self.throughput.is_empty() || !self.throughput_errors.is_empty() {
+            md.push_str("\n## Throughput (paper scenario, 10 kHz)\n\n");
+            md.push_str(&report::throughput_table(self.throughput));
+            for e in self.throughput_errors {
+                md.push_str(&format!("- error: {e}\n"));
+            }
+        }
+        md.push_str("\n![percentiles](latency.png)\n");
+        md
     }
-    md.push_str("\n![percentiles](latency.png)\n");
-    w("latency.md", &md)?;
 
-    let series: Vec<(String, Vec<smiarc_plots::HgrmPoint>)> =
-        accs.iter().filter(|a| !a.hist.is_empty()).map(|a| (a.name.clone(), curve(&a.hist))).collect();
-    let title = format!("smiarc round trips, {} cores, {} round(s)", machine.nproc, rounds);
-    let plot_err = smiarc_plots::latency(&series, &title, &out.join("latency.png")).err().map(|e| e.to_string());
-    if let Some(e) = &plot_err {
-        eprintln!("latency: {e}");
+    /// latency.json (and `--json`'s line).
+    fn json(&self, targets: &[report::Target], plot_err: Option<String>) -> serde_json::Value {
+        let cases = self.cases;
+        serde_json::json!({
+            "command": self.argv,
+            "cases": cases.iter().map(JsonCase::from).collect::<Vec<_>>(),
+            "quick": self.cli.quick,
+            "rounds": self.rounds,
+            "machine": self.machine,
+            "deadline_misses": cases.iter().filter_map(|c| c.deadline_misses.map(|m| (c.name.clone(), m))).collect::<std::collections::BTreeMap<_, _>>(),
+            "errors": cases.iter().filter(|c| !c.errors.is_empty()).map(|c| (c.name.clone(), c.errors.clone())).collect::<std::collections::BTreeMap<_, _>>(),
+            "targets": targets,
+            "stack_runs": self.stack_runs,
+            "throughput": self.throughput.iter().map(JsonThroughput::from).collect::<Vec<_>>(),
+            "throughput_errors": self.throughput_errors,
+            "plot_error": plot_err,
+        })
     }
 
-    let json = serde_json::json!({
-        "cases": cases.iter().map(JsonCase::from).collect::<Vec<_>>(),
-        "quick": cli.quick,
-        "rounds": rounds,
-        "machine": machine,
-        "deadline_misses": cases.iter().filter_map(|c| c.deadline_misses.map(|m| (c.name.clone(), m))).collect::<std::collections::BTreeMap<_, _>>(),
-        "errors": cases.iter().filter(|c| !c.errors.is_empty()).map(|c| (c.name.clone(), c.errors.clone())).collect::<std::collections::BTreeMap<_, _>>(),
-        "targets": targets,
-        "stack_runs": stack_runs,
-        "throughput": throughput,
-        "throughput_errors": throughput_errors,
-        "plot_error": plot_err,
-    });
-    let text = serde_json::to_string(&json)?;
-    w("latency.json", &(serde_json::to_string_pretty(&json)? + "\n"))?;
-    if cli.json {
-        println!("{text}");
-    } else {
-        print!("{md}");
+    /// latency.png (an error is reported, not fatal).
+    fn plot(&self, out: &Path) -> Option<String> {
+        let series: Vec<(String, Vec<smiarc_plots::HgrmPoint>)> =
+            self.accs.iter().filter(|a| !a.hist.is_empty()).map(|a| (a.name.clone(), curve(&a.hist))).collect();
+        let title = format!("smiarc round trips, {} cores, {} round(s)", self.machine.nproc, self.rounds);
+        let err = smiarc_plots::latency(&series, &title, &out.join("latency.png")).err().map(|e| e.to_string());
+        if let Some(e) = &err {
+            eprintln!("latency: {e}");
+        }
+        err
     }
-    eprintln!("latency: wrote {}", out.join("latency.md").display());
-    Ok(())
+
+    /// Every output file into `out`, and the report on stdout.
+    fn write(&self, out: &Path) -> Result<(), BenchError> {
+        let w = |name: &str, text: &str| {
+            std::fs::write(out.join(name), text)
+                .map_err(BenchError::io(format!("cannot write {}", out.join(name).display())))
+        };
+        let hdir = out.join("hgrm");
+        std::fs::create_dir_all(&hdir).map_err(BenchError::io("cannot create the histogram folder"))?;
+        for a in self.accs {
+            std::fs::write(hdir.join(format!("{}.hgrm", a.name)), percentile_table(&a.hist, None))
+                .map_err(BenchError::io(format!("cannot write the histogram of {}", a.name)))?;
+        }
+        let targets = report::latency_targets(self.cases);
+        let md = self.markdown(&targets);
+        w("latency.md", &md)?;
+        let json = self.json(&targets, self.plot(out));
+        w("latency.json", &(serde_json::to_string_pretty(&json)? + "\n"))?;
+        if self.cli.json {
+            println!("{}", serde_json::to_string(&json)?);
+        } else {
+            print!("{md}");
+        }
+        eprintln!("latency: wrote {}", out.join("latency.md").display());
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_listed_case_and_variant_runs() {
+        let variants = report::VARIANTS.iter().map(|(n, _)| n.replace("<N>", "40"));
+        for n in CASES.iter().map(|s| s.to_string()).chain(variants) {
+            assert!(kind_of(&n).is_some(), "`{n}` is listed but `--cases {n}` is refused");
+        }
+        assert!(kind_of("stack-paced-mx").is_none());
+    }
+
+    #[test]
+    fn the_help_lists_every_case_that_runs_by_default() {
+        let help = cli_command().render_long_help().to_string();
+        for c in CASES {
+            assert!(help.contains(c), "`{c}` missing from --help:\n{help}");
+        }
+        assert!(help.contains(&format!("all {}", CASES.len())), "{help}");
+        assert!(!help.contains("the seven"), "{help}");
+    }
 }
