@@ -1,6 +1,12 @@
 """Subscribes to a running smiarc stack's telemetry and bounds with iceoryx2's Python
-package (pip install iceoryx2==0.10.0) and prints them; --plot draws |e|(t) with
-matplotlib at the end.
+package and prints them; --plot draws |e|(t) with matplotlib at the end.
+
+Requirements (examples/python/requirements.txt): python3, iceoryx2==0.10.0 (the
+version of the Rust crate the stack is built with), and matplotlib for --plot only:
+
+    python3 -m pip install -r examples/python/requirements.txt
+
+A missing package is named on stderr (exit code 2) before anything is opened.
 
     smiarc run --duration 20 &          # a stack, prefix `smiarc`
     python3 examples/python/watch.py --prefix smiarc --seconds 5
@@ -13,13 +19,31 @@ zero-cost way to watch (--health).
 """
 
 import argparse
+import importlib
 import math
 import sys
 import time
 
-import iceoryx2 as iox2
-
 from smiarc_messages import Bounds, StackHealth, Telemetry
+
+# (module, what to install, what needs it)
+ICEORYX2 = ("iceoryx2", "iceoryx2==0.10.0", "watch.py")
+MATPLOTLIB = ("matplotlib", "matplotlib", "watch.py --plot")
+
+iox2 = None  # iceoryx2, imported by require() in main()
+
+
+def require(module: str, package: str, who: str):
+    """Imports `module`, or exits with code 2 and one line naming the package to install."""
+    try:
+        return importlib.import_module(module)
+    except ImportError as e:
+        sys.stderr.write(
+            f"watch.py: error: {who} needs the Python package `{package}`, which cannot be imported ({e}); "
+            f"install it with: python3 -m pip install '{package}' "
+            f"(or all of examples/python/requirements.txt)\n"
+        )
+        sys.exit(2)
 
 
 def node_for(prefix: str):
@@ -54,6 +78,10 @@ def main() -> int:
     ap.add_argument("--plot", metavar="PNG", help="draw |e|(t) into PNG (needs matplotlib)")
     a = ap.parse_args()
 
+    global iox2
+    iox2 = require(*ICEORYX2)
+    if a.plot:
+        require(*MATPLOTLIB)  # checked now, not after the whole watch
     node = node_for(a.prefix)
     tel = subscriber(node, f"{a.prefix}/controller/telemetry", Telemetry)
     bnd = subscriber(node, f"{a.prefix}/identifier/bounds", Bounds)
