@@ -82,7 +82,8 @@ fn watch_py_with(stubs: &std::path::Path, args: &[&str]) -> std::process::Output
 fn stub_package(dir: &std::path::Path, name: &str, importable: bool) {
     let d = dir.join(name);
     std::fs::create_dir_all(&d).unwrap();
-    let body = if importable { String::new() } else { format!("raise ModuleNotFoundError(\"No module named '{name}'\")\n") };
+    let body =
+        if importable { String::new() } else { format!("raise ModuleNotFoundError(\"No module named '{name}'\")\n") };
     std::fs::write(d.join("__init__.py"), body).unwrap();
 }
 

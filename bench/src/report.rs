@@ -374,7 +374,8 @@ mod tests {
 
     #[test]
     fn every_case_of_a_run_has_its_own_colour_and_every_known_case_its_own_style() {
-        let colours: HashSet<_> = (0..CASES.len()).map(|i| smiarc_plots::series_style::latency_style(i).colour).collect();
+        let colours: HashSet<_> =
+            (0..CASES.len()).map(|i| smiarc_plots::series_style::latency_style(i).colour).collect();
         assert_eq!(colours.len(), CASES.len(), "two of the {} default cases share a colour", CASES.len());
         let all = CASES.len() + VARIANTS.len();
         let styles: HashSet<_> = (0..all).map(smiarc_plots::series_style::latency_style).collect();
@@ -403,7 +404,13 @@ mod tests {
     }
 
     fn run(what: &str, simulated_s: f64, factor: f64) -> Throughput {
-        Throughput { what: what.into(), simulated_s, wall_s: vec![simulated_s / factor], realtime_factor: factor, note: String::new() }
+        Throughput {
+            what: what.into(),
+            simulated_s,
+            wall_s: vec![simulated_s / factor],
+            realtime_factor: factor,
+            note: String::new(),
+        }
     }
 
     #[test]
@@ -415,7 +422,10 @@ mod tests {
         assert_eq!(throughput_verdict(&run("simulate, records none", 20.0, 290.0)), Missed);
         assert_eq!(throughput_verdict(&run("lock-step stack (3 processes), trace_every 1", 20.0, 20.0)), NoTarget);
         let quick = throughput_table(&[run("simulate, records none", 1.0, 150.0)]);
-        assert!(quick.contains("not judged: too short a run (judged from 20 s)") && !quick.contains("missed"), "{quick}");
+        assert!(
+            quick.contains("not judged: too short a run (judged from 20 s)") && !quick.contains("missed"),
+            "{quick}"
+        );
         let full = throughput_table(&[run("simulate, records none", 20.0, 150.0)]);
         assert!(full.contains("**missed**"), "{full}");
         let j = serde_json::to_value(JsonThroughput::from(&run("simulate, records none", 1.0, 150.0))).unwrap();

@@ -212,7 +212,10 @@ fn legend_line(c: RGBColor) -> impl Fn((i32, i32)) -> PathElement<(i32, i32)> {
 }
 
 /// A legend entry 24 px long (the room plotters leaves before the label) in the series' dash pattern (solid: one dash longer than it).
-fn legend_dashed(c: RGBColor, dash: Option<(u32, u32)>) -> impl Fn((i32, i32)) -> plotters::element::DashedPathElement<std::vec::IntoIter<(i32, i32)>, u32> {
+fn legend_dashed(
+    c: RGBColor,
+    dash: Option<(u32, u32)>,
+) -> impl Fn((i32, i32)) -> plotters::element::DashedPathElement<std::vec::IntoIter<(i32, i32)>, u32> {
     let (d, g) = dash.unwrap_or((64, 1));
     move |(x, y)| plotters::element::DashedPathElement::new(vec![(x, y), (x + 24, y)], d, g, c.stroke_width(3))
 }

@@ -4,16 +4,16 @@
 
 /// Ten colours that read apart on white (the Tableau 10 hues, darkened where light).
 pub const LATENCY_COLOURS: [(u8, u8, u8); 10] = [
-    (31, 94, 196),   // blue
-    (230, 120, 0),   // orange
-    (0, 150, 70),    // green
-    (205, 30, 40),   // red
-    (130, 60, 170),  // purple
-    (90, 90, 90),    // grey
-    (150, 90, 40),   // brown
-    (214, 90, 177),  // pink
-    (150, 150, 20),  // olive
-    (20, 160, 180),  // cyan
+    (31, 94, 196),  // blue
+    (230, 120, 0),  // orange
+    (0, 150, 70),   // green
+    (205, 30, 40),  // red
+    (130, 60, 170), // purple
+    (90, 90, 90),   // grey
+    (150, 90, 40),  // brown
+    (214, 90, 177), // pink
+    (150, 150, 20), // olive
+    (20, 160, 180), // cyan
 ];
 
 /// Dash patterns (dash, gap) in pixels; `None` is a solid line.
@@ -59,7 +59,8 @@ mod tests {
         // no two closer than this in RGB (a pair that shared a hue would be)
         for (i, a) in LATENCY_COLOURS.iter().enumerate() {
             for b in &LATENCY_COLOURS[i + 1..] {
-                let d2: i32 = [(a.0, b.0), (a.1, b.1), (a.2, b.2)].iter().map(|(x, y)| (*x as i32 - *y as i32).pow(2)).sum();
+                let d2: i32 =
+                    [(a.0, b.0), (a.1, b.1), (a.2, b.2)].iter().map(|(x, y)| (*x as i32 - *y as i32).pow(2)).sum();
                 assert!(d2 > 60 * 60, "{a:?} and {b:?} are too close");
             }
         }
