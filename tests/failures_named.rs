@@ -254,3 +254,28 @@ fn item_5_a_run_that_reached_its_end_is_not_partial() {
     assert_eq!((s["partial"].clone(), s["status"].clone()), (true.into(), "interrupted".into()), "{s:#}");
     assert_one_verdict(&out, &s);
 }
+
+/// Units everywhere (issue 32, "what a control engineer expects"): each parameter's unit is
+/// in summary.json and the printed table; left out of the scenario, it is derived from the
+/// basis (x in m, u in N), and a wrong count is refused naming the field.
+#[test]
+fn parameter_units_are_in_the_summary_and_the_printed_table() {
+    let d = TempDir::new("named-units");
+    for (i, set) in [None, Some("model.parameter_units=[]")].into_iter().enumerate() {
+        let out_dir = d.join(&format!("sim{i}"));
+        let mut args = vec!["simulate", "--duration", "0.5", "--trace-every", "0", "--quiet", "--out"];
+        args.push(out_dir.to_str().unwrap());
+        if let Some(s) = set {
+            args.extend(["--set", s]);
+        }
+        let out = run(&args, Duration::from_secs(60));
+        let s = read_json(&out_dir.join("summary.json"));
+        assert_eq!(s["parameter_units"], serde_json::json!(["kg", "N·s/m", "N", "N"]), "{set:?}");
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        let row = stdout.lines().find(|l| l.trim_start().starts_with("B ")).unwrap_or_else(|| panic!("{stdout}"));
+        assert!(row.contains("N·s/m"), "{row}");
+    }
+    let out = run(&["simulate", "--set", "model.parameter_units=[\"kg\"]", "--quiet"], Duration::from_secs(30));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("model.parameter_units"), "{err}");
+}

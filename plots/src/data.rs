@@ -99,6 +99,8 @@ pub struct RunInfo {
     pub controller: String,
     pub duration_s: f64,
     pub parameter_names: Vec<String>,
+    /// θ's units (`parameter_units`; empty strings where the summary has none).
+    pub parameter_units: Vec<String>,
     pub theta_true: Vec<f64>,
     pub bounds_initial: (Vec<f64>, Vec<f64>),
     /// Final width of ρ̂ over its initial width, per parameter.
@@ -144,7 +146,13 @@ impl RunInfo {
         }
         let width_ratio_final =
             floats(&v["width_ratio_final"], "width_ratio_final").ok().filter(|w| w.len() == names.len());
+        let units = v["parameter_units"].as_array().filter(|u| u.len() == names.len());
+        let parameter_units = match units {
+            Some(u) => u.iter().map(|x| x.as_str().unwrap_or("").to_string()).collect(),
+            None => vec![String::new(); names.len()],
+        };
         Ok(RunInfo {
+            parameter_units,
             scenario: s("scenario")?,
             controller: s("controller")?,
             duration_s: v["duration_s"].as_f64().ok_or(DataError::Missing { field: "duration_s", kind: "number" })?,

@@ -27,6 +27,8 @@ struct Panel {
     /// θ̂ and [ρ̂_l, ρ̂_u]; None for a controller without them.
     estimate: Option<(Line, [Line; 2])>,
     beta: [Line; 2],
+    /// The y axis: the parameter and its unit.
+    y_desc: String,
 }
 
 /// The panel of parameter `i`.
@@ -45,11 +47,13 @@ fn panel(trace: &Trace, info: &RunInfo, i: usize, t: &[f64]) -> Result<Panel, Pl
     let drawn = estimate.iter().flat_map(|(th, rho)| th.iter().chain(rho.iter().flatten()).map(|q| q.1));
     let range = padded_range([l0, u0, truth].into_iter().chain(drawn), 0.08).unwrap_or((-1.0, 1.0));
     let ratio = info.width_ratio_final.as_ref().map(|w| w[i]).filter(|_| estimate.is_some());
+    let unit = info.parameter_units.get(i).filter(|u| !u.is_empty()).map(|u| format!(" [{u}]")).unwrap_or_default();
     let caption = match ratio {
-        Some(w) if w < 1.0 => format!("{name} — true {}, final ρ width {} of initial", tick(truth), sig2(w)),
-        _ => format!("{name} — true {}", tick(truth)),
+        Some(w) if w < 1.0 => format!("{name}{unit} — true {}, final ρ width {} of initial", tick(truth), sig2(w)),
+        _ => format!("{name}{unit} — true {}", tick(truth)),
     };
-    Ok(Panel { caption, truth, range, estimate, beta })
+    let y_desc = format!("{name}{unit}");
+    Ok(Panel { caption, truth, range, estimate, beta, y_desc })
 }
 
 /// Fig. 2 of a run: one panel per parameter.
@@ -99,6 +103,7 @@ fn draw_panel(
         .build_cartesian_2d(0.0..t_end, lo..hi)?;
     c.configure_mesh()
         .x_desc("t [s]")
+        .y_desc(pn.y_desc.as_str())
         .label_style(font(14))
         .axis_desc_style(font(15))
         .x_label_formatter(&fx)
