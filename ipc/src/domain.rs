@@ -35,7 +35,32 @@ pub fn config(prefix: &str) -> Result<Config, IpcError> {
     c.global.set_root_path(
         &Path::new(root_dir(prefix).as_bytes()).map_err(|e| IpcError::name("root path for", prefix, e))?,
     );
+    set_global_config(&c);
     Ok(c)
+}
+
+/// Sets iceoryx2's process-wide configuration, once, to the first domain's `c`.
+///
+/// iceoryx2 falls back to `Config::global_config()` where it has no config of its own (the
+/// dead-node cleanup of a node whose details cannot be read, e.g. one half created or half
+/// removed). Left unset, that call looks for `config/iceoryx2.toml`, the user's and the
+/// system's config files, and warns "No config file was loaded" on stderr (into every
+/// child's log). iceoryx2 sets it only from a file: `c` goes through a file of this
+/// process's own, removed at once. Should that file fail, nothing else changes (the
+/// warning may then come, as before).
+fn set_global_config(c: &Config) {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        let Ok(text) = toml::to_string(c) else { return };
+        let file = std::env::temp_dir().join(format!("smiarc-iceoryx2-{}.toml", std::process::id()));
+        if std::fs::write(&file, text).is_err() {
+            return;
+        }
+        if let Ok(path) = FilePath::new(file.as_os_str().as_encoded_bytes()) {
+            let _ = Config::setup_global_config_from_file(&path);
+        }
+        let _ = std::fs::remove_file(&file);
+    });
 }
 
 /// A process's node in its stack's domain.
@@ -82,15 +107,25 @@ impl Domain {
 /// Lists the nodes of a domain and removes the resources of the dead ones
 /// (`DeadNodeView::try_remove_stale_resources`).
 pub fn cleanup_dead_nodes(config: &Config) -> Result<Cleanup, IpcError> {
+    visit_nodes(config, true)
+}
+
+/// Counts the live and the dead nodes of a domain, removing nothing (`removed` is 0).
+pub fn count_nodes(config: &Config) -> Result<Cleanup, IpcError> {
+    visit_nodes(config, false)
+}
+
+fn visit_nodes(config: &Config, remove_dead: bool) -> Result<Cleanup, IpcError> {
     let mut c = Cleanup::default();
     Node::<ipc::Service>::list(config, |state| {
         match state {
-            NodeState::Dead(view) => {
+            NodeState::Dead(view) if remove_dead => {
                 c.dead_found += 1;
                 // Err(ResourcesAlreadyCleanedUp) for half-created nodes: nothing left to remove
                 let _ = view.try_remove_stale_resources();
                 c.removed += 1;
             }
+            NodeState::Dead(_) => c.dead_found += 1,
             NodeState::Alive(_) => c.alive += 1,
             _ => {}
         }
@@ -221,18 +256,48 @@ fn remove_orphan_segments(prefix: &str) {
     }
 }
 
+/// The files a prefix has on this machine: its root folder (if it exists) and its
+/// shared-memory files in /dev/shm (sorted).
+pub fn files_of(prefix: &str) -> Vec<String> {
+    let root = root_dir(prefix);
+    let mut v: Vec<String> = std::fs::read_dir(SHM_DIR)
+        .into_iter()
+        .flatten()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| prefix_of_shm(n) == Some(prefix))
+        .map(|n| format!("{SHM_DIR}/{n}"))
+        .collect();
+    v.sort();
+    if std::path::Path::new(&root).exists() {
+        v.insert(0, root);
+    }
+    v
+}
+
 /// `smiarc cleanup` without a prefix: removes the leftovers of every smiarc prefix that no
 /// live node uses (dead nodes' resources, the management segment, orphan segments, the
 /// root folder). A prefix that changed in the last 2 s is left alone (a stack starting).
 pub fn remove_dead_prefixes() -> Result<PrefixSweep, IpcError> {
+    sweep_dead_prefixes(false)
+}
+
+/// [`remove_dead_prefixes`], or with `dry_run` only what it would remove (`removed`: the
+/// prefixes it would remove; nothing is touched).
+pub fn sweep_dead_prefixes(dry_run: bool) -> Result<PrefixSweep, IpcError> {
     let mut sweep = PrefixSweep::default();
     for p in known_prefixes() {
         // before the dead-node cleanup, which itself changes the node list
         let recent = changed_just_now(&p);
         let cfg = config(&p)?;
-        let alive = cleanup_dead_nodes(&cfg).map(|c| c.alive).unwrap_or(0);
+        let nodes = if dry_run { count_nodes(&cfg) } else { cleanup_dead_nodes(&cfg) };
+        let alive = nodes.map(|c| c.alive).unwrap_or(0);
         if alive > 0 || recent {
             sweep.in_use.push(p);
+            continue;
+        }
+        if dry_run {
+            sweep.removed.push(p);
             continue;
         }
         if remove_leftovers(&p)? {
@@ -248,6 +313,18 @@ pub fn remove_dead_prefixes() -> Result<PrefixSweep, IpcError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_global_config_is_the_first_domains_never_a_default_looked_up() {
+        let c = config("globalcfg").expect("a valid prefix");
+        // unset, this is where iceoryx2 warns and takes its defaults; set, it is the first
+        // domain's of this process (other tests here may have made theirs first)
+        let g = Config::global_config();
+        let prefix = String::from_utf8_lossy(g.global.prefix.as_bytes()).into_owned();
+        assert!(prefix.starts_with("smiarc_") && g.global.root_path() != Config::default().global.root_path(), "{g:?}");
+        assert_eq!(g.defaults, c.defaults);
+        assert!(!std::env::temp_dir().join(format!("smiarc-iceoryx2-{}.toml", std::process::id())).exists());
+    }
 
     #[test]
     fn the_prefix_of_a_segment_name_is_found_before_its_hash() {

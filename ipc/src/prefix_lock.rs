@@ -105,19 +105,37 @@ pub fn claim(prefix: &str) -> Result<PrefixLock, IpcError> {
     }
 }
 
+/// Removes the prefix's leftovers ([`crate::domain::remove_leftovers`]) if no launcher
+/// holds the prefix (its lock is taken for the removal, so no launcher starts on it
+/// meanwhile): for a process that only watched a stack and leaves after its launcher,
+/// whose own removal found the watcher's node alive. Whether they were removed.
+pub fn remove_leftovers_if_unclaimed(prefix: &str) -> bool {
+    match PrefixLock::acquire(prefix) {
+        Ok(_held) => crate::domain::remove_leftovers(prefix).unwrap_or(false),
+        Err(_) => false,
+    }
+}
+
 /// Removes the lock files no live process holds (what SIGKILLed launchers left); returns
 /// how many.
 pub fn remove_stale_locks() -> usize {
-    let Ok(dir) = std::fs::read_dir(LOCK_DIR) else { return 0 };
-    let mut removed = 0;
+    sweep_stale_locks(false).len()
+}
+
+/// The lock files no live process holds, removed unless `dry_run` (sorted). Finding one
+/// takes its lock for a moment, which changes nothing.
+pub fn sweep_stale_locks(dry_run: bool) -> Vec<PathBuf> {
+    let Ok(dir) = std::fs::read_dir(LOCK_DIR) else { return vec![] };
+    let mut stale = vec![];
     for entry in dir.flatten() {
         let path = entry.path();
         let Ok(file) = OpenOptions::new().read(true).write(true).open(&path) else { continue };
-        if try_flock(&file) && same_inode(&file, &path) && std::fs::remove_file(&path).is_ok() {
-            removed += 1;
+        if try_flock(&file) && same_inode(&file, &path) && (dry_run || std::fs::remove_file(&path).is_ok()) {
+            stale.push(path);
         }
     }
-    removed
+    stale.sort();
+    stale
 }
 
 fn try_flock(file: &File) -> bool {
