@@ -19,6 +19,7 @@
 //! * [`error`]: [`Error`], what a command failed on (typed, one variant per kind).
 
 pub mod catalog;
+pub mod cleanup;
 pub mod compare;
 pub mod conformance;
 pub mod doctor;

@@ -214,15 +214,20 @@ enum Command {
         /// The stack's service-name prefix (default: every dead smiarc prefix).
         #[arg(long)]
         prefix: Option<String>,
+        /// List what would be removed (each file, each stale launcher lock), remove nothing.
+        #[arg(long)]
+        dry_run: bool,
     },
     /// A live terminal monitor of a running stack: processes, late periods, safe stops and
     /// horizon use, round-trip percentiles, each parameter's ρ̂ and β, |e| and u. It reads
     /// only the launcher's health message (~10 Hz), so watching does not change the loop.
+    /// The live view needs a terminal; --once does not.
     Top {
-        /// The stack's prefix (default: the one running stack, or a list to pick from).
+        /// The stack's prefix (default: the one running stack, or a list to pick from). The
+        /// live view waits for a stack to start there; --once needs one running.
         #[arg(long, env = "SMIARC_PREFIX")]
         prefix: Option<String>,
-        /// Print one snapshot and exit.
+        /// Print one snapshot as text (with --json: as JSON) and exit.
         #[arg(long)]
         once: bool,
         /// With --once: the snapshot as one JSON object.
@@ -425,6 +430,9 @@ fn cmd_run(run: &RunArgs, st: &StackRunArgs) -> Result<(), Error> {
     }
     let default = run_dir::default_dir(&sc.name, kind.as_str());
     smiarc::space::check_trace(run.out.as_deref().unwrap_or(&default), &sc, &recording_of(run))?;
+    // a busy prefix is refused before the run folder is made (the run claims it again)
+    drop(smiarc_ipc::prefix_lock::claim(&st.prefix).map_err(Error::claim)?);
+    let made = !run.out.as_deref().unwrap_or(&default).exists();
     let dir = run_dir::prepare(run.out.as_deref(), default, run_dir::Kind::Run, run.force)?;
     let mut opts = StackOptions::new(st.mode, &st.prefix, kind);
     opts.wait = st.wait;
@@ -450,6 +458,9 @@ fn cmd_run(run: &RunArgs, st: &StackRunArgs) -> Result<(), Error> {
             Ok(())
         }
         Err(f) => {
+            if made && matches!(f.error, Error::PrefixTaken(_)) {
+                let _ = std::fs::remove_dir(&dir); // lost the prefix to a launcher since: empty
+            }
             // --json always prints a summary, so scripts can read what was recorded
             match (&f.summary, run.json) {
                 (Some(s), _) => print_summary(s, run.json)?,
@@ -568,19 +579,7 @@ fn main() -> ExitCode {
                 .and_then(|sc| smiarc::inject::inject(&prefix, &sc, run_id, target, fault, count, interval_us))
                 .map(|n| println!("{n}"))
         }
-        Some(Command::Cleanup { prefix: Some(prefix) }) => {
-            let r = smiarc_ipc::domain::config(&prefix)
-                .and_then(|c| smiarc_ipc::domain::cleanup_dead_nodes(&c))
-                .and_then(|c| {
-                    let removed = smiarc_ipc::domain::remove_leftovers(&prefix)?;
-                    println!(
-                        "dead nodes cleaned: {}; live nodes: {}; leftovers removed: {removed}",
-                        c.dead_found, c.alive
-                    );
-                    Ok(())
-                });
-            r.map_err(Error::from)
-        }
+        Some(Command::Cleanup { prefix, dry_run }) => smiarc::cleanup::run(prefix.as_deref(), dry_run),
         Some(Command::Top { prefix, once, json, wait, zenoh }) => {
             let remote = !zenoh.connect.is_empty() || !zenoh.listen.is_empty() || zenoh.scout;
             smiarc::top::run(&smiarc::top::TopOptions {
@@ -591,19 +590,6 @@ fn main() -> ExitCode {
                 zenoh: remote.then_some(zenoh),
             })
             .map_err(Error::from)
-        }
-        Some(Command::Cleanup { prefix: None }) => {
-            smiarc_ipc::domain::remove_dead_prefixes().map_err(Error::from).map(|r| {
-                for p in &r.removed {
-                    println!("removed dead prefix {p}");
-                }
-                let locks = smiarc_ipc::prefix_lock::remove_stale_locks();
-                println!(
-                    "dead prefixes removed: {}; prefixes in use: {}; stale launcher locks removed: {locks}",
-                    r.removed.len(),
-                    r.in_use.len()
-                );
-            })
         }
         Some(Command::PlantSim(a)) => return smiarc_plant::process::run(a).into(),
         Some(Command::Controller(a)) => return smiarc_controller::process::run(a).into(),

@@ -3,7 +3,8 @@
 //! the samples and control messages there, and sends back what the identifier publishes
 //! there (bounds, its status). With `--spawn-identifier` it also starts `smiarc identifier`
 //! on that prefix, starts it again if it dies during the run (each start reported), and
-//! at the end sends the identifier's report back to the stack's run folder.
+//! at the end sends the identifier's report back to the stack's run folder, and removes
+//! its local prefix's iceoryx2 files.
 //!
 //! Sample envelopes carry sequence numbers and the samples their k: an envelope that
 //! never arrived is counted (`batches_lost`), and so are its samples (`samples_lost`);
@@ -429,5 +430,8 @@ pub fn run(a: &BridgeArgs) -> ExitCode {
     nap(300_000_000);
     drop(b);
     drop(domain);
+    // the local prefix is this side's own: its identifier has ended (finish), and nothing
+    // of it is left for the next run (nothing is removed while a node of it lives)
+    let _ = smiarc_ipc::domain::remove_leftovers(&a.stack.prefix);
     ExitCode::Ok
 }

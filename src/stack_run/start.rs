@@ -43,11 +43,15 @@ impl Stack {
             None => std::env::current_exe().map_err(crate::Error::io("cannot find this executable"))?,
         };
         let run_id = opts.run_id.filter(|r| *r != 0).unwrap_or_else(smiarc_ipc::args::fresh_run_id);
+        // the prefix first: a run refused on a busy prefix writes nothing
+        let lock = smiarc_ipc::prefix_lock::claim(&opts.prefix).map_err(crate::Error::claim)?;
+        // declared after the lock, so dropped before it: a start that fails from here on
+        // (its children killed, its ports closed) leaves nothing of the prefix behind
+        let mut leftovers = RemoveLeftovers(Some(&opts.prefix));
         let scenario = dir.join(files::SCENARIO);
         let text = toml::to_string(sc)?;
         std::fs::write(&scenario, text).map_err(crate::Error::io(format!("cannot write {}", scenario.display())))?;
 
-        let lock = smiarc_ipc::prefix_lock::claim(&opts.prefix).map_err(crate::Error::claim)?;
         let ctl_core = opts.core.or_else(rt::last_core);
         if let Some(c) = ctl_core {
             rt::restrict_to_cores(&rt::other_cores(c));
@@ -83,6 +87,7 @@ impl Stack {
         await_ready(&status, run_id, &mut kids, &roles, opts.peer_timeout)?;
         let start_ns = now_ns() + 5_000_000;
         controls.start(start_ns)?;
+        leftovers.0 = None; // started: the run's end removes them
         Ok(Stack {
             run_id,
             start_ns,
@@ -98,6 +103,17 @@ impl Stack {
             domain,
             one_launcher: lock,
         })
+    }
+}
+
+/// Removes the prefix's iceoryx2 leftovers when dropped, unless disarmed (`None`).
+struct RemoveLeftovers<'a>(Option<&'a str>);
+
+impl Drop for RemoveLeftovers<'_> {
+    fn drop(&mut self) {
+        if let Some(p) = self.0 {
+            let _ = smiarc_ipc::domain::remove_leftovers(p);
+        }
     }
 }
 
