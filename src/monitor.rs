@@ -11,6 +11,7 @@ use smiarc_contract::messages::{sample_status, Bounds, Header, ProcessStatus, Te
 use smiarc_contract::scenario::Scenario;
 use smiarc_contract::Role;
 use smiarc_ipc::args::Mode;
+use smiarc_ipc::clock::now_ns;
 use smiarc_ipc::domain::Domain;
 use smiarc_ipc::ports::{open_health, publisher, send, Pub};
 
@@ -23,7 +24,14 @@ const WINDOW_CAP: usize = 4096;
 pub struct HealthMonitor {
     publisher: Pub<StackHealth>,
     msg: StackHealth,
-    last_status_ns: [u64; HEALTH_ROLES],
+    /// When each process was last heard of (CLOCK_MONOTONIC ns, 0: never): its status,
+    /// and the plant's samples and the controller's commands as the telemetry stamps them,
+    /// the identifier's bounds when they arrive.
+    last_heard_ns: [u64; HEALTH_ROLES],
+    /// Samples lost to the controller (its telemetry says) and to the identifier (its
+    /// bounds say): the summary's `samples_lost` so far.
+    lost_controller: u64,
+    lost_identifier: u64,
     round_trip: Vec<u64>,
     compute: Vec<u64>,
     window_start_ns: u64,
@@ -39,7 +47,9 @@ impl HealthMonitor {
         Ok(HealthMonitor {
             publisher,
             msg: template(sc, mode, run_id),
-            last_status_ns: [0; HEALTH_ROLES],
+            last_heard_ns: [0; HEALTH_ROLES],
+            lost_controller: 0,
+            lost_identifier: 0,
             round_trip: Vec::with_capacity(WINDOW_CAP),
             compute: Vec::with_capacity(WINDOW_CAP),
             window_start_ns: 0,
@@ -52,6 +62,9 @@ impl HealthMonitor {
 
     /// One telemetry message (already validated by the launcher).
     pub fn telemetry(&mut self, t: &Telemetry) {
+        self.heard(Role::Plant, t.sample_stamp_ns);
+        self.heard(Role::Controller, t.header.stamp_ns);
+        self.lost_controller = t.samples_lost;
         let m = &mut self.msg;
         m.t = t.t;
         m.sample_k = t.sample_k;
@@ -79,6 +92,9 @@ impl HealthMonitor {
     }
 
     pub fn bounds(&mut self, b: &Bounds) {
+        // on arrival: a remote identifier's stamps are another host's clock
+        self.heard(Role::Identifier, now_ns());
+        self.lost_identifier = b.samples_lost;
         self.msg.bounds_received += 1;
         self.msg.obe_updates = b.updates;
         self.msg.obe_divergences = b.divergences;
@@ -91,12 +107,18 @@ impl HealthMonitor {
         let r = &mut self.msg.roles[i];
         r.state = state.wire();
         r.pid = st.pid;
-        self.last_status_ns[i] = now;
+        self.last_heard_ns[i] = self.last_heard_ns[i].max(now);
     }
 
-    /// Publishes when the period is over; `samples_lost`: the launcher's count of missing
-    /// telemetry.
-    pub fn tick(&mut self, now: u64, samples_lost: u64) {
+    /// `role` was heard of at `at_ns` (a time never goes back).
+    fn heard(&mut self, role: Role, at_ns: u64) {
+        if let Some(i) = slot(role) {
+            self.last_heard_ns[i] = self.last_heard_ns[i].max(at_ns);
+        }
+    }
+
+    /// Publishes when the period is over.
+    pub fn tick(&mut self, now: u64) {
         if now < self.next_ns {
             return;
         }
@@ -107,11 +129,11 @@ impl HealthMonitor {
         } else {
             0.0
         };
-        m.samples_lost = samples_lost;
+        m.samples_lost = self.lost_controller + self.lost_identifier;
         m.round_trip = window(&mut self.round_trip);
         m.compute = window(&mut self.compute);
-        for (r, last) in m.roles.iter_mut().zip(self.last_status_ns) {
-            r.silent_ns = if last == 0 { u64::MAX } else { now - last };
+        for (r, last) in m.roles.iter_mut().zip(self.last_heard_ns) {
+            r.silent_ns = if last == 0 { u64::MAX } else { now.saturating_sub(last) };
         }
         m.header.seq += 1;
         m.header.stamp_ns = now;

@@ -28,7 +28,9 @@ pub struct RoleHealth {
     /// [`process_state`](crate::messages::process_state) (0: never heard of).
     pub state: u32,
     pub pid: u64,
-    /// Since its last status message, ns (u64::MAX: never).
+    /// Since the launcher last heard of it, ns (u64::MAX: never): its status messages, and
+    /// the plant's samples and the controller's commands (as the telemetry stamps them),
+    /// the identifier's bounds (on arrival).
     pub silent_ns: u64,
 }
 
@@ -86,7 +88,8 @@ pub struct StackHealth {
     /// Entries into the safe stop, and periods spent in it.
     pub safe_stops: u64,
     pub periods_in_safe_stop: u64,
-    /// Telemetry the launcher never received (gaps in sample_k).
+    /// Samples the controller or the identifier never received, so far (the run summary's
+    /// `samples_lost`: superseded samples are not lost).
     pub samples_lost: u64,
     pub bounds_received: u64,
     pub obe_updates: u64,

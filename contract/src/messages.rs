@@ -236,6 +236,9 @@ pub struct Telemetry {
     pub rho_u: [f64; MAX_PARAMS],
     pub beta_l: [f64; MAX_PARAMS],
     pub beta_u: [f64; MAX_PARAMS],
+    /// Samples the controller never received since the start (gaps in k that no newer
+    /// sample superseded: its report's `samples_lost`), for monitors during the run.
+    pub samples_lost: u64,
 }
 
 /// Roles of the processes: the wire values of [`ProcessStatus::role`]. Code takes and

@@ -537,6 +537,7 @@ impl ControlLoop {
             rho_u: pad(ru),
             beta_l: pad(bl),
             beta_u: pad(bu),
+            samples_lost: self.rep.samples_lost,
         };
         let _ = send(&self.ports.telemetry, tel);
     }

@@ -54,6 +54,7 @@ class Telemetry(_Named):
         ("rho_u", F),
         ("beta_l", F),
         ("beta_u", F),
+        ("samples_lost", ctypes.c_uint64),
     ]
 
 

@@ -135,6 +135,7 @@ recorded!(Telemetry, "smiarc.Telemetry", "/controller/telemetry", |m| {
     22 beta_l: F64s = cut(&m.beta_l, m.p),
     23 beta_u: F64s = cut(&m.beta_u, m.p),
     24 sample_stamp_ns: U64 = m.sample_stamp_ns,
+    25 samples_lost: U64 = m.samples_lost,
 });
 
 recorded!(Bounds, "smiarc.Bounds", "/identifier/bounds", |m| {

@@ -337,6 +337,7 @@ fn write_period(m: &mut McapOut, r: &TraceRow<'_>, extra: &[f64], meta: &StepMet
         rho_u: pad(r.rho_u),
         beta_l: pad(r.beta_l),
         beta_u: pad(r.beta_u),
+        samples_lost: 0,
     };
     m.write(Channel::Telemetry, &tel, log, publish)
 }

@@ -72,7 +72,7 @@ impl<'a> Watch<'a> {
             any |= self.drain_bounds(stack);
             self.drain_status(stack);
             let now = now_ns();
-            stack.health.tick(now, self.telemetry_lost);
+            stack.health.tick(now);
             if any {
                 self.last_progress = now;
                 if self.expected_k >= next_progress {

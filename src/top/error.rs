@@ -26,6 +26,12 @@ pub enum TopError {
     /// Over Zenoh, nothing from the stack `--prefix` names in time.
     #[error("no health message from stack `{prefix}` over zenoh within {wait_s} s")]
     NoRemoteHealth { prefix: String, wait_s: f64 },
+    /// `--prefix` names a prefix on which no stack runs (`--once`: nothing to read).
+    #[error("no stack runs on prefix `{0}` (`smiarc top` without --prefix lists the running ones)")]
+    NotRunning(String),
+    /// The live view without a terminal to draw on.
+    #[error("the live view needs a terminal (stdout is not one); for one snapshot: smiarc top --once [--json]")]
+    NoTerminal,
     /// The terminal refused a read or a draw.
     #[error("terminal: {0}")]
     Terminal(#[from] std::io::Error),
@@ -42,5 +48,7 @@ mod tests {
         assert_eq!(e.to_string(), "several stacks run: a, b; pass --prefix NAME");
         let e = TopError::NoHealth { prefix: "s".into(), wait_s: 2.0 };
         assert_eq!(e.to_string(), "no health message from stack `s` within 2 s");
+        assert!(TopError::NoTerminal.to_string().contains("--once"));
+        assert!(TopError::NotRunning("x".into()).to_string().contains("prefix `x`"));
     }
 }

@@ -3,14 +3,15 @@
 //! It attaches to a stack by its prefix and reads only the launcher's health message
 //! ([`smiarc_contract::health`], ~10 Hz): the control loop's services get no extra
 //! subscriber, so watching changes nothing in the loop's timing. Without `--prefix` it
-//! attaches to the one running stack, or lists them to pick from. `--once --json` prints
-//! one snapshot and exits.
+//! attaches to the one running stack, or lists them to pick from. The live view needs a
+//! terminal; `--once` prints one snapshot (`--json`: as JSON) and exits.
 
 pub mod attach;
 pub mod error;
 pub mod history;
 pub mod remote;
 pub mod snapshot;
+pub mod text;
 pub mod view;
 
 use attach::{stacks, Attached};
@@ -26,7 +27,7 @@ pub struct TopOptions {
     pub prefix: Option<String>,
     /// Print one snapshot and exit.
     pub once: bool,
-    /// With `once`: the snapshot as JSON.
+    /// With `once`: the snapshot as JSON (else as text).
     pub json: bool,
     /// How long `once` waits for a health message, s.
     pub wait_s: f64,
@@ -42,15 +43,23 @@ pub fn run(o: &TopOptions) -> Result<(), TopError> {
     if o.once {
         return once(o);
     }
+    if !std::io::IsTerminal::is_terminal(&std::io::stdout()) {
+        return Err(TopError::NoTerminal);
+    }
     if let Some(z) = &o.zenoh {
         let (prefix, source) = remote::attach(z, o.prefix.as_deref())?;
-        let mut terminal = ratatui::init();
+        let mut terminal = ratatui::try_init()?;
         let r = watch(&mut terminal, Watcher::with_source(&prefix, Box::new(source)));
         ratatui::restore();
         return r.map(|_| ());
     }
-    let mut terminal = ratatui::init();
-    let r = interactive(&mut terminal, o.prefix.clone());
+    // the one running stack at once (as `--once` takes it); several or none: the list
+    let prefix = o.prefix.clone().or_else(|| match stacks().as_slice() {
+        [one] => Some(one.clone()),
+        _ => None,
+    });
+    let mut terminal = ratatui::try_init()?;
+    let r = interactive(&mut terminal, prefix);
     ratatui::restore();
     r
 }
@@ -73,11 +82,10 @@ fn once(o: &TopOptions) -> Result<(), TopError> {
     let until = Instant::now() + Duration::from_secs_f64(o.wait_s);
     loop {
         if let Some(h) = a.latest() {
-            let j = snapshot::to_json(&prefix, &h);
             if o.json {
-                println!("{j}");
+                println!("{}", snapshot::to_json(&prefix, &h));
             } else {
-                println!("{}", serde_json::to_string_pretty(&j).unwrap_or_default());
+                print!("{}", text::to_text(&prefix, &h));
             }
             return Ok(());
         }
@@ -141,8 +149,9 @@ struct Watcher<'a> {
 }
 
 impl<'a> Watcher<'a> {
+    /// A watcher of `prefix`, attached at once if a stack runs there, else once one does.
     fn open(prefix: &'a str) -> Result<Self, TopError> {
-        let mut a = Attached::open(prefix)?;
+        let mut a = Attached::waiting(prefix)?;
         Ok(Self::with_source(prefix, Box::new(move || a.latest())))
     }
 
@@ -197,7 +206,8 @@ pub fn observe<B: ratatui::backend::Backend>(
     prefix: &str,
     mut go: impl FnMut() -> bool,
 ) -> Result<u64, TopError> {
-    let mut w = Watcher::open(prefix)?;
+    let mut a = Attached::open(prefix)?;
+    let mut w = Watcher::with_source(prefix, Box::new(move || a.latest()));
     while go() {
         w.frame(term)?;
         std::thread::sleep(REFRESH);

@@ -7,7 +7,8 @@ use smiarc_remote::watch::Watch;
 use smiarc_remote::ZenohArgs;
 
 /// `--once`: every stack seen within `--wait` (JSON: `{"transport": "zenoh", "stacks":
-/// [prefix…], "snapshots": {prefix: snapshot}}`), or the one `--prefix` names (its snapshot).
+/// [prefix…], "snapshots": {prefix: snapshot}}`), or the one `--prefix` names (its snapshot);
+/// without `--json` each as text.
 pub fn once(o: &TopOptions, z: &ZenohArgs) -> Result<(), TopError> {
     let mut w = Watch::open(z)?;
     w.gather(o.wait_s, o.prefix.as_deref());
@@ -29,7 +30,10 @@ pub fn once(o: &TopOptions, z: &ZenohArgs) -> Result<(), TopError> {
     if o.json {
         println!("{j}");
     } else {
-        println!("{}", serde_json::to_string_pretty(&j).unwrap_or_default());
+        // the stack --prefix names, or every one seen, each as text
+        let shown = w.latest.iter().filter(|(p, _)| o.prefix.as_ref().map_or(true, |want| want == *p));
+        let texts: Vec<String> = shown.map(|(p, h)| super::text::to_text(p, h)).collect();
+        print!("{}", texts.join("\n"));
     }
     Ok(())
 }

@@ -21,7 +21,10 @@ pub struct Scene<'a> {
 
 pub fn draw(f: &mut Frame, s: &Scene) {
     let Some(h) = s.health else {
-        let msg = format!("smiarc top: attached to `{}`, waiting for the launcher's health (q quits)", s.prefix);
+        let msg = format!(
+            "smiarc top: prefix `{}`: no health message yet (no stack runs there, or it is starting) (q quits)",
+            s.prefix
+        );
         f.render_widget(Paragraph::new(msg).block(Block::default().borders(Borders::ALL)), f.area());
         return;
     };
@@ -36,7 +39,7 @@ pub fn draw(f: &mut Frame, s: &Scene) {
     ])
     .split(f.area());
     header(f, rows[0], s, h);
-    processes(f, rows[1], h);
+    processes(f, rows[1], h, s.silent_s.unwrap_or(0.0));
     stack(f, rows[2], h);
     bounds(f, rows[3], h);
     sparklines(f, rows[4], s.history, h);
@@ -65,10 +68,15 @@ fn header(f: &mut Frame, area: Rect, s: &Scene, h: &StackHealth) {
     f.render_widget(g, area);
 }
 
-fn processes(f: &mut Frame, area: Rect, h: &StackHealth) {
+/// The processes; `age_s`: how old the health message is (a stack that ended is heard of
+/// no more).
+fn processes(f: &mut Frame, area: Rect, h: &StackHealth, age_s: f64) {
     let rows = h.roles.iter().map(|r| {
-        let silent =
-            if r.silent_ns == u64::MAX { "—".to_string() } else { format!("{:.1} s ago", r.silent_ns as f64 / 1e9) };
+        let silent = if r.silent_ns == u64::MAX {
+            "never".to_string()
+        } else {
+            format!("{:.1} s ago", r.silent_ns as f64 / 1e9 + age_s)
+        };
         let color = match state_name(r) {
             "running" | "finished" => Color::Green,
             "failed" | "safe-stopped" => Color::Red,
@@ -84,7 +92,7 @@ fn processes(f: &mut Frame, area: Rect, h: &StackHealth) {
     let t =
         Table::new(rows, [Constraint::Length(12), Constraint::Length(9), Constraint::Length(14), Constraint::Min(12)])
             .header(
-                Row::new(["process", "pid", "state", "last status"])
+                Row::new(["process", "pid", "state", "last heard"])
                     .style(Style::default().add_modifier(Modifier::BOLD)),
             )
             .block(Block::default().borders(Borders::ALL).title(" processes "));
@@ -104,7 +112,7 @@ fn stack(f: &mut Frame, area: Rect, h: &StackHealth) {
     let (rt, c) = (&h.round_trip, &h.compute);
     let lines = vec![
         Line::from(format!(
-            "late periods {} ({:.2} %)   on the horizon {}   safe stops {} ({} periods)   telemetry lost {}",
+            "since the start: late periods {} ({:.2} %)  on the horizon {}  safe stops {} ({} periods)  samples lost {}",
             h.late_periods,
             pct(h.late_periods),
             h.periods_on_horizon,
@@ -113,7 +121,7 @@ fn stack(f: &mut Frame, area: Rect, h: &StackHealth) {
             h.samples_lost
         )),
         Line::from(format!(
-            "round trip (sample → command) µs: p50 {}  p90 {}  p99 {}  max {}   controller step p50 {}  p99 {}",
+            "last 100 ms: round trip (sample → command) µs p50 {}  p90 {}  p99 {}  max {}   controller step p50 {}  p99 {}",
             us(rt, rt.p50),
             us(rt, rt.p90),
             us(rt, rt.p99),
@@ -122,12 +130,16 @@ fn stack(f: &mut Frame, area: Rect, h: &StackHealth) {
             us(c, c.p99)
         )),
         Line::from(format!(
-            "identifier: {} bounds, {} OBE updates, {} divergences",
+            "since the start: identifier {} bounds, {} OBE updates, {} divergences",
             h.bounds_received, h.obe_updates, h.obe_divergences
         )),
     ];
     f.render_widget(
-        Paragraph::new(lines).block(Block::default().borders(Borders::ALL).title(" stack (last 100 ms) ")),
+        Paragraph::new(lines).block(
+            Block::default()
+                .borders(Borders::ALL)
+                .title(" stack: counts since the start, latency over the last 100 ms "),
+        ),
         area,
     );
 }

@@ -22,7 +22,7 @@ FIELDS = {
     "smiarc.Command": ["seq", "stamp_ns", "run_id", "sample_k", "u", "status"],
     "smiarc.Telemetry": ["seq", "stamp_ns", "run_id", "sample_k", "t", "xbar", "x_d", "e", "s", "u", "u_unsat",
                          "h", "u_applied", "compute_ns", "order", "p", "flags", "plant_status", "theta_hat",
-                         "rho_l", "rho_u", "beta_l", "beta_u", "sample_stamp_ns"],
+                         "rho_l", "rho_u", "beta_l", "beta_u", "sample_stamp_ns", "samples_lost"],
     "smiarc.Bounds": ["seq", "stamp_ns", "run_id", "smi_k", "sample_k", "p", "status", "beta_l", "beta_u",
                       "theta_c", "diag_p", "updates", "skipped", "divergences", "resets", "samples_lost",
                       "residual_true", "evidence"],
