@@ -31,7 +31,7 @@ pub fn once(o: &TopOptions, z: &ZenohArgs) -> Result<(), TopError> {
         println!("{j}");
     } else {
         // the stack --prefix names, or every one seen, each as text
-        let shown = w.latest.iter().filter(|(p, _)| o.prefix.as_ref().map_or(true, |want| want == *p));
+        let shown = w.latest.iter().filter(|(p, _)| o.prefix.is_none() || o.prefix.as_ref() == Some(*p));
         let texts: Vec<String> = shown.map(|(p, h)| super::text::to_text(p, h)).collect();
         print!("{}", texts.join("\n"));
     }
