@@ -473,3 +473,43 @@ fn foreign_peer(far: &Far, stack_prefix: &str, endpoint: &str) -> FarSide {
         .expect("start the foreign peer");
     FarSide { child, prefix }
 }
+
+/// Item 14: `run --remote` with no identifier on the far side fails at its start (the
+/// identifier never ready) and leaves nothing of the prefix in shared memory.
+#[test]
+fn item_14_a_remote_run_without_an_identifier_leaves_no_shared_memory() {
+    let _g = spin_lock();
+    let p = prefix("item14_noid");
+    let _r = Reaper(p.clone());
+    let d = TempDir::new("item14_noid");
+    let endpoint = format!("tcp/127.0.0.1:{}", port());
+    let o = d.join("run");
+    let args = ["run", "--remote", "--zenoh-listen", &endpoint, "--peer-timeout", "3", "--prefix", &p, "--quiet"];
+    let out = run(&[&args[..], &["--out", o.to_str().unwrap()]].concat(), Duration::from_secs(60));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{err}");
+    assert!(err.contains("identifier"), "{err}");
+    assert!(wait_no_processes(&p, Duration::from_secs(10)).is_some(), "processes of {p} left");
+    assert_eq!(leftovers_of(&p), Vec::<String>::new(), "{err}");
+}
+
+/// Item 14: the identifier host (`zenoh-bridge --side identifier --spawn-identifier`)
+/// removes its local prefix after a normal run.
+#[test]
+fn item_14_the_identifier_host_removes_its_prefix_after_a_run() {
+    let _g = spin_lock();
+    let far = Far::make();
+    let p = prefix("item14_host");
+    let _r = Reaper(p.clone());
+    let d = TempDir::new("item14_host");
+    let endpoint = format!("tcp/{}:{}", far.listen_ip, port());
+    let child = start_run(&p, &d.join("run"), "2", "lockstep", &["--remote", "--zenoh-listen", &endpoint]);
+    let mut fs = FarSide::start(&far, &p, &endpoint, &d.join("far"));
+    let (ok, s) = finish_run(child, "item14_host");
+    assert!(ok, "the remote run failed: {s}");
+    let st = fs.wait();
+    assert!(st.is_some_and(|s| s.success()), "the identifier side ended with {st:?}");
+    // before FarSide's drop, which cleans up after a failed test
+    assert_eq!(leftovers_of(&fs.prefix), Vec::<String>::new(), "the identifier host's prefix {}", fs.prefix);
+    assert_eq!(leftovers_of(&p), Vec::<String>::new(), "the stack's prefix");
+}

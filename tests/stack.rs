@@ -375,3 +375,90 @@ fn two_runs_started_together_on_one_prefix_one_runs_one_is_refused() {
         assert!(!err.contains("ExceedsMaxSupportedPublishers"), "{err}");
     }
 }
+
+/// Item 14: a run refused because its prefix is busy makes no run folder (it left one
+/// holding only scenario.toml). The prefix is held here by its launcher lock.
+#[test]
+fn item_14_a_run_refused_on_a_busy_prefix_makes_no_run_folder() {
+    let p = prefix("item14_busy");
+    let d = TempDir::new("item14_busy");
+    let held = smiarc_ipc::prefix_lock::PrefixLock::acquire(&p).expect("the prefix's lock");
+    let out_dir = d.join("refused");
+    let out = run(
+        &["run", "--mode", "lockstep", "--duration", "0.5", "--prefix", &p, "--out", out_dir.to_str().unwrap()],
+        Duration::from_secs(30),
+    );
+    drop(held);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{err}");
+    assert!(err.contains(&format!("prefix `{p}` is in use by PID {}", std::process::id())), "{err}");
+    assert!(!out_dir.exists(), "the refused run made {}", out_dir.display());
+    assert_eq!(leftovers_of(&p), Vec::<String>::new());
+}
+
+/// Item 14: `cleanup --dry-run` lists what it would remove (each file of a dead prefix)
+/// and removes nothing; `cleanup` then removes it.
+#[test]
+fn item_14_cleanup_dry_run_lists_what_it_would_remove_and_removes_nothing() {
+    let p = prefix("item14_dry");
+    let _r = Reaper(p.clone());
+    let d = TempDir::new("item14_dry");
+    // a plant waiting for START, killed: its prefix is dead
+    let out = d.path().to_str().unwrap();
+    let mut plant =
+        spawn(&["plant-sim", "--prefix", &p, "--scenario", "paper-1khz", "--peer-timeout", "20", "--out", out]);
+    let nodes = std::path::PathBuf::from(format!("/tmp/smiarc-iceoryx2/{p}/nodes"));
+    assert!(wait_for_file(&nodes, Duration::from_secs(10)), "the plant made no node");
+    std::thread::sleep(Duration::from_millis(300));
+    let _ = plant.kill();
+    let _ = plant.wait();
+    let before = leftovers_of(&p);
+    assert!(!before.is_empty(), "a SIGKILL leaves files behind");
+    let out = run(&["cleanup", "--prefix", &p, "--dry-run"], Duration::from_secs(30));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(text.contains("dry run, nothing removed: dead nodes to clean: 1"), "{text}");
+    let shm = before.iter().find(|f| !f.starts_with('/')).expect("a shared-memory file");
+    assert!(text.contains(&format!("would remove /dev/shm/{shm}")), "{text}");
+    assert_eq!(leftovers_of(&p), before, "--dry-run removed something");
+    std::thread::sleep(Duration::from_millis(2200)); // a prefix that just changed is left alone
+    let out = run(&["cleanup", "--dry-run"], Duration::from_secs(30));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success() && text.contains(&format!("would remove dead prefix {p}: ")), "{text}");
+    assert!(text.contains("dry run, nothing removed"), "{text}");
+    assert_eq!(leftovers_of(&p), before, "--dry-run removed something");
+    let out = run(&["cleanup", "--prefix", &p], Duration::from_secs(30));
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(leftovers_of(&p), Vec::<String>::new(), "after `smiarc cleanup --prefix`");
+}
+
+/// Item 15: iceoryx2 is configured explicitly, so its "No config file was loaded" warning
+/// is never printed: not on the launcher's stderr, not in any process's log. (It came
+/// where a dead-node cleanup met a node half created or half removed, so not every run
+/// showed it: three runs.)
+#[test]
+fn item_15_a_short_run_prints_no_iceoryx2_config_warning() {
+    let _g = spin_lock();
+    let d = TempDir::new("item15");
+    for i in 0..3 {
+        let p = prefix(&format!("item15_{i}"));
+        let _r = Reaper(p.clone());
+        let dir = d.join(&format!("run{i}"));
+        let o = dir.to_str().unwrap();
+        let args = ["run", "--scenario", "paper-1khz", "--duration", "1", "--prefix", &p, "--quiet", "--out", o];
+        let out = run(&args, Duration::from_secs(60));
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "{err}");
+        assert!(!err.contains("No config file was loaded"), "run {i}, stderr: {err}");
+        let mut logs = 0;
+        for e in std::fs::read_dir(&dir).unwrap().flatten() {
+            let name = e.file_name().to_string_lossy().into_owned();
+            if name.ends_with(".log") {
+                logs += 1;
+                let text = std::fs::read_to_string(e.path()).unwrap();
+                assert!(!text.contains("No config file was loaded"), "run {i}, {name}:\n{text}");
+            }
+        }
+        assert!(logs >= 3, "run {i}: {logs} logs in {}", dir.display());
+    }
+}

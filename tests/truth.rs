@@ -113,24 +113,6 @@ fn the_drive_emulator_serves_a_second_session() {
     }
 }
 
-/// The prefix's iceoryx2 files: its root folder and its shared-memory segments.
-fn leftovers_of(prefix: &str) -> Vec<String> {
-    let mut v = vec![];
-    let root = format!("/tmp/smiarc-iceoryx2/{prefix}");
-    if std::path::Path::new(&root).exists() {
-        v.push(root);
-    }
-    let tag = format!("smiarc_{prefix}_");
-    for e in std::fs::read_dir("/dev/shm").into_iter().flatten().flatten() {
-        let n = e.file_name().to_string_lossy().into_owned();
-        // the prefix is followed by iceoryx2's 40-hex-digit hash
-        if n.strip_prefix(&tag).is_some_and(|r| r.len() > 40 && r.as_bytes()[40] == b'_') {
-            v.push(n);
-        }
-    }
-    v
-}
-
 /// Item 7: a failed conformance run leaves nothing in shared memory, and `smiarc cleanup`
 /// without a prefix removes a killed process's prefix.
 #[test]
