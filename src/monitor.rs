@@ -148,6 +148,7 @@ impl HealthMonitor {
 /// The message's fixed part: what the scenario says.
 fn template(sc: &Scenario, mode: Mode, run_id: u64) -> StackHealth {
     let p = sc.n_params().min(MAX_PARAMS);
+    let units = sc.model.units();
     let mut m = StackHealth {
         header: Header { seq: 0, stamp_ns: 0, run_id },
         duration_s: sc.duration_s,
@@ -174,6 +175,7 @@ fn template(sc: &Scenario, mode: Mode, run_id: u64) -> StackHealth {
         m.theta_hat[i] = sc.controller.theta_hat0.get(i).copied().unwrap_or(f64::NAN);
         m.theta_true[i] = sc.plant.theta.get(i).copied().unwrap_or(f64::NAN);
         m.names[i] = name_bytes(&sc.model.parameter_names[i]);
+        m.units[i] = name_bytes(units.get(i).map(String::as_str).unwrap_or(""));
     }
     m
 }

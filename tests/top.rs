@@ -45,6 +45,8 @@ fn top_once_json_reports_the_running_stack_field_by_field() {
     }
     let names: Vec<&str> = j["parameters"].as_array().unwrap().iter().map(|p| p["name"].as_str().unwrap()).collect();
     assert_eq!(names, ["M", "B", "A_f", "d_bar"]);
+    let units: Vec<&str> = j["parameters"].as_array().unwrap().iter().map(|p| p["unit"].as_str().unwrap()).collect();
+    assert_eq!(units, ["kg", "N·s/m", "N", "N"], "each parameter's unit (issue 32)");
     for par in j["parameters"].as_array().unwrap() {
         let f = |k: &str| par[k].as_f64().unwrap();
         assert!(f("rho_l0") <= f("rho_l") && f("rho_l") <= f("theta_hat") && f("theta_hat") <= f("rho_u"), "{par}");

@@ -113,6 +113,8 @@ pub struct StackHealth {
     /// The true θ where known (a simulated plant), NaN otherwise.
     pub theta_true: [f64; MAX_PARAMS],
     pub names: [[u8; NAME_BYTES]; MAX_PARAMS],
+    /// Their units (`model.parameter_units`, or derived), as the names are held.
+    pub units: [[u8; NAME_BYTES]; MAX_PARAMS],
 }
 
 impl Default for StackHealth {

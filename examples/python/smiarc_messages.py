@@ -126,6 +126,7 @@ class StackHealth(_Named):
         ("rho_u0", F),
         ("theta_true", F),
         ("names", (ctypes.c_uint8 * NAME_BYTES) * MAX_PARAMS),
+        ("units", (ctypes.c_uint8 * NAME_BYTES) * MAX_PARAMS),
     ]
 
 

@@ -202,7 +202,7 @@ mod tests {
         assert_eq!(size_of::<RoleHealth>(), 4 + 4 + 8 + 8);
         assert_eq!(size_of::<LatencyWindow>(), 5 * 8);
         let health = hdr + 4 * 8 + 2 * 8 + 2 * 4 + HEALTH_ROLES * 24 + 8 * 8 + 2 * 40 + 3 * 8;
-        assert_eq!(size_of::<StackHealth>(), health + 8 * 8 * MAX_PARAMS + NAME_BYTES * MAX_PARAMS);
+        assert_eq!(size_of::<StackHealth>(), health + 8 * 8 * MAX_PARAMS + 2 * NAME_BYTES * MAX_PARAMS);
     }
 
     fn sample(k: u64) -> PlantSample {

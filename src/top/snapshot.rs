@@ -1,6 +1,7 @@
 //! One health message as JSON (`smiarc top --once --json`): every field, in SI units, a
 //! value that is not known is null.
 
+use crate::verdict::round_ns;
 use serde_json::{json, Value};
 use smiarc_contract::health::{name_of, LatencyWindow, RoleHealth, StackHealth};
 use smiarc_contract::messages::role;
@@ -34,14 +35,14 @@ pub fn to_json(prefix: &str, h: &StackHealth) -> Value {
         .roles
         .iter()
         .map(|r| {
-            let silent = if r.silent_ns == u64::MAX { Value::Null } else { json!(r.silent_ns as f64 / 1e9) };
+            let silent = if r.silent_ns == u64::MAX { Value::Null } else { json!(round_ns(r.silent_ns as f64 / 1e9)) };
             json!({ "role": role::name(r.role), "state": state_name(r), "pid": r.pid, "silent_s": silent })
         })
         .collect();
     let parameters: Vec<Value> = (0..p)
         .map(|i| {
             json!({
-                "name": name_of(&h.names[i]), "theta_hat": num(h.theta_hat[i]), "rho_l": num(h.rho_l[i]),
+                "name": name_of(&h.names[i]), "unit": name_of(&h.units[i]), "theta_hat": num(h.theta_hat[i]), "rho_l": num(h.rho_l[i]),
                 "rho_u": num(h.rho_u[i]), "beta_l": num(h.beta_l[i]), "beta_u": num(h.beta_u[i]),
                 "rho_l0": num(h.rho_l0[i]), "rho_u0": num(h.rho_u0[i]), "theta_true": num(h.theta_true[i]),
             })
@@ -50,7 +51,7 @@ pub fn to_json(prefix: &str, h: &StackHealth) -> Value {
     json!({
         "prefix": prefix, "run_id": h.header.run_id, "seq": h.header.seq,
         "mode": if h.mode == 1 { "lockstep" } else { "realtime" },
-        "t_s": h.t, "duration_s": h.duration_s, "control_period_s": h.control_period_s,
+        "t_s": round_ns(h.t), "duration_s": h.duration_s, "control_period_s": h.control_period_s,
         "rate_hz": h.rate_hz, "sample_k": h.sample_k, "steps": h.steps,
         "processes": processes,
         "late_periods": h.late_periods, "periods_on_horizon": h.periods_on_horizon,

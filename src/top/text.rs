@@ -81,8 +81,9 @@ pub fn to_text(prefix: &str, h: &StackHealth) -> String {
     for i in 0..(h.p as usize).min(h.names.len()) {
         let _ = writeln!(
             s,
-            "  {:<6} θ̂ {}  ρ̂ [{}, {}]  β [{}, {}]  true {}",
+            "  {:<6} {:<6} θ̂ {}  ρ̂ [{}, {}]  β [{}, {}]  true {}",
             name_of(&h.names[i]),
+            name_of(&h.units[i]),
             num(h.theta_hat[i], 4),
             num(h.rho_l[i], 4),
             num(h.rho_u[i], 4),
@@ -107,13 +108,14 @@ mod tests {
         h.roles[1].role = role::CONTROLLER;
         h.roles[1].silent_ns = u64::MAX;
         h.names[0] = name_bytes("M");
+        h.units[0] = name_bytes("kg");
         h.theta_hat[0] = 0.5;
         h.theta_true[0] = f64::NAN;
         let t = to_text("axis1", &h);
         assert!(t.starts_with("stack `axis1`") && t.contains("1000 Hz control · rate 998 Hz"), "{t}");
         assert!(t.contains("plant") && t.contains("heard 0.0 s ago") && t.contains("never heard"), "{t}");
         assert!(t.contains("samples lost 3") && t.contains("round trip (sample → command) µs p50 —"), "{t}");
-        assert!(t.contains("M      θ̂ 0.5000") && t.contains("true —"), "{t}");
+        assert!(t.contains("M      kg     θ̂ 0.5000") && t.contains("true —"), "{t}");
         assert!(serde_json::from_str::<serde_json::Value>(&t).is_err(), "text, not JSON: {t}");
     }
 }

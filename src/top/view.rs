@@ -173,7 +173,8 @@ fn bounds(f: &mut Frame, area: Rect, h: &StackHealth) {
     let width = (area.width as usize).saturating_sub(72).clamp(10, 60);
     let lines: Vec<Line> = (0..h.p as usize)
         .map(|i| {
-            let mut spans = vec![Span::raw(format!("{:<6} ", name_of(&h.names[i])))];
+            let unit = name_of(&h.units[i]);
+            let mut spans = vec![Span::raw(format!("{:<6} {:<6} ", name_of(&h.names[i]), unit))];
             spans.extend(bar(h, i, width));
             let t = if h.theta_true[i].is_finite() { format!("{:.4}", h.theta_true[i]) } else { "?".into() };
             spans.push(Span::raw(format!(
