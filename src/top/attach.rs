@@ -53,6 +53,11 @@ impl Attached {
         Ok(Attached { prefix: prefix.to_string(), conn: None, looked: None, last: None, rejected: 0 })
     }
 
+    /// Whether a stack was found on the prefix (its health service opened).
+    pub fn attached(&self) -> bool {
+        self.conn.is_some()
+    }
+
     /// Opens the node and the subscriber if a stack runs on the prefix; whether attached.
     fn connect(&mut self) -> Result<bool, TopError> {
         self.looked = Some(Instant::now());

@@ -76,9 +76,11 @@ fn pick(prefix: &Option<String>) -> Result<String, TopError> {
     }
 }
 
+/// `--once`: the first health message within `--wait` s; a stack that is still starting
+/// on `--prefix` is waited for as long (nothing is opened before it runs there).
 fn once(o: &TopOptions) -> Result<(), TopError> {
     let prefix = pick(&o.prefix)?;
-    let mut a = Attached::open(&prefix)?;
+    let mut a = Attached::waiting(&prefix)?;
     let until = Instant::now() + Duration::from_secs_f64(o.wait_s);
     loop {
         if let Some(h) = a.latest() {
@@ -90,6 +92,9 @@ fn once(o: &TopOptions) -> Result<(), TopError> {
             return Ok(());
         }
         if Instant::now() > until {
+            if !a.attached() {
+                return Err(TopError::NotRunning(prefix));
+            }
             return Err(TopError::NoHealth { prefix, wait_s: o.wait_s });
         }
         std::thread::sleep(Duration::from_millis(20));
