@@ -11,12 +11,13 @@ use crate::summary::RunStatus;
 use serde::{Deserialize, Serialize};
 use smiarc_ipc::plant_side::{FaultKind, PlantFault};
 
-/// How bad an event is, least to most.
+/// How bad an event is, least to most; the verdict's word is its cause's severity.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Severity {
-    /// Worth knowing, changes nothing (a process that ended at the run's end, a link event).
-    Info,
+    /// Worth knowing, changes nothing (a process that ended at the run's end, a link event):
+    /// a run with no worse event is healthy.
+    Healthy,
     /// The run is too short for what its summary reports (the last-2-s metrics).
     Short,
     /// The run went on in a degraded way that the stack handled (safe stops, samples lost,
@@ -28,6 +29,20 @@ pub enum Severity {
     Faulted,
     /// The run failed: a process lost for good, a peer stale, no progress, a limit hit.
     Failed,
+}
+
+impl Severity {
+    /// Its name in summary.json (`verdict.kind`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Severity::Healthy => "healthy",
+            Severity::Short => "short",
+            Severity::Degraded => "degraded",
+            Severity::Interrupted => "interrupted",
+            Severity::Faulted => "faulted",
+            Severity::Failed => "failed",
+        }
+    }
 }
 
 /// A run's events, by kind (`kind` in summary.json's `events`).
@@ -65,7 +80,7 @@ impl EventKind {
     /// The kind's severity (the only place it is decided).
     pub fn severity(&self) -> Severity {
         match self {
-            EventKind::ProcessExited { .. } | EventKind::Link => Severity::Info,
+            EventKind::ProcessExited { .. } | EventKind::Link => Severity::Healthy,
             EventKind::ShortRun { .. } => Severity::Short,
             EventKind::ProcessLost { ends_run: true, .. } => Severity::Failed,
             EventKind::ProcessLost { role, rejoined, .. } => match role.as_str() {
@@ -127,22 +142,10 @@ pub fn round_ns(s: f64) -> f64 {
     }
 }
 
-/// The verdict's word (`verdict` in summary.json).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum VerdictKind {
-    Healthy,
-    Short,
-    Degraded,
-    Interrupted,
-    Faulted,
-    Failed,
-}
-
 /// The run's verdict: its word, its sentence, `status` and the exit code.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Verdict {
-    pub kind: VerdictKind,
+    pub kind: Severity,
     pub text: String,
 }
 
@@ -150,10 +153,10 @@ impl Verdict {
     /// summary.json's `status`: ok for a healthy, short or degraded run.
     pub fn status(&self) -> RunStatus {
         match self.kind {
-            VerdictKind::Healthy | VerdictKind::Short | VerdictKind::Degraded => RunStatus::Ok,
-            VerdictKind::Interrupted => RunStatus::Interrupted,
-            VerdictKind::Faulted => RunStatus::Faulted,
-            VerdictKind::Failed => RunStatus::Failed,
+            Severity::Healthy | Severity::Short | Severity::Degraded => RunStatus::Ok,
+            Severity::Interrupted => RunStatus::Interrupted,
+            Severity::Faulted => RunStatus::Faulted,
+            Severity::Failed => RunStatus::Failed,
         }
     }
 
@@ -180,30 +183,23 @@ pub const HEALTHY: &str = "healthy: no fault, no process lost, no safe stop, no 
 /// The verdict of a run with these events: the first of the most severe is the cause; the
 /// others of the same severity are counted in the sentence.
 pub fn verdict(events: &[Event]) -> Verdict {
-    let worst = events.iter().map(Event::severity).max().unwrap_or(Severity::Info);
+    let worst = events.iter().map(Event::severity).max().unwrap_or(Severity::Healthy);
     let mut causes = events.iter().filter(|e| e.severity() == worst);
-    let Some(first) = causes.next().filter(|_| worst > Severity::Info) else {
-        return Verdict { kind: VerdictKind::Healthy, text: HEALTHY.into() };
+    let Some(first) = causes.next().filter(|_| worst > Severity::Healthy) else {
+        return Verdict { kind: Severity::Healthy, text: HEALTHY.into() };
     };
     let more = causes.count();
     // the time, where the event's sentence does not say it already
     let at = first.t_s.map(|t| format!(" at {t:.3} s")).filter(|a| !first.text.contains(&a[4..])).unwrap_or_default();
     let also = if more > 0 { format!(" (and {more} more, see events)") } else { String::new() };
-    let (kind, word) = match worst {
-        Severity::Info => unreachable!("filtered above"),
-        Severity::Short => (VerdictKind::Short, "too short"),
-        Severity::Degraded => (VerdictKind::Degraded, "degraded"),
-        Severity::Interrupted => (VerdictKind::Interrupted, "interrupted"),
-        Severity::Faulted => (VerdictKind::Faulted, "faulted"),
-        Severity::Failed => (VerdictKind::Failed, "failed"),
-    };
+    let word = if worst == Severity::Short { "too short" } else { worst.name() };
     let hint = match (&first.kind, worst) {
         (EventKind::SafeStops { supervision, .. }, Severity::Degraded) if *supervision > 0 => {
             "; a stall longer than the budget, or frequent misses: see `smiarc doctor`"
         }
         _ => "",
     };
-    Verdict { kind, text: format!("{word}: {}{at}{also}{hint}", first.text) }
+    Verdict { kind: worst, text: format!("{word}: {}{at}{also}{hint}", first.text) }
 }
 
 /// The events of a whole run's counts (no time): safe stops, samples lost, plant outages.
