@@ -19,6 +19,7 @@
 //! * [`error`]: [`Error`], what a command failed on (typed, one variant per kind).
 
 pub mod catalog;
+pub mod cleanup;
 pub mod compare;
 pub mod conformance;
 pub mod doctor;
@@ -41,5 +42,6 @@ pub mod stack_summary;
 pub mod summary;
 pub mod top;
 pub mod trace;
+pub mod verdict;
 
 pub use error::Error;

@@ -217,15 +217,20 @@ enum Command {
         /// The stack's service-name prefix (default: every dead smiarc prefix).
         #[arg(long)]
         prefix: Option<String>,
+        /// List what would be removed (each file, each stale launcher lock), remove nothing.
+        #[arg(long)]
+        dry_run: bool,
     },
     /// A live terminal monitor of a running stack: processes, late periods, safe stops and
     /// horizon use, round-trip percentiles, each parameter's ρ̂ and β, |e| and u. It reads
     /// only the launcher's health message (~10 Hz), so watching does not change the loop.
+    /// The live view needs a terminal; --once does not.
     Top {
-        /// The stack's prefix (default: the one running stack, or a list to pick from).
+        /// The stack's prefix (default: the one running stack, or a list to pick from). The
+        /// live view waits for a stack to start there; --once needs one running.
         #[arg(long, env = "SMIARC_PREFIX")]
         prefix: Option<String>,
-        /// Print one snapshot and exit.
+        /// Print one snapshot as text (with --json: as JSON) and exit.
         #[arg(long)]
         once: bool,
         /// With --once: the snapshot as one JSON object.
@@ -316,7 +321,8 @@ enum Command {
     },
     /// Re-render the figures of a run folder (or of a comparison folder).
     Plot {
-        /// A run folder (with summary.json and run.mcap or trace.csv) or a `compare` folder.
+        /// A run folder (with summary.json and run.mcap or trace.csv) or a comparison folder
+        /// of `smiarc compare` (with compare.md); any other folder is refused.
         dir: PathBuf,
     },
     /// List the embedded scenarios and what each shows.
@@ -370,13 +376,14 @@ fn cmd_simulate(run: &RunArgs, controller: &str) -> Result<bool, Error> {
         .map_err(Error::io(format!("simulate failed ({})", dir.display())))?;
     bar.finish();
     let figs = figures::after_run(&dir, &sc);
-    if stopped {
-        eprintln!("smiarc: interrupted; partial results in {}", dir.display());
-        return Ok(false);
-    }
+    // interrupted: the partial summary (status `interrupted`) as `run` prints it, so a
+    // script reading --json gets what was recorded
     print_summary(&s, run.json)?;
     print_figures(&figs, run.json);
-    Ok(true)
+    if stopped {
+        eprintln!("smiarc: interrupted; partial results in {}", dir.display());
+    }
+    Ok(!stopped)
 }
 
 /// Names the figures written, after the human summary.
@@ -420,7 +427,8 @@ fn cmd_compare(run: &RunArgs) -> Result<(), Error> {
     Ok(())
 }
 
-fn cmd_run(run: &RunArgs, st: &StackRunArgs) -> Result<(), Error> {
+/// `smiarc run`; the exit code of its verdict (0 ok, 1 failed, 3 faulted, 130 interrupted).
+fn cmd_run(run: &RunArgs, st: &StackRunArgs) -> Result<u8, Error> {
     let kind: ControllerKind = st.controller.parse()?;
     let sc = scenario_of(run)?;
     if let Some(cmd) = &st.plant_cmd {
@@ -428,6 +436,9 @@ fn cmd_run(run: &RunArgs, st: &StackRunArgs) -> Result<(), Error> {
     }
     let default = run_dir::default_dir(&sc.name, kind.as_str());
     smiarc::space::check_trace(run.out.as_deref().unwrap_or(&default), &sc, &recording_of(run))?;
+    // a busy prefix is refused before the run folder is made (the run claims it again)
+    drop(smiarc_ipc::prefix_lock::claim(&st.prefix).map_err(Error::claim)?);
+    let made = !run.out.as_deref().unwrap_or(&default).exists();
     let dir = run_dir::prepare(run.out.as_deref(), default, run_dir::Kind::Run, run.force)?;
     let mut opts = StackOptions::new(st.mode, &st.prefix, kind);
     opts.wait = st.wait;
@@ -450,9 +461,12 @@ fn cmd_run(run: &RunArgs, st: &StackRunArgs) -> Result<(), Error> {
         Ok(s) => {
             print_summary(&s, run.json)?;
             print_figures(&figs, run.json);
-            Ok(())
+            Ok(s.verdict.exit_code())
         }
         Err(f) => {
+            if made && matches!(f.error, Error::PrefixTaken(_)) {
+                let _ = std::fs::remove_dir(&dir); // lost the prefix to a launcher since: empty
+            }
             // --json always prints a summary, so scripts can read what was recorded
             match (&f.summary, run.json) {
                 (Some(s), _) => print_summary(s, run.json)?,
@@ -463,7 +477,9 @@ fn cmd_run(run: &RunArgs, st: &StackRunArgs) -> Result<(), Error> {
                 (None, false) => {}
             }
             print_figures(&figs, run.json);
-            Err(f.error)
+            let Some(s) = f.summary else { return Err(f.error) };
+            eprintln!("smiarc: error: {}", f.error);
+            Ok(s.verdict.exit_code())
         }
     }
 }
@@ -557,7 +573,10 @@ fn main() -> ExitCode {
             print!("{}", smiarc::catalog::listing());
             Ok(())
         }
-        Some(Command::Run { run, stack }) => cmd_run(&run, &stack),
+        Some(Command::Run { run, stack }) => match cmd_run(&run, &stack) {
+            Ok(code) => return ExitCode::from(code),
+            Err(e) => Err(e),
+        },
         Some(Command::Identify(a)) => cmd_identify(&a),
         Some(Command::Doctor(a)) => smiarc::doctor::run(&a),
         Some(Command::Conformance(a)) => match cmd_conformance(&a) {
@@ -571,19 +590,7 @@ fn main() -> ExitCode {
                 .and_then(|sc| smiarc::inject::inject(&prefix, &sc, run_id, target, fault, count, interval_us))
                 .map(|n| println!("{n}"))
         }
-        Some(Command::Cleanup { prefix: Some(prefix) }) => {
-            let r = smiarc_ipc::domain::config(&prefix)
-                .and_then(|c| smiarc_ipc::domain::cleanup_dead_nodes(&c))
-                .and_then(|c| {
-                    let removed = smiarc_ipc::domain::remove_leftovers(&prefix)?;
-                    println!(
-                        "dead nodes cleaned: {}; live nodes: {}; leftovers removed: {removed}",
-                        c.dead_found, c.alive
-                    );
-                    Ok(())
-                });
-            r.map_err(Error::from)
-        }
+        Some(Command::Cleanup { prefix, dry_run }) => smiarc::cleanup::run(prefix.as_deref(), dry_run),
         Some(Command::Top { prefix, once, json, wait, zenoh }) => {
             let remote = !zenoh.connect.is_empty() || !zenoh.listen.is_empty() || zenoh.scout;
             smiarc::top::run(&smiarc::top::TopOptions {
@@ -594,19 +601,6 @@ fn main() -> ExitCode {
                 zenoh: remote.then_some(zenoh),
             })
             .map_err(Error::from)
-        }
-        Some(Command::Cleanup { prefix: None }) => {
-            smiarc_ipc::domain::remove_dead_prefixes().map_err(Error::from).map(|r| {
-                for p in &r.removed {
-                    println!("removed dead prefix {p}");
-                }
-                let locks = smiarc_ipc::prefix_lock::remove_stale_locks();
-                println!(
-                    "dead prefixes removed: {}; prefixes in use: {}; stale launcher locks removed: {locks}",
-                    r.removed.len(),
-                    r.in_use.len()
-                );
-            })
         }
         Some(Command::PlantSim(a)) => return smiarc_plant::process::run(a).into(),
         Some(Command::Controller(a)) => return smiarc_controller::process::run(a).into(),
@@ -619,7 +613,10 @@ fn main() -> ExitCode {
             // no arguments: `smiarc run` with its defaults (the paper scenario on the
             // three-process stack, in real time; SMIARC_PREFIX as for `run`)
             match Cli::parse_from(["smiarc", "run"]).command {
-                Some(Command::Run { run, stack }) => cmd_run(&run, &stack),
+                Some(Command::Run { run, stack }) => match cmd_run(&run, &stack) {
+                    Ok(code) => return ExitCode::from(code),
+                    Err(e) => Err(e),
+                },
                 _ => unreachable!("`smiarc run` parses as Run"),
             }
         }

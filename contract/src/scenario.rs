@@ -582,6 +582,16 @@ impl Scenario {
             ));
         }
         self.validate_rates()?;
+        // shorter than one SMI period, a run has no SMI step and no figure worth its name
+        if self.duration_s < self.rates.smi_period_s * (1.0 - 1e-9) {
+            return Err(ConfigError::new(
+                "duration_s",
+                format!(
+                    "must be at least one SMI period (rates.smi_period_s = {} s): a shorter run identifies nothing (got {} s)",
+                    self.rates.smi_period_s, self.duration_s
+                ),
+            ));
+        }
         self.validate_model()?;
         self.validate_plant()?;
         self.validate_trajectory()?;
@@ -646,6 +656,12 @@ impl Scenario {
             return Err(ConfigError::new(
                 "model.parameter_names",
                 format!("must name all {p} parameters [θ_xn, θ_φ…]"),
+            ));
+        }
+        if !m.parameter_units.is_empty() && m.parameter_units.len() != p {
+            return Err(ConfigError::new(
+                "model.parameter_units",
+                format!("must give the unit of all {p} parameters [θ_xn, θ_φ…], or be left out (derived from the basis for x in m, u in N)"),
             ));
         }
         Ok(())
@@ -789,6 +805,25 @@ mod tests {
         // a base that is not valid TOML is named too
         let e = parse_scenario_from("base = \"no/such/base.toml\"\n", "top.toml", &[]).unwrap_err();
         assert!(e.to_string().contains("no/such/base.toml"), "{e}");
+    }
+
+    #[test]
+    fn parameter_units_are_given_or_derived_from_the_basis() {
+        let p = paper();
+        assert_eq!(p.model.units(), ["kg", "N·s/m", "N", "N"]);
+        // left out: the paper's basis gives the same for x in m and u in N
+        let s = load_scenario("paper", &["model.parameter_units=[]".into()]).unwrap();
+        assert_eq!(s.model.units(), ["kg", "N·s/m", "N", "N"]);
+        let e = load_scenario("paper", &["model.parameter_units=[\"kg\"]".into()]).unwrap_err();
+        assert_eq!(e.field, "model.parameter_units", "{e}");
+    }
+
+    #[test]
+    fn a_run_shorter_than_one_smi_period_is_refused() {
+        let e = load_scenario("paper", &["duration_s=0.00005".into()]).unwrap_err();
+        assert_eq!(e.field, "duration_s", "{e}");
+        assert!(e.to_string().contains("at least one SMI period (rates.smi_period_s = 0.02 s)"), "{e}");
+        assert!(load_scenario("paper", &["duration_s=0.02".into()]).is_ok());
     }
 
     #[test]
