@@ -436,11 +436,11 @@ fn two_stacks_side_by_side_do_not_cross_talk() {
 }
 
 /// The time of an event "`what` exited (…) X s into the run" of a summary.
-fn exit_time(s: &serde_json::Value, what: &str) -> f64 {
+/// The time of the typed event of `kind` for `role` (`process_lost`, `process_exited`).
+fn exit_time(s: &serde_json::Value, kind: &str, role: &str) -> f64 {
     let events = s["events"].as_array().unwrap_or_else(|| panic!("no events: {s}"));
-    let e = events.iter().filter_map(|e| e.as_str()).find(|e| e.starts_with(what)).unwrap_or_else(|| panic!("{s}"));
-    let t = e.rsplit_once(") ").and_then(|(_, t)| t.strip_suffix(" s into the run")).unwrap_or_else(|| panic!("{e}"));
-    t.parse().unwrap_or_else(|_| panic!("{e}"))
+    let e = events.iter().find(|e| e["kind"] == kind && e["role"] == role).unwrap_or_else(|| panic!("{s}"));
+    e["t_s"].as_f64().unwrap_or_else(|| panic!("{e}"))
 }
 
 /// Issue 32, item 11: a killed controller's exit is stamped with the last period it served
@@ -461,7 +461,7 @@ fn item_11_the_controllers_exit_is_stamped_at_its_last_period() {
     let s = json(&killed);
     let t = trace_columns(&out.join("trace.csv"), &["t"]).remove(0);
     let last = *t.last().expect("a trace");
-    let stamp = exit_time(&s, "controller exited (signal: 9");
+    let stamp = exit_time(&s, "process_lost", "controller");
     assert!((stamp - last).abs() < 6e-4, "exit stamped {stamp} s, the trace ends at {last} s: {s}");
     // a controller that ends normally says which period was its last
     let lock = d.join("lock");
