@@ -27,20 +27,19 @@ fn broken_plant() -> String {
 fn plant_sim_conforms() {
     let _g = spin_lock();
     let plant = format!("{} plant-sim", smiarc());
-    // a run whose suite or plant the host held up past 10 periods is reported and made
-    // again (at most 3 runs): its timing rows measured the host
-    let (mut out, mut v) = conformance(&plant, "sim1");
-    for attempt in 2..=3 {
-        if out.status.success() || !conformance_host_stall(&v) {
-            break;
+    // a run whose suite or plant the host held up past 10 periods (held_up_max_ns,
+    // lateness_max_ns) is spoiled: its timing rows measured the host (at most 3 runs)
+    let claim = "plant-sim conforms (tests/conformance.rs)";
+    let Some(v) = attempts(claim, 3, |i| {
+        let (out, v) = conformance(&plant, &format!("sim{i}"));
+        if out.status.success() {
+            return Attempt::Proven(v);
         }
-        eprintln!(
-            "HOST STALL: plant-sim conformance: the host held the suite up for {} ns or the plant for {} ns; again",
-            v["held_up_max_ns"], v["lateness_max_ns"]
-        );
-        (out, v) = conformance(&plant, &format!("sim{attempt}"));
-    }
-    assert!(out.status.success(), "plant-sim does not conform:\n{v:#}");
+        let stall = conformance_host_stall(&v);
+        Attempt::Spoiled(stall.unwrap_or_else(|| panic!("plant-sim does not conform:\n{v:#}")))
+    }) else {
+        return;
+    };
     assert_eq!(v["passed"], true);
     assert_eq!(v["checks"].as_array().unwrap().len(), 18);
     assert_eq!(v["samples_drive_enabled"], 0, "plant-sim has no drive");

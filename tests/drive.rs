@@ -1,8 +1,8 @@
 //! drive-bridge + drive-emu (issue 7, items 1–3): the conformance suite passes for the
 //! bridge; the paper scenario (1 kHz, shortened) runs through the bridge to an emulator in
-//! its own network namespace, joined by a veth pair (loopback where namespaces cannot be
-//! made: reported); injected emulator faults are reported by the bridge and end in a safe
-//! state.
+//! its own network namespace, joined by a veth pair (a namespace that cannot be made fails
+//! the test: [`Netns::required`]); injected emulator faults are reported by the bridge and
+//! end in a safe state.
 //!
 //! Tolerance of the closed loop through the drive, against `simulate` on the same
 //! scenario: the drive applies force in steps of 1 ‰ of rated (0.04 N with the default
@@ -15,8 +15,10 @@
 //! error as a second bound when, in addition, no command was missed more than twice in a
 //! row (a command held over a longer stall is a model error of its own); measured:
 //! 9.6e-6 m against simulate's 5.1e-6 m. On an overloaded machine the stack's own real-time loop
-//! degrades with plant-sim just as much; the test then reports the numbers and asserts the
-//! loop closed, the bounds stayed consistent and nothing was silently absorbed.
+//! degrades with plant-sim just as much: every run asserts the loop closed, the bounds stayed
+//! consistent and nothing was silently absorbed, and a run the host denied the healthy
+//! conditions (its counters say how) is spoiled and made again (tests/common/attempts.rs);
+//! when all three are, the claim is listed as not proven.
 
 mod common;
 use common::*;
@@ -27,9 +29,11 @@ use std::time::Duration;
 fn drive_bridge_with_the_emulator_conforms() {
     let _g = spin_lock();
     // a datagram answered too late on a loaded machine is a gap in k (counted by the
-    // bridge, never hidden): the suite then fails its "consecutive k" row; such a run is
-    // repeated (at most twice more), any other failure is final
-    for attempt in 1..=3 {
+    // bridge, never hidden): the suite then fails its "consecutive k" row; such a run, or
+    // one the host held up for more than 10 periods, is spoiled (at most 3 runs); any other
+    // failure is final
+    let claim = "drive-bridge with the UDP emulator conforms (tests/drive.rs)";
+    let Some((v, rep)) = attempts(claim, 3, |attempt| {
         let dir = TempDir::new(&format!("drive-conf{attempt}"));
         let mut emu = DriveEmu::start(None, "127.0.0.1:0", &[], &dir.join("emu.json"));
         let prefix = prefix(&format!("drive_conf{attempt}"));
@@ -47,23 +51,22 @@ fn drive_bridge_with_the_emulator_conforms() {
             rep["cycle_round_trip"], rep["datagrams_lost"]
         );
         if out.status.success() {
-            assert_eq!(v["passed"], true);
-            // the drive's state in the samples: enabled while armed, disabled (controlled)
-            // during the safe stop, never a fault
-            let en = v["samples_drive_enabled"].as_u64().unwrap();
-            assert!(en > 800 && en < v["samples"].as_u64().unwrap(), "{v:#}");
-            assert_eq!(v["samples_drive_fault"], 0);
-            assert_eq!(rep["drive_faults"], 0, "{rep:#}");
-            assert!(rep["datagrams_sent"].as_u64().unwrap() > 1000);
-            return;
+            return Attempt::Proven((v, rep));
         }
-        // a late datagram's counted gap, or the host holding the suite or the bridge up for
-        // more than 10 periods (the rows that time the answers then measured the host)
-        let failed = failed_rows(&v);
         let again = bridge_conformance_retry(&v, &rep, "datagram");
-        assert!(again.is_some() && attempt < 3, "drive-bridge does not conform: {failed:?}\n{v:#}\n{rep:#}");
-        eprintln!("drive-bridge conformance: {} ({failed:?}); again", again.unwrap_or_default());
-    }
+        let failed = failed_rows(&v);
+        Attempt::Spoiled(again.unwrap_or_else(|| panic!("drive-bridge does not conform: {failed:?}\n{v:#}\n{rep:#}")))
+    }) else {
+        return;
+    };
+    assert_eq!(v["passed"], true);
+    // the drive's state in the samples: enabled while armed, disabled (controlled) during
+    // the safe stop, never a fault
+    let en = v["samples_drive_enabled"].as_u64().unwrap();
+    assert!(en > 800 && en < v["samples"].as_u64().unwrap(), "{v:#}");
+    assert_eq!(v["samples_drive_fault"], 0);
+    assert_eq!(rep["drive_faults"], 0, "{rep:#}");
+    assert!(rep["datagrams_sent"].as_u64().unwrap() > 1000);
 }
 
 #[test]
@@ -76,23 +79,19 @@ fn the_echo_holds_when_the_test_controller_is_held_up() {
     // (a re-arm on a missed period once applied an old command, issue 14)
     // a host stall longer than the drive's watchdog (50 periods) on top of the pauses faults
     // the drive: the echo is then checked on too few armed samples to pass; such a round
-    // (no mismatch, a watchdog fault in the emulator's report) is reported and made again
+    // (no mismatch, the watchdog fault 0x8130 in the emulator's and the bridge's reports) is
+    // spoiled, at most 3 runs a round
     for (round, pause_ms) in [(1u64, [3u64, 6, 2, 5, 7, 4]), (2, [5, 2, 7, 3, 6, 4])] {
-        for attempt in 1..=3 {
-            let (report, emu) = held_up_run(round, attempt, &pause_ms);
+        let claim = format!("the echo holds with the test controller held up, round {round} (tests/drive.rs)");
+        attempts(&claim, 3, |attempt| {
+            let (report, p, emu) = held_up_run(round, attempt, &pause_ms);
             let echo = echo_row(&report);
-            let no_mismatch = report["echo_mismatches"] == 0;
-            let watchdog = emu["watchdog_faults"].as_u64().unwrap_or(0) >= 1;
-            if echo["pass"] != true && no_mismatch && watchdog && attempt < 3 {
-                eprintln!(
-                    "HOST STALL: held-up conformance {round} run {attempt}: the drive's watchdog tripped ({}); again",
-                    echo["detail"]
-                );
-                continue;
+            if echo["pass"] == true {
+                return Attempt::Proven(());
             }
-            assert_eq!(echo["pass"], true, "{echo}\nemu {emu:#}");
-            break;
-        }
+            let stall = watchdog_stall(&p, &emu, &[]).filter(|_| report["echo_mismatches"] == 0);
+            Attempt::Spoiled(stall.unwrap_or_else(|| panic!("{echo}\nemu {emu:#}\nbridge {p:#}")))
+        });
     }
 }
 
@@ -101,8 +100,12 @@ fn echo_row(report: &serde_json::Value) -> &serde_json::Value {
     conformance_row(report, "u_applied echoes the command applied")
 }
 
-/// One held-up conformance run: its report and the emulator's.
-fn held_up_run(round: u64, attempt: u64, pause_ms: &[u64]) -> (serde_json::Value, serde_json::Value) {
+/// One held-up conformance run: its report, the bridge's (plant.json) and the emulator's.
+fn held_up_run(
+    round: u64,
+    attempt: u32,
+    pause_ms: &[u64],
+) -> (serde_json::Value, serde_json::Value, serde_json::Value) {
     let dir = TempDir::new(&format!("drive-held{round}-{attempt}"));
     let mut emu = DriveEmu::start(None, "127.0.0.1:0", &[], &dir.join("emu.json"));
     let prefix = prefix(&format!("drive_held{round}_{attempt}"));
@@ -127,7 +130,11 @@ fn held_up_run(round: u64, attempt: u64, pause_ms: &[u64]) -> (serde_json::Value
         echo_row(&v)["detail"],
         failed_rows(&v)
     );
-    (v, read_json(&dir.join("emu.json")))
+    let p: serde_json::Value = std::fs::read_to_string(out.join("plant.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str(&t).ok())
+        .unwrap_or_default();
+    (v, p, read_json(&dir.join("emu.json")))
 }
 
 /// Runs `smiarc run` with the bridge (and `bridge_flags`) to the emulator at `emu_addr`;
@@ -174,51 +181,82 @@ fn run_through_bridge_with(
 #[test]
 fn paper_scenario_through_the_bridge_to_an_emulator_in_a_network_namespace() {
     let _g = spin_lock();
-    let dir = TempDir::new("drive-netns");
-    let netns = match Netns::create() {
-        Ok(n) => Some(n),
-        Err(e) => {
-            eprintln!("drive netns test: cannot create a network namespace ({e}): running over LOOPBACK instead");
-            None
-        }
-    };
-    let (listen, bind) = match &netns {
-        Some(n) => (format!("{}:0", n.ns_ip), format!("{}:0", n.host_ip)),
-        None => ("127.0.0.1:0".to_string(), "127.0.0.1:0".to_string()),
-    };
-    let mut emu = DriveEmu::start(netns.as_ref().map(|n| n.ns.as_str()), &listen, &[], &dir.join("emu.json"));
-    // the shared test machine stalls for a few periods now and then: the bridge applies the
-    // controller's horizon for up to the 15 ms budget before its safe stop, so such a stall
-    // is not a safe stop that costs millimetres
-    let (s, p) = run_through_bridge_with("drive_netns", &emu.addr, &bind, "paper-1khz", "6", &dir, "");
+    let claim = "the paper scenario through the drive bridge over a veth pair tracks as in simulate (tests/drive.rs)";
+    let Some(netns) = Netns::required(claim) else { return };
+    let sc = smiarc_contract::load_scenario("paper-1khz", &["duration_s=6".to_string()]).unwrap();
+    let sim_dir = TempDir::new("drive-netns-sim");
+    let sim = smiarc::simulate::simulate(
+        &sc,
+        smiarc_controller::ControllerKind::SmiArc,
+        sim_dir.path(),
+        &smiarc::record::Recording::every(0),
+    )
+    .unwrap()
+    .max_abs_error_last2s
+    .unwrap();
+    // tracking is compared with simulate on a healthy real-time run only: < 2 % deadline
+    // misses, no safe stop (u = 0 for even a few periods costs millimetres), no command
+    // missed more than twice in a row, no drive watchdog; a run the host denied that is
+    // spoiled (the plant's counters say how), at most 3 runs
+    attempts(claim, 3, |attempt| netns_run(&netns, attempt, sim));
+}
+
+/// One run of [`paper_scenario_through_the_bridge_to_an_emulator_in_a_network_namespace`];
+/// what holds whatever the host did is asserted, the tracking where the run was healthy.
+fn netns_run(netns: &Netns, attempt: u32, sim: f64) -> Attempt<()> {
+    let dir = TempDir::new(&format!("drive-netns{attempt}"));
+    let (listen, bind) = (format!("{}:0", netns.ns_ip), format!("{}:0", netns.host_ip));
+    let mut emu = DriveEmu::start(Some(&netns.ns), &listen, &[], &dir.join("emu.json"));
+    let tag = format!("drive_netns{attempt}");
+    let (s, p) = run_through_bridge_with(&tag, &emu.addr, &bind, "paper-1khz", "6", &dir, "");
     emu.stop();
     let e = read_json(&dir.join("emu.json"));
-    let transport = if netns.is_some() { "veth pair between network namespaces" } else { "loopback" };
     let steps = p["steps_planned"].as_u64().unwrap();
     let misses = s["deadline_misses"].as_u64().unwrap();
+    let e2 = s["max_abs_error_last2s"].as_f64().unwrap();
     eprintln!(
-        "through the drive over {transport}: max|e| last 2 s {:.3e} m (simulate: 5.1e-6), rms {:.3e}, {} deadline misses, {} safe stops, width/initial {}, drive cycle round trip {}, datagrams sent {} lost {}",
-        s["max_abs_error_last2s"].as_f64().unwrap(),
+        "through the drive over a veth pair (run {attempt}): max|e| last 2 s {e2:.3e} m (simulate {sim:.3e}), rms {:.3e}, {misses} deadline misses, {} safe stops, width/initial {}, drive cycle round trip {}, datagrams sent {} lost {}",
         s["rms_error_last2s"].as_f64().unwrap(),
-        misses,
         s["safe_stops"],
         s["width_ratio_final"],
         p["cycle_round_trip"],
         p["datagrams_sent"],
         p["datagrams_lost"]
     );
-    // the loop closed: the drive was enabled, cycled every period, the stack answered
+    assert_loop_closed_and_accounted(&s, &p, &e, steps);
+    if let Some(stall) = watchdog_stall(&p, &e, &[]) {
+        // the drive's own state: in fault, not reset
+        assert_eq!(p["final_drive_state"], "fault", "{p:#}");
+        return Attempt::Spoiled(stall);
+    }
+    assert_eq!(p["drive_faults"], 0, "{p:#}");
+    assert_eq!(e["watchdog_faults"], 0, "{e:#}");
+    assert_eq!(p["final_drive_state"], "switch on disabled", "{p:#}\nemu {e:#}");
+    if s["safe_stops"] != 0 {
+        return Attempt::Spoiled(
+            supervision_stall(&s).unwrap_or_else(|| panic!("a safe stop without a host stall: {s:#}")),
+        );
+    }
+    if misses * 50 >= steps {
+        return Attempt::Spoiled(format!("{misses} deadline misses in {steps} periods (the bridge's counter), ≥ 2 %"));
+    }
+    // the paper's claim, even with commands held over a stall of up to 10 periods
+    assert!(e2 <= 5e-4, "max|e| last 2 s = {e2}");
+    let stall = s["max_consecutive_misses"].as_u64().unwrap();
+    if stall > 2 {
+        return Attempt::Spoiled(format!("a command missed {stall} periods in a row (max_consecutive_misses)"));
+    }
+    let bound = (20.0 * sim).min(5e-4);
+    assert!(e2 <= bound, "max|e| last 2 s = {e2}, simulate {sim}, bound {bound}");
+    Attempt::Proven(())
+}
+
+/// What a run through the drive shows whatever the host did: the loop closed, every cycle
+/// and sample accounted for, θ inside ρ̂ and the bounds identified.
+fn assert_loop_closed_and_accounted(s: &serde_json::Value, p: &serde_json::Value, e: &serde_json::Value, steps: u64) {
     assert!(p["enable_cycles"].as_u64().unwrap() >= 3);
     assert!(p["samples_published"].as_u64().unwrap() >= steps * 95 / 100, "{p:#}");
     assert!(p["commands_received"].as_u64().unwrap() >= steps / 4, "{p:#}");
-    // no drive fault, unless a host stall took the bridge past the drive's watchdog (the
-    // emulator counted it and the bridge reported 0x8130, nothing else)
-    let stalled = watchdog_stall(&p, &e, &[]);
-    if !stalled {
-        assert_eq!(p["drive_faults"], 0, "{p:#}");
-        assert_eq!(e["watchdog_faults"], 0, "{e:#}");
-    }
-    // nothing silently absorbed: every cycle the bridge sent was answered or counted lost
     let sent = p["datagrams_sent"].as_u64().unwrap();
     let answered = p["answers_received"].as_u64().unwrap();
     let lost = p["datagrams_lost"].as_u64().unwrap();
@@ -229,46 +267,10 @@ fn paper_scenario_through_the_bridge_to_an_emulator_in_a_network_namespace() {
         steps,
         "every sample is published or counted as skipped"
     );
-    // bounds: consistent (θ inside ρ̂ throughout) and identified
     assert_eq!(s["theta_inside_bounds_always"], true);
     assert!(s["obe_updates"].as_u64().unwrap() > 20);
     let wr = s["width_ratio_final"].as_array().unwrap();
     assert!(wr[0].as_f64().unwrap() < 0.05, "M width {}", wr[0]);
-    // tracking as in simulation, where the run was a healthy real-time run (< 2 % deadline
-    // misses and no safe stop: u = 0 for even a few periods costs millimetres)
-    let safe_stops = s["safe_stops"].as_u64().unwrap();
-    let stall = s["max_consecutive_misses"].as_u64().unwrap();
-    let e2 = s["max_abs_error_last2s"].as_f64().unwrap();
-    if misses * 50 < steps && safe_stops == 0 {
-        // the paper's claim, even with commands held over a stall of up to 10 periods
-        assert!(e2 <= 5e-4, "max|e| last 2 s = {e2}");
-    }
-    if misses * 50 < steps && safe_stops == 0 && stall <= 2 {
-        let sc = smiarc_contract::load_scenario("paper-1khz", &["duration_s=6".to_string()]).unwrap();
-        let sim_dir = TempDir::new("drive-netns-sim");
-        let sim = smiarc::simulate::simulate(
-            &sc,
-            smiarc_controller::ControllerKind::SmiArc,
-            sim_dir.path(),
-            &smiarc::record::Recording::every(0),
-        )
-        .unwrap();
-        let bound = (20.0 * sim.max_abs_error_last2s.unwrap()).min(5e-4);
-        assert!(e2 <= bound, "max|e| last 2 s = {e2}, simulate {}, bound {bound}", sim.max_abs_error_last2s.unwrap());
-    } else {
-        eprintln!(
-            "drive netns test: {misses} deadline misses, {safe_stops} safe stops, stalls of up to {stall} periods in {steps}: tracking not compared with simulate"
-        );
-    }
-    // end: the drive disabled in order; or, where a host stall took the bridge past the
-    // drive's watchdog (both sides say so), the drive's own state: in fault, not reset
-    if stalled {
-        eprintln!("HOST STALL: drive netns test: the host held the bridge past the drive's watchdog (0x8130)");
-        assert_eq!(p["final_drive_state"], "fault", "{p:#}");
-    } else {
-        assert_eq!(p["final_drive_state"], "switch on disabled", "{p:#}\nemu {e:#}");
-    }
-    drop(netns);
 }
 
 fn fault_run(tag: &str, emu_flags: &[&str]) -> (serde_json::Value, serde_json::Value, serde_json::Value) {
@@ -288,36 +290,23 @@ fn fault_run_with(
     (s, p, e)
 }
 
-/// The drive's watchdog (50 periods without a cycle) tripped: the host held the bridge
-/// that long. Proven by both sides: the emulator counted a watchdog fault and the bridge
-/// reported 0x8130 (and no other code beside the `expected` ones).
-fn watchdog_stall(p: &serde_json::Value, e: &serde_json::Value, expected: &[&str]) -> bool {
-    let codes: Vec<&str> =
-        p["error_codes"].as_array().map(|a| a.iter().filter_map(|c| c.as_str()).collect()).unwrap_or_default();
-    let watchdog = e["watchdog_faults"].as_u64().unwrap_or(0) >= 1 && codes.contains(&"0x8130");
-    watchdog && codes.iter().all(|c| *c == "0x8130" || expected.contains(c))
-}
-
-/// An injected-fault run, made again (at most 3 runs) when a host stall tripped the drive's
-/// watchdog on top of the injected fault (reported, as the drop test does): the run then
-/// tests the watchdog, not the fault's own path to a safe state.
+/// An injected-fault run, spoiled (at most 3 runs) when a host stall tripped the drive's
+/// watchdog on top of the injected fault (0x8130 in both reports): the run then tests the
+/// watchdog, not the fault's own path to a safe state.
 fn fault_run_without_stall(
     tag: &str,
     emu_flags: &[&str],
     bridge_flags: &str,
     expected: &[&str],
-) -> (serde_json::Value, serde_json::Value, serde_json::Value) {
-    for attempt in 1..=3 {
+) -> Option<(serde_json::Value, serde_json::Value, serde_json::Value)> {
+    let claim = format!("{tag}: the injected fault's own path to a safe state (tests/drive.rs)");
+    attempts(&claim, 3, |attempt| {
         let (s, p, e) = fault_run_with(&format!("{tag}{attempt}"), emu_flags, bridge_flags);
-        if !watchdog_stall(&p, &e, expected) {
-            return (s, p, e);
+        match watchdog_stall(&p, &e, expected) {
+            Some(stall) => Attempt::Spoiled(stall),
+            None => Attempt::Proven((s, p, e)),
         }
-        assert!(attempt < 3, "three runs, each stalled past the drive's watchdog: {p:#}\n{e:#}");
-        eprintln!(
-            "HOST STALL: {tag} run {attempt}: the host held the bridge past the drive's watchdog (0x8130); again"
-        );
-    }
-    unreachable!()
+    })
 }
 
 #[test]
@@ -345,7 +334,7 @@ fn lost_datagrams_are_counted_and_the_stack_sees_the_gaps() {
 #[test]
 fn an_encoder_glitch_is_a_drive_fault_the_bridge_safe_stops_and_stays_stopped() {
     let _g = spin_lock();
-    let (_s, p, e) = fault_run_without_stall("drive_glitch", &["--glitch-at", "1500"], "", &[]);
+    let Some((_s, p, e)) = fault_run_without_stall("drive_glitch", &["--glitch-at", "1500"], "", &[]) else { return };
     assert_eq!(e["encoder_glitches"], 1, "{e:#}");
     assert_eq!(p["encoder_faults"], 1, "{p:#}");
     assert!(p["samples_skipped_encoder"].as_u64().unwrap() >= 1, "the glitched sample is not published");
@@ -359,7 +348,9 @@ fn an_encoder_glitch_is_a_drive_fault_the_bridge_safe_stops_and_stays_stopped() 
 #[test]
 fn an_over_current_trip_safe_stops_and_is_not_reset_unless_told() {
     let _g = spin_lock();
-    let (_s, p, e) = fault_run_without_stall("drive_trip", &["--trip-at", "1500"], "", &["0x2310"]);
+    let Some((_s, p, e)) = fault_run_without_stall("drive_trip", &["--trip-at", "1500"], "", &["0x2310"]) else {
+        return;
+    };
     assert_eq!(e["trips"], 1, "{e:#}");
     assert_eq!(p["drive_faults"], 1, "{p:#}");
     assert!(p["error_codes"].as_array().unwrap().iter().any(|c| c == "0x2310"), "{p:#}");
@@ -374,7 +365,10 @@ fn an_over_current_trip_safe_stops_and_is_not_reset_unless_told() {
 #[test]
 fn with_fault_reset_a_trip_is_reset_and_the_controller_re_arms_the_drive() {
     let _g = spin_lock();
-    let (_s, p, e) = fault_run_without_stall("drive_reset", &["--trip-at", "1500"], "--fault-reset", &["0x2310"]);
+    let Some((_s, p, e)) = fault_run_without_stall("drive_reset", &["--trip-at", "1500"], "--fault-reset", &["0x2310"])
+    else {
+        return;
+    };
     assert_eq!(e["trips"], 1, "{e:#}");
     assert_eq!(p["drive_faults"], 1, "{p:#}");
     assert!(p["fault_resets_sent"].as_u64().unwrap() >= 1, "{p:#}");

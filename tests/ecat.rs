@@ -2,23 +2,22 @@
 //! drive (`smiarc ecat-emu`) across a veth pair into a network namespace (issue 14): the
 //! conformance suite, the paper scenario tracking as in `simulate`, lost frames and wrong
 //! working counters counted and seen as gaps, the SM watchdog, link down. Raw EtherCAT
-//! frames cannot go over loopback: where a namespace cannot be made (not root), every
-//! test says so loudly on stderr and passes without running (the emulator's protocol is
-//! still tested in-process by smiarc-drive's unit tests, against ethercrab's own code).
+//! frames cannot go over loopback: where a namespace cannot be made, every test fails
+//! (under `CI=true`, which runs as root, that is a broken set-up); outside CI,
+//! `SMIARC_ALLOW_NO_NETNS=1` makes them say NOT RUN and list themselves as not proven
+//! instead (docs/testing.md). The emulator's protocol is also tested in-process by
+//! smiarc-drive's unit tests, against ethercrab's own code.
 
 mod common;
 use common::*;
 
 use std::time::Duration;
 
+/// The test's namespace ([`Netns::required`]): under `CI=true` a namespace that cannot be
+/// made fails the test; outside CI too, unless `SMIARC_ALLOW_NO_NETNS=1` (then NOT RUN,
+/// listed).
 fn netns(test: &str) -> Option<Netns> {
-    match Netns::create() {
-        Ok(n) => Some(n),
-        Err(e) => {
-            eprintln!("\n!!! {test}: NOT RUN: cannot make a network namespace with a veth pair ({e}); the EtherCAT link needs one (run as root)\n");
-            None
-        }
-    }
+    Netns::required(&format!("{test} (tests/ecat.rs)"))
 }
 
 fn bridge(n: &Netns, flags: &str) -> String {
@@ -35,59 +34,59 @@ fn conformance_passes_for_the_ethercat_bridge() {
     let _g = spin_lock();
     let Some(n) = netns("ethercat conformance") else { return };
     // a frame answered too late on a loaded machine is a counted gap in k: the suite then
-    // fails its "consecutive k" row; such a run is repeated (twice more at most)
-    for attempt in 1..=3 {
-        let dir = TempDir::new(&format!("ecat-conf{attempt}"));
-        let mut emu = EcatEmu::start(&n, &[], &dir.join("emu.json"));
-        let prefix = prefix(&format!("ecat_conf{attempt}"));
-        let _r = Reaper(prefix.clone());
-        let out = run(
-            &[
-                "conformance",
-                "--plant",
-                &bridge(&n, ""),
-                "--prefix",
-                &prefix,
-                "--out",
-                dir.path().to_str().unwrap(),
-                "--json",
-            ],
-            Duration::from_secs(60),
-        );
-        emu.stop();
-        let v = json(&out);
-        let p = read_json(&dir.join("plant.json"));
-        let e = read_json(&dir.join("emu.json"));
-        eprintln!(
-            "ethercat conformance (attempt {attempt}): cycle round trip {}, cycles lost {}",
-            rtt(&p),
-            p["datagrams_lost"]
-        );
-        // the start-up did the CiA 402 set-up by SDO in PRE-OP, and the drive went to OP
-        assert_eq!(p["link"], "ethercat", "{p:#}");
-        let written: Vec<String> = serde_json::from_value(e["sdo_written"].clone()).unwrap();
-        for w in ["0x6060:0 = 0xA", "0x60C2:1 = 0x1", "0x1C12:1 = 0x1600", "0x1A00:6 = 0x60770010", "0x1C13:0 = 0x1"] {
-            assert!(written.iter().any(|x| x == w), "{w} not written: {written:?}");
-        }
-        assert_eq!(e["sdo_aborts"], 0, "{e:#}");
-        assert!(e["al_transitions"].as_u64().unwrap() >= 4, "INIT → PRE-OP → SAFE-OP → OP → INIT: {e:#}");
-        assert_eq!(e["al_state"], "INIT", "the bridge's ordered stop: {e:#}");
-        if out.status.success() {
-            assert_eq!(v["passed"], true);
-            let en = v["samples_drive_enabled"].as_u64().unwrap();
-            assert!(en > 800 && en < v["samples"].as_u64().unwrap(), "{v:#}");
-            assert_eq!(v["samples_drive_fault"], 0);
-            assert_eq!(p["drive_faults"], 0, "{p:#}");
-            assert_eq!(p["wkc_errors"], 0, "{p:#}");
-            assert!(p["frames_sent"].as_u64().unwrap() > 1000, "{p:#}");
-            assert!(p["cycle_round_trip"]["count"].as_u64().unwrap() > 1000);
-            return;
-        }
-        let failed = failed_rows(&v);
-        let again = bridge_conformance_retry(&v, &p, "frame");
-        assert!(again.is_some() && attempt < 3, "the EtherCAT bridge does not conform: {failed:?}\n{v:#}\n{p:#}");
-        eprintln!("ethercat conformance: {} ({failed:?}); again", again.unwrap_or_default());
+    // fails its "consecutive k" row; such a run, or one the host held up past 10 periods,
+    // is spoiled (at most 3 runs)
+    let Some((v, p)) =
+        attempts("the EtherCAT bridge conforms (tests/ecat.rs)", 3, |attempt| conformance_once(&n, attempt))
+    else {
+        return;
+    };
+    assert_eq!(v["passed"], true);
+    let en = v["samples_drive_enabled"].as_u64().unwrap();
+    assert!(en > 800 && en < v["samples"].as_u64().unwrap(), "{v:#}");
+    assert_eq!(v["samples_drive_fault"], 0);
+    assert_eq!(p["drive_faults"], 0, "{p:#}");
+    assert_eq!(p["wkc_errors"], 0, "{p:#}");
+    assert!(p["frames_sent"].as_u64().unwrap() > 1000, "{p:#}");
+    assert!(p["cycle_round_trip"]["count"].as_u64().unwrap() > 1000);
+}
+
+/// One conformance run of the EtherCAT bridge: what holds whatever the host did (the
+/// CiA 402 set-up, the AL states) is asserted; (report, plant.json) when it passed.
+fn conformance_once(n: &Netns, attempt: u32) -> Attempt<(serde_json::Value, serde_json::Value)> {
+    let dir = TempDir::new(&format!("ecat-conf{attempt}"));
+    let mut emu = EcatEmu::start(n, &[], &dir.join("emu.json"));
+    let prefix = prefix(&format!("ecat_conf{attempt}"));
+    let _r = Reaper(prefix.clone());
+    let d = dir.path().to_str().unwrap();
+    let out = run(
+        &["conformance", "--plant", &bridge(n, ""), "--prefix", &prefix, "--out", d, "--json"],
+        Duration::from_secs(60),
+    );
+    emu.stop();
+    let v = json(&out);
+    let p = read_json(&dir.join("plant.json"));
+    let e = read_json(&dir.join("emu.json"));
+    eprintln!(
+        "ethercat conformance (attempt {attempt}): cycle round trip {}, cycles lost {}",
+        rtt(&p),
+        p["datagrams_lost"]
+    );
+    // the start-up did the CiA 402 set-up by SDO in PRE-OP, and the drive went to OP
+    assert_eq!(p["link"], "ethercat", "{p:#}");
+    let written: Vec<String> = serde_json::from_value(e["sdo_written"].clone()).unwrap();
+    for w in ["0x6060:0 = 0xA", "0x60C2:1 = 0x1", "0x1C12:1 = 0x1600", "0x1A00:6 = 0x60770010", "0x1C13:0 = 0x1"] {
+        assert!(written.iter().any(|x| x == w), "{w} not written: {written:?}");
     }
+    assert_eq!(e["sdo_aborts"], 0, "{e:#}");
+    assert!(e["al_transitions"].as_u64().unwrap() >= 4, "INIT → PRE-OP → SAFE-OP → OP → INIT: {e:#}");
+    assert_eq!(e["al_state"], "INIT", "the bridge's ordered stop: {e:#}");
+    if out.status.success() {
+        return Attempt::Proven((v, p));
+    }
+    let failed = failed_rows(&v);
+    let again = bridge_conformance_retry(&v, &p, "frame");
+    Attempt::Spoiled(again.unwrap_or_else(|| panic!("the EtherCAT bridge does not conform: {failed:?}\n{v:#}\n{p:#}")))
 }
 
 /// `smiarc run` of `scenario` for `secs` with the EtherCAT bridge; (summary, plant.json,
@@ -153,48 +152,55 @@ fn the_paper_scenario_through_ethercat_tracks_as_in_simulation() {
     let Some(n) = netns("ethercat paper-1khz") else { return };
     let sim = simulate_max_e_last2s("6");
     // the acceptance holds for a run without a safe stop; a noisy host can stall the
-    // stack into one (the stack's own loop degrades with plant-sim just as much): such a
-    // run is reported and repeated, at most three runs in all, and one must be clean
-    for attempt in 1..=3 {
-        let (s, p, e) = run_stack(&n, &format!("ecat_paper{attempt}"), "6", &[], |_| {});
-        let e2 = s["max_abs_error_last2s"].as_f64().unwrap();
-        let safe_stops = s["safe_stops"].as_u64().unwrap();
-        eprintln!(
-            "through EtherCAT over a veth pair (run {attempt}): max|e| last 2 s {e2:.3e} m (simulate {sim:.3e}, ×{:.2}), {} deadline misses, {safe_stops} safe stops, cycle round trip {}, frames sent {} lost {} wrong WKC {}",
-            e2 / sim,
-            s["deadline_misses"],
-            rtt(&p),
-            p["frames_sent"],
-            p["datagrams_lost"],
-            p["wkc_errors"]
-        );
-        assert_eq!(s["theta_inside_bounds_always"], true);
-        assert_eq!(e["drive"]["trips"], 0);
-        if e["sm_watchdog_trips"] != 0 {
-            // the host stalled the master past the drive's SM watchdog (100 ms): the drive
-            // faulted and the bridge safe-stopped for good, as it must (its own test is
-            // frames_stopped_longer_than_the_watchdog_…); such a run is repeated too
-            assert!(p["drive_faults"].as_u64().unwrap() >= 1, "a watchdog trip is a drive fault: {p:#}");
-            assert!(attempt < 3, "three runs through EtherCAT, each stalled past the watchdog: {s:#}\n{p:#}");
-            eprintln!("through EtherCAT (run {attempt}): the host stalled the master past the drive's watchdog; again");
-            continue;
-        }
-        // the loop closed through the drive, whatever else the host did
-        let steps = p["steps_planned"].as_u64().unwrap();
-        assert!(p["samples_published"].as_u64().unwrap() >= steps * 9 / 10, "{p:#}");
-        assert_eq!(
-            p["samples_skipped_feedback_lost"].as_u64().unwrap() + p["samples_published"].as_u64().unwrap(),
-            steps,
-            "every sample is published or counted as skipped"
-        );
-        if safe_stops == 0 {
-            assert_eq!(p["drive_faults"], 0, "{p:#}");
-            assert!(e2 <= 3.0 * sim, "max|e| last 2 s = {e2} > 3 × simulate's {sim}");
-            assert_eq!(p["final_drive_state"], "switch on disabled", "{p:#}");
-            return;
-        }
-        assert!(attempt < 3, "three runs through EtherCAT, each with a safe stop: {s:#}\n{p:#}");
+    // stack into one (a supervision stop after a silence beyond the budget), or stall the
+    // master past the drive's SM watchdog (the emulator's trip count): such a run is
+    // spoiled, at most 3 runs, and one must meet the claim
+    let claim = "the paper scenario through EtherCAT tracks as in simulation (tests/ecat.rs)";
+    attempts(claim, 3, |attempt| paper_once(&n, attempt, sim));
+}
+
+/// One run of [`the_paper_scenario_through_ethercat_tracks_as_in_simulation`].
+fn paper_once(n: &Netns, attempt: u32, sim: f64) -> Attempt<()> {
+    let (s, p, e) = run_stack(n, &format!("ecat_paper{attempt}"), "6", &[], |_| {});
+    let e2 = s["max_abs_error_last2s"].as_f64().unwrap();
+    eprintln!(
+        "through EtherCAT over a veth pair (run {attempt}): max|e| last 2 s {e2:.3e} m (simulate {sim:.3e}, ×{:.2}), {} deadline misses, {} safe stops, cycle round trip {}, frames sent {} lost {} wrong WKC {}",
+        e2 / sim,
+        s["deadline_misses"],
+        s["safe_stops"],
+        rtt(&p),
+        p["frames_sent"],
+        p["datagrams_lost"],
+        p["wkc_errors"]
+    );
+    assert_eq!(s["theta_inside_bounds_always"], true);
+    assert_eq!(e["drive"]["trips"], 0);
+    if e["sm_watchdog_trips"] != 0 {
+        // the drive faulted and the bridge safe-stopped for good, as it must (its own test
+        // is frames_stopped_longer_than_the_watchdog_…)
+        assert!(p["drive_faults"].as_u64().unwrap() >= 1, "a watchdog trip is a drive fault: {p:#}");
+        return Attempt::Spoiled(format!(
+            "the drive's SM watchdog: {} trips in the emulator's report",
+            e["sm_watchdog_trips"]
+        ));
     }
+    // the loop closed through the drive, whatever else the host did
+    let steps = p["steps_planned"].as_u64().unwrap();
+    assert!(p["samples_published"].as_u64().unwrap() >= steps * 9 / 10, "{p:#}");
+    assert_eq!(
+        p["samples_skipped_feedback_lost"].as_u64().unwrap() + p["samples_published"].as_u64().unwrap(),
+        steps,
+        "every sample is published or counted as skipped"
+    );
+    if s["safe_stops"] != 0 {
+        return Attempt::Spoiled(
+            supervision_stall(&s).unwrap_or_else(|| panic!("a safe stop without a host stall: {s:#}\n{p:#}")),
+        );
+    }
+    assert_eq!(p["drive_faults"], 0, "{p:#}");
+    assert!(e2 <= 3.0 * sim, "max|e| last 2 s = {e2} > 3 × simulate's {sim}");
+    assert_eq!(p["final_drive_state"], "switch on disabled", "{p:#}");
+    Attempt::Proven(())
 }
 
 #[test]

@@ -7,8 +7,8 @@
 //! `healthy`; a healthy real-time run is not `partial`.
 //!
 //! A host stall can add a fault of its own on top of an injected one (the drive's
-//! watchdog, 0x8130): such a run is said so on stderr and made again (at most 3 runs); the
-//! claim itself is never weakened.
+//! watchdog, 0x8130, counted by the emulator too): such a run is spoiled and made again
+//! (tests/common/attempts.rs, at most 3 runs); the claim itself is never weakened.
 
 mod common;
 use common::*;
@@ -75,10 +75,20 @@ fn run_1khz(
     (out, read_json(&file))
 }
 
-/// Whether the first fault in `events` is the drive's watchdog (0x8130): the host held
-/// the bridge past it before the injected fault (a host stall, not the claim under test).
-fn watchdog_first(s: &serde_json::Value) -> bool {
-    events(s, "plant_fault").first().is_some_and(|f| f["code"] == "0x8130")
+/// Whether the host faulted the drive before the injected trip: the first fault in
+/// `events` is the drive's watchdog (0x8130) or the device's (EtherCAT's SM watchdog),
+/// and the emulator's report (`emu`) counted that watchdog. The evidence, if so.
+fn watchdog_before_the_trip(s: &serde_json::Value, emu: &serde_json::Value) -> Option<String> {
+    let first = events(s, "plant_fault").first().map(|f| (*f).clone()).unwrap_or_default();
+    let wd = emu["watchdog_faults"].as_u64().or(emu["drive"]["watchdog_faults"].as_u64()).unwrap_or(0);
+    let udp = first["code"] == "0x8130" && wd >= 1;
+    let ecat = first["fault"] == "device" && emu["sm_watchdog_trips"].as_u64().unwrap_or(0) >= 1;
+    (udp || ecat).then(|| {
+        format!(
+            "the first plant fault was a watchdog's ({first}), the emulator counted {wd} watchdog faults / {} SM watchdog trips",
+            emu["sm_watchdog_trips"]
+        )
+    })
 }
 
 /// A drive trip (0x2310 at cycle 1500) is `faulted`: named with its code as the verdict's
@@ -106,47 +116,40 @@ fn assert_faulted_by_the_trip(out: &Output, s: &serde_json::Value) {
 #[test]
 fn item_1_a_drive_fault_over_udp_is_faulted_never_ok() {
     let _g = spin_lock();
-    for attempt in 1..=3 {
+    attempts("item 1: a drive fault over UDP is faulted (tests/failures_named.rs)", 3, |attempt| {
         let d = TempDir::new(&format!("named-trip{attempt}"));
         let mut emu = DriveEmu::start(None, "127.0.0.1:0", &["--trip-at", "1500"], &d.join("emu.json"));
         let plant = format!("{} drive-bridge --drive {} --bind 127.0.0.1:0", smiarc(), emu.addr);
         let (out, s) = run_1khz(&format!("named_trip{attempt}"), "3", Some(&plant), &[], |_| {});
         emu.stop();
-        if watchdog_first(&s) && attempt < 3 {
-            eprintln!(
-                "HOST STALL: run {attempt}: the host held the bridge past the drive's watchdog before the trip; again"
-            );
-            continue;
+        if let Some(stall) = watchdog_before_the_trip(&s, &read_json(&d.join("emu.json"))) {
+            return Attempt::Spoiled(stall);
         }
         assert_faulted_by_the_trip(&out, &s);
-        return;
-    }
-    panic!("three runs, each stalled past the drive's watchdog before the trip");
+        Attempt::Proven(())
+    });
 }
 
 /// Item 1, EtherCAT: the same trip in `ecat-emu` (the error code comes in the PDO, 0x603F),
 /// through `drive-bridge --ethercat` across a veth pair. CI runs as root: a namespace that
-/// cannot be made is a broken set-up, and fails.
+/// cannot be made is a broken set-up, and fails ([`Netns::required`]).
 #[test]
 fn item_1_a_drive_fault_over_ethercat_is_faulted_never_ok() {
     let _g = spin_lock();
-    let n = Netns::create().unwrap_or_else(|e| panic!("cannot make a network namespace with a veth pair: {e}"));
-    for attempt in 1..=3 {
+    let claim = "item 1: a drive fault over EtherCAT is faulted (tests/failures_named.rs)";
+    let Some(n) = Netns::required(claim) else { return };
+    attempts(claim, 3, |attempt| {
         let d = TempDir::new(&format!("named-ecat{attempt}"));
         let mut emu = EcatEmu::start(&n, &["--trip-at", "1500"], &d.join("emu.json"));
         let plant = format!("{} drive-bridge --ethercat {}", smiarc(), n.veth);
         let (out, s) = run_1khz(&format!("named_ecat{attempt}"), "3", Some(&plant), &[], |_| {});
         emu.stop();
-        if (watchdog_first(&s) || events(&s, "plant_fault").first().is_some_and(|f| f["fault"] == "device"))
-            && attempt < 3
-        {
-            eprintln!("HOST STALL: EtherCAT run {attempt}: a watchdog or device fault came before the trip; again");
-            continue;
+        if let Some(stall) = watchdog_before_the_trip(&s, &read_json(&d.join("emu.json"))) {
+            return Attempt::Spoiled(stall);
         }
         assert_faulted_by_the_trip(&out, &s);
-        return;
-    }
-    panic!("three EtherCAT runs, each with a host-caused fault before the trip");
+        Attempt::Proven(())
+    });
 }
 
 /// SIGKILL of the stack's process `sub` (its command line names it) of prefix `p`.

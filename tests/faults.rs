@@ -117,7 +117,12 @@ fn identifier_killed_then_restarted_only_tightens() {
     // ~1e-5 m). A host stall beyond the budget safe-stops the plant, and its transient is
     // the host's (u = 0 for a 150 ms stall of the controller: 0.9 m on this 2 Hz
     // trajectory, back under 1e-5 m 0.75 s after the re-arm): such a run must recover
-    assert_tracks_or_recovers(&s, &out.join("trace.csv"), 1e-2);
+    assert_tracks_or_recovers(
+        "the identifier killed and restarted: tracking (tests/faults.rs)",
+        &s,
+        &out.join("trace.csv"),
+        1e-2,
+    );
     eprintln!("identifier lost and rejoined: max |e| last 2 s = {}", s["max_abs_error_last2s"]);
     let idr = read_json(&out.join("identifier.json"));
     assert!(idr["smi_steps"].as_u64().unwrap() > 10, "the restarted identifier did not work: {idr}");
@@ -345,7 +350,12 @@ fn theta_outside_initial_bounds_is_reported() {
     assert!(s["inconsistent_with_initial_bounds_steps"].as_u64().unwrap() > 0, "no inconsistency reported: {s}");
     assert_eq!(s["center_outside_initial_bounds"][0], true, "{s}");
     // Theorem 1 (K_ε case): still bounded (after a host-caused safe stop: again, 1 s on)
-    assert_tracks_or_recovers(&s, &out.join("trace.csv"), 0.01);
+    assert_tracks_or_recovers(
+        "a payload outside ρ̂(0): still bounded (tests/faults.rs)",
+        &s,
+        &out.join("trace.csv"),
+        0.01,
+    );
 }
 
 #[test]

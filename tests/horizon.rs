@@ -107,38 +107,39 @@ fn assert_supervision_rules(s: &serde_json::Value) {
 fn controller_stalls_shorter_than_the_horizon_cost_no_tracking() {
     let _g = spin_lock();
     let stall = Duration::from_millis(5);
-    // a stall of 5 ms is 50 periods, within the 15 ms horizon: bridged by the horizon
-    let mut tries = vec![];
-    for attempt in 0..3 {
+    // a stall of 5 ms is 50 periods, within the 15 ms horizon: bridged by the horizon. A
+    // host stall of its own on top of an injected one can outlast the horizon, in either
+    // run of a pair: that pair measured the host (a supervision stop after a silence beyond
+    // the budget, the plant's counters) and is spoiled; at most three pairs, and the claim
+    // is never weakened
+    let claim =
+        "5 ms controller stalls on the horizon cost ≤ 1.5× the tracking of a run without them (tests/horizon.rs)";
+    attempts(claim, 3, |attempt| {
         let (base, _) = run_with_stalls(&format!("hzb{attempt}"), 6, None);
         let (s, stalls) = run_with_stalls(&format!("hzs{attempt}"), 6, Some(stall));
         assert!(stalls >= 10, "only {stalls} stalls injected");
         assert_supervision_rules(&s);
         assert!(n(&s, "periods_on_horizon") >= 40 * stalls as u64, "the stalls were not run on the horizon: {s}");
         let (e, e0) = (f(&s, "max_abs_error_last2s"), f(&base, "max_abs_error_last2s"));
-        let stops = n(&s, "safe_stops");
         eprintln!(
-            "5 ms stalls ({stalls}): max |e| last 2 s {e:.3e} m, without stalls {e0:.3e} m ({:.2}×), {stops} safe stops",
+            "5 ms stalls ({stalls}): max |e| last 2 s {e:.3e} m, without stalls {e0:.3e} m ({:.2}×), {} safe stops (without stalls {})",
             e / e0,
+            s["safe_stops"],
+            base["safe_stops"]
         );
-        if stops == 0 && e <= 1.5 * e0 {
-            return;
+        for (run, r) in [("with the stalls", &s), ("without stalls", &base)] {
+            if r["safe_stops"] != 0 {
+                let why =
+                    supervision_stall(r).unwrap_or_else(|| panic!("{run}: a safe stop no host stall explains: {r}"));
+                return Attempt::Spoiled(format!("the run {run}: {why}"));
+            }
         }
-        // a host stall of its own on top of an injected one can outlast the horizon: that
-        // pair measured the host, not the horizon (a safe stop is then the designed answer,
-        // and it costs its own transient); any pair is repeated, at most three in all
-        tries.push((e, e0, stops));
-    }
-    // every pair met a host stall beyond the horizon: what still holds is the paper's
-    // tracking claim through the stops; a pair without a stop that tracked worse is a
-    // failure of the horizon
-    let clean: Vec<_> = tries.iter().filter(|t| t.2 == 0).collect();
-    assert!(
-        clean.is_empty(),
-        "with 5 ms stalls and no safe stop, max |e| last 2 s exceeded 1.5× the run without stalls: {tries:?}"
-    );
-    eprintln!("HOST TOO NOISY: every pair had a safe stop from a host stall on top of the injected ones: {tries:?}");
-    assert!(tries.iter().all(|t| t.0 <= 5e-4), "max |e| last 2 s beyond the paper's 5e-4 m: {tries:?}");
+        assert!(
+            e <= 1.5 * e0,
+            "with 5 ms stalls and no safe stop, max |e| last 2 s {e:.3e} m > 1.5× the run without stalls ({e0:.3e} m)"
+        );
+        Attempt::Proven(())
+    });
 }
 
 #[test]
@@ -150,7 +151,8 @@ fn controller_stalls_beyond_the_budget_safe_stop_and_re_arm() {
     // commands, `max_consecutive_misses`, beyond 1.5× the injected stall) whose transient
     // is the host's: a run with one is reported and made again, at most 3 runs
     let stall = Duration::from_millis(20);
-    for attempt in 1..=3 {
+    let claim = "20 ms controller stalls safe-stop, re-arm and keep max |e| last 2 s < 5e-3 m (tests/horizon.rs)";
+    attempts(claim, 3, |attempt| {
         let (s, stalls) = run_with_stalls(&format!("hzlong{attempt}"), 6, Some(stall));
         assert!(stalls >= 10, "only {stalls} stalls injected");
         assert_supervision_rules(&s);
@@ -170,16 +172,15 @@ fn controller_stalls_beyond_the_budget_safe_stop_and_re_arm() {
         eprintln!(
             "20 ms stalls ({stalls}, run {attempt}): {stops} safe stops, max |e| last 2 s {e:.3e} m, longest silence {silence} periods"
         );
-        if e >= 5e-3 && silence * 2 > 3 * stall_periods && attempt < 3 {
-            eprintln!(
-                "HOST STALL: run {attempt}: a silence of {silence} periods, beyond the injected {stall_periods}; again"
-            );
-            continue;
+        if e >= 5e-3 && silence * 2 > 3 * stall_periods {
+            return Attempt::Spoiled(format!(
+                "a silence of {silence} periods (max_consecutive_misses) beyond 1.5× the injected {stall_periods}; max |e| last 2 s {e:.3e} m"
+            ));
         }
         // bounded well inside the trajectory's 0.5 m amplitude
         assert!(e < 5e-3, "max |e| last 2 s = {e} m, longest silence {silence} periods (injected {stall_periods})");
-        return;
-    }
+        Attempt::Proven(())
+    });
 }
 
 #[test]
@@ -187,38 +188,32 @@ fn losing_the_identifier_is_not_a_stop() {
     let _g = spin_lock();
     // a host stall longer than the budget safe-stops the plant whatever the identifier
     // does, and the transient that follows (its size set by the stall's length) is the
-    // host's: such a run is reported and repeated, at most three runs in all, and the
-    // tracking claim is checked on a run without one
-    for attempt in 1..=3 {
+    // host's: such a run, or a baseline with one, is spoiled (the plant's counters say so),
+    // at most three attempts, and the tracking claim is checked on a run without one
+    let claim = "with the identifier killed, the run tracks as with a live one (tests/horizon.rs)";
+    attempts(claim, 3, |attempt| {
         let s = match run_and_kill_identifier(&format!("hzid{attempt}")) {
             Ok(s) => s,
-            Err(stale) => {
-                eprintln!("HOST STALL: run {attempt}: the identifier ended before the kill ({stale}); repeated");
-                continue;
-            }
+            Err(stale) => return Attempt::Spoiled(stale),
         };
         let e = f(&s, "max_abs_error_last2s");
         eprintln!(
             "run {attempt}, identifier killed at 3 s: max |e| last 2 s = {e:.3e} m, {} safe stops, {} late periods, {} samples lost",
             s["safe_stops"], s["late_periods"], s["samples_lost"]
         );
-        if s["safe_stops"] != 0 {
-            // it recovered (run_and_kill_identifier); tracking is judged on a run without
-            // a stop
-            eprintln!("run {attempt} had a safe stop (a host stall beyond the budget): repeated");
-            continue;
+        if let Some(stall) = supervision_stall(&s) {
+            return Attempt::Spoiled(stall);
         }
-        assert_tracks_as_with_a_live_identifier(e);
-        return;
-    }
-    panic!("three runs, each with a host stall longer than the budget: the tracking claim was never checked");
+        assert_eq!(s["safe_stops"], 0, "a safe stop that no host stall explains: {s}");
+        tracks_as_with_a_live_identifier(e, attempt)
+    });
 }
 
 /// The default run (without --keep-going) with its identifier SIGKILLed at 3 s of the
 /// run's own time; checks that the run went on and reported the loss, and returns its
-/// summary. `Err`: the identifier had ended on its own before, having taken the plant for
-/// dead (no sample for its `--stale-s`, 2 s: a host stall that long); any other end of it
-/// fails the test.
+/// summary. `Err` (the evidence): the identifier had ended on its own before, having taken
+/// the plant for dead (its report's `plant_stale`: no sample for its `--stale-s`, 2 s, a
+/// host stall that long); any other end of it fails the test.
 fn run_and_kill_identifier(tag: &str) -> Result<serde_json::Value, String> {
     let p = prefix(tag);
     let _r = Reaper(p.clone());
@@ -248,7 +243,10 @@ fn run_and_kill_identifier(tag: &str) -> Result<serde_json::Value, String> {
         let rep: serde_json::Value = serde_json::from_str(&read("identifier.json")).unwrap_or_default();
         if rep["plant_stale"] == true {
             kill_if_running(&mut child);
-            return Err(rep["failure"].to_string());
+            return Err(format!(
+                "the identifier took the plant for dead before the kill (identifier.json plant_stale, {} SMI steps)",
+                rep["smi_steps"]
+            ));
         }
         panic!(
             "no identifier process at 3 s of the run\nidentifier.json: {}\nidentifier.log: {}",
@@ -267,34 +265,36 @@ fn run_and_kill_identifier(tag: &str) -> Result<serde_json::Value, String> {
     if s["safe_stops"] != 0 {
         // a safe stop's transient is set by the host's stall (u = 0 for as long as it
         // lasts beyond the budget: 0.9 m after 150 ms on the 2 Hz trajectory); the run must
-        // still recover, to within 1e-2 m from 1 s after the last stop
-        assert_tracks_or_recovers(&s, &out.join("trace.csv"), 1e-2);
+        // still recover, to within 1e-2 m from 1 s after the last stop (a stop too close to
+        // the end to judge that spoils the attempt)
+        if let Attempt::Spoiled(why) = tracks_or_recovers(&s, &out.join("trace.csv"), 1e-2) {
+            return Err(why);
+        }
     }
     Ok(s)
 }
 
 /// Held bounds track as well as live ones: on a healthy host within 1e-5 m (the live
 /// identifier's run gives ~5e-6 m); a noisy host (late periods) costs tracking with a live
-/// identifier too, so a larger error is compared with the same run without the kill,
-/// made now.
-fn assert_tracks_as_with_a_live_identifier(e: f64) {
+/// identifier too, so a larger error is compared with the same run without the kill, made
+/// now. A baseline with a safe stop would make any error pass: it spoils the attempt.
+fn tracks_as_with_a_live_identifier(e: f64, attempt: u32) -> Attempt<()> {
     if e <= 1e-5 {
-        return;
+        return Attempt::Proven(());
     }
-    // a baseline with a safe stop would make any error pass: such a one is repeated too
-    for attempt in 1..=3 {
-        let base = run_10s_baseline(attempt);
-        let e0 = f(&base, "max_abs_error_last2s");
-        eprintln!(
-            "baseline {attempt} without the kill: {e0:.3e} m, {} late periods, {} safe stops",
-            base["late_periods"], base["safe_stops"]
-        );
-        if base["safe_stops"] == 0 {
-            assert!(e <= 1.5 * e0.max(1e-5 / 1.5), "max |e| last 2 s = {e}, the same run without the kill {e0}");
-            return;
-        }
+    let base = run_10s_baseline(attempt);
+    let e0 = f(&base, "max_abs_error_last2s");
+    eprintln!(
+        "baseline {attempt} without the kill: {e0:.3e} m, {} late periods, {} safe stops",
+        base["late_periods"], base["safe_stops"]
+    );
+    if base["safe_stops"] != 0 {
+        let why = supervision_stall(&base)
+            .unwrap_or_else(|| panic!("the baseline: a safe stop no host stall explains: {base}"));
+        return Attempt::Spoiled(format!("the baseline without the kill: {why}"));
     }
-    panic!("three baselines, each with a host stall longer than the budget: nothing to compare with");
+    assert!(e <= 1.5 * e0.max(1e-5 / 1.5), "max |e| last 2 s = {e}, the same run without the kill {e0}");
+    Attempt::Proven(())
 }
 
 /// The run of [`losing_the_identifier_is_not_a_stop`] with its identifier alive.

@@ -2,44 +2,39 @@
 //! network. Plant and controller run here (the host's network namespace); the identifier
 //! runs in a network namespace of its own, joined by a veth pair, on another iceoryx2
 //! prefix, so that nothing can reach it through /dev/shm (which namespaces share): the
-//! bounds can only come back over Zenoh. Where namespaces cannot be made, the far side
-//! runs on the loopback, and the test says so.
+//! bounds can only come back over Zenoh. Where a namespace cannot be made the tests fail
+//! ([`Netns::required`]; outside CI, `SMIARC_ALLOW_NO_NETNS=1` makes them NOT RUN, listed).
 //!
 //! Each remote run is judged against a run with a local identifier made in the same test
 //! under the same conditions (the host is noisy: ~3 % of each core lost in 50 µs..ms gaps).
+//! A run the host spoiled is made again by tests/common/attempts.rs, on the stack's own
+//! counters (a supervision stop after a silence beyond the budget; a plant taken for dead
+//! that itself woke that late); a failure is never caught.
 
 mod common;
 use common::*;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-/// Where the far side runs: a namespace with its veth pair, or the loopback (fallback).
+/// Where the far side runs: a namespace with its veth pair.
 struct Far {
-    netns: Option<Netns>,
+    netns: Netns,
     /// The address the stack's bridge listens on (the far side connects to it).
     listen_ip: String,
 }
 
 impl Far {
-    fn make() -> Far {
-        match Netns::create() {
-            Ok(n) => Far { listen_ip: n.host_ip.clone(), netns: Some(n) },
-            Err(e) => {
-                eprintln!("LOOPBACK FALLBACK: no network namespace ({e}); the identifier side runs on 127.0.0.1");
-                Far { netns: None, listen_ip: "127.0.0.1".into() }
-            }
-        }
+    /// The far side of `test` ([`Netns::required`]: without a namespace the test fails, or
+    /// outside CI with `SMIARC_ALLOW_NO_NETNS=1` is NOT RUN and listed).
+    fn make(test: &str) -> Option<Far> {
+        let n = Netns::required(&format!("{test} (tests/remote.rs)"))?;
+        Some(Far { listen_ip: n.host_ip.clone(), netns: n })
     }
 
     fn command(&self) -> Command {
-        match &self.netns {
-            Some(n) => {
-                let mut c = Command::new("ip");
-                c.args(["netns", "exec", &n.ns, smiarc()]);
-                c
-            }
-            None => Command::new(smiarc()),
-        }
+        let mut c = Command::new("ip");
+        c.args(["netns", "exec", &self.netns.ns, smiarc()]);
+        c
     }
 }
 
@@ -145,18 +140,8 @@ fn remote_run(
     assert!(wait_for_file(&d.join("run").join("run.mcap"), Duration::from_secs(40)), "{tag}: the run did not start");
     assert!(pids_of(&p, "identifier").is_empty(), "{tag}: a local identifier runs on the stack's prefix");
     assert_eq!(pids_of(&p, "zenoh-bridge").len(), 1, "{tag}: no stack-side bridge");
-    let fault = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| during(&p, &endpoint, &mut fs)));
-    if let Err(panic) = fault {
-        // say what the run and the far side said
-        let (_, s) = finish_run(child, tag);
-        let far_log = std::fs::read_to_string(d.join("far.log")).unwrap_or_default();
-        eprintln!("{tag}: the fault could not be injected; the run's summary: {s}\n{tag}: the identifier side's log:\n{far_log}");
-        if host_stall(&s) {
-            // a host stall (see the callers): no fault was injected
-            return (false, s, serde_json::Value::Null);
-        }
-        std::panic::resume_unwind(panic);
-    }
+    // a panic here (the fault could not be injected) fails the test: never caught
+    during(&p, &endpoint, &mut fs);
     let (ok, s) = finish_run(child, tag);
     let st = fs.wait();
     assert!(st.is_some_and(|s| s.success()), "{tag}: the identifier side ended with {st:?}");
@@ -164,12 +149,14 @@ fn remote_run(
     (ok, s, far_rep)
 }
 
-/// A run that ended because the plant's host stalled beyond the controller's staleness
-/// limit, or whose launcher the host starved (more than a tenth of the telemetry lost: it
-/// could not tell a monitor where the run was): the host was measured, not the link.
-fn host_stall(s: &serde_json::Value) -> bool {
-    let starved = s["telemetry_lost"].as_u64().unwrap_or(0) * 10 > s["samples_published"].as_u64().unwrap_or(0);
-    s["failure"].as_str().is_some_and(|f| f.contains("stale")) || starved
+/// The controller's `--dead-s` in these runs (its default): a plant silent that long is
+/// taken for dead.
+const DEAD_S: f64 = 2.0;
+
+/// A failed run that the host spoiled: the controller took the plant for dead and the plant
+/// itself woke that late ([`plant_stale_stall`]). Any other failure is the stack's.
+fn spoiled_by_a_stale_plant(ok: bool, s: &serde_json::Value) -> Option<String> {
+    (!ok).then(|| plant_stale_stall(s, DEAD_S)).flatten()
 }
 
 fn f(s: &serde_json::Value, k: &str) -> f64 {
@@ -235,13 +222,6 @@ fn watch_over_zenoh(far: &Far, p: &str, endpoint: &str) {
     eprintln!("top over zenoh lists {}", v["stacks"]);
 }
 
-/// A pair of 10 s real-time runs is healthy when both completed without a safe stop: a
-/// host stall beyond the command horizon (this 2-core host runs compilers beside the test)
-/// costs a transient of its own, in either run, and then the pair measured the host.
-fn healthy(ok: bool, s: &serde_json::Value) -> bool {
-    ok && s["status"] == "ok" && s["safe_stops"].as_u64() == Some(0)
-}
-
 fn ms(lat: &serde_json::Value, k: &str) -> f64 {
     n(lat, k) as f64 / 1e6
 }
@@ -249,55 +229,61 @@ fn ms(lat: &serde_json::Value, k: &str) -> f64 {
 #[test]
 fn a_remote_identifier_tracks_as_a_local_one() {
     let _g = spin_lock();
-    let far = Far::make();
-    let mut tries = vec![];
-    for attempt in 0..3 {
+    let claim = "a remote identifier tracks as a local one, ≤ 1.5× (tests/remote.rs)";
+    let Some(far) = Far::make(claim) else { return };
+    // a pair with a run the host spoiled (a supervision stop after a silence beyond the
+    // budget, or a plant stale because it woke that late) measured the host, not the link;
+    // at most three pairs; any other failure of either run fails the test
+    attempts(claim, 3, |attempt| {
         let (ok0, base) = local_run(&format!("rmb{attempt}"), "10", "realtime");
         let (ok, s, far_rep) = remote_run(&far, &format!("rmr{attempt}"), "10", "realtime", |p, endpoint, _| {
             watch_over_zenoh(&far, p, endpoint)
         });
-        if ok {
-            // whatever the host did: the bounds came over zenoh, every sample accounted
-            // for, and θ never left ρ̂
-            assert_over_zenoh(&s, &far_rep);
-            assert_eq!(s["theta_inside_bounds_always"], true, "θ left ρ̂: {s}");
-            // in real time a batch closes after 5 ms (50 samples) at the latest
-            let c = &s["remote"]["counters"];
-            assert!(n(c, "batches") * 60 >= n(c, "samples_out"), "batches of more than 60 samples: {c}");
+        print_pair(attempt, ok, &s, ok0, &base);
+        for (run, ok, r) in [("remote", ok, &s), ("local", ok0, &base)] {
+            if let Some(why) = spoiled_by_a_stale_plant(ok, r).or_else(|| supervision_stall(r)) {
+                return Attempt::Spoiled(format!("the {run} run: {why}"));
+            }
+            assert!(ok && r["status"] == "ok", "the {run} run failed: {r}");
+            assert_eq!(r["safe_stops"], 0, "the {run} run: a safe stop no host stall explains: {r}");
         }
-        let (e, e0) = (s["max_abs_error_last2s"].as_f64(), base["max_abs_error_last2s"].as_f64());
+        // the bounds came over zenoh, every sample accounted for, and θ never left ρ̂
+        assert_over_zenoh(&s, &far_rep);
+        assert_eq!(s["theta_inside_bounds_always"], true, "θ left ρ̂: {s}");
+        // in real time a batch closes after 5 ms (50 samples) at the latest
         let c = &s["remote"]["counters"];
-        eprintln!(
-            "{} attempt {attempt}: remote {} (max |e| last 2 s {e:?} m, {} safe stops), local {} ({e0:?} m, {} safe stops); bounds latency p50/p99 remote {:.2}/{:.2} ms, local {:.2}/{:.2} ms; samples lost {} (bridge input {}, dropped {}); bridge: longest pass {} ms ({} slow passes, preempted {} / blocked {} times in them), longest zenoh put {} ms",
-            if far.netns.is_some() { "veth" } else { "LOOPBACK FALLBACK" },
-            if ok { "ok" } else { "FAILED" },
-            s["safe_stops"],
-            if ok0 { "ok" } else { "FAILED" },
-            base["safe_stops"],
-            ms(&s["latency_ns"]["bounds"], "p50"),
-            ms(&s["latency_ns"]["bounds"], "p99"),
-            ms(&base["latency_ns"]["bounds"], "p50"),
-            ms(&base["latency_ns"]["bounds"], "p99"),
-            s["samples_lost_identifier"],
-            c["samples_lost"],
-            c["samples_dropped"],
-            c["longest_pass_ms"],
-            c["slow_passes"],
-            c["slow_pass_preempted"],
-            c["slow_pass_blocked"],
-            c["longest_put_ms"],
-        );
-        let clean = healthy(ok, &s) && healthy(ok0, &base);
-        if let (true, Some(e), Some(e0)) = (clean, e, e0) {
-            assert!(e <= 1.5 * e0, "remote tracking (max |e| last 2 s) {e:.3e} m > 1.5× the local run's {e0:.3e} m");
-            return;
-        }
-        tries.push((ok, ok0, e, e0, s["safe_stops"].clone(), base["safe_stops"].clone()));
-    }
-    // three pairs, each with a failed or safe-stopped run: the host, not the link, was
-    // measured; say so, and fail if no remote run even completed
-    eprintln!("HOST TOO NOISY: no healthy pair of runs in three: {tries:?}");
-    assert!(tries.iter().any(|t| t.0), "no remote run completed in three attempts: {tries:?}");
+        assert!(n(c, "batches") * 60 >= n(c, "samples_out"), "batches of more than 60 samples: {c}");
+        let (e, e0) = (f(&s, "max_abs_error_last2s"), f(&base, "max_abs_error_last2s"));
+        assert!(e <= 1.5 * e0, "remote tracking (max |e| last 2 s) {e:.3e} m > 1.5× the local run's {e0:.3e} m");
+        Attempt::Proven(())
+    });
+}
+
+/// What a pair of runs measured, on stderr.
+fn print_pair(attempt: u32, ok: bool, s: &serde_json::Value, ok0: bool, base: &serde_json::Value) {
+    let c = &s["remote"]["counters"];
+    let lat = |r: &serde_json::Value, k: &str| r["latency_ns"]["bounds"][k].as_u64().unwrap_or(0) as f64 / 1e6;
+    eprintln!(
+        "veth attempt {attempt}: remote {} (max |e| last 2 s {} m, {} safe stops), local {} ({} m, {} safe stops); bounds latency p50/p99 remote {:.2}/{:.2} ms, local {:.2}/{:.2} ms; samples lost {} (bridge input {}, dropped {}); bridge: longest pass {} ms ({} slow passes, preempted {} / blocked {} times in them), longest zenoh put {} ms",
+        if ok { "ok" } else { "FAILED" },
+        s["max_abs_error_last2s"],
+        s["safe_stops"],
+        if ok0 { "ok" } else { "FAILED" },
+        base["max_abs_error_last2s"],
+        base["safe_stops"],
+        lat(s, "p50"),
+        lat(s, "p99"),
+        lat(base, "p50"),
+        lat(base, "p99"),
+        s["samples_lost_identifier"],
+        c["samples_lost"],
+        c["samples_dropped"],
+        c["longest_pass_ms"],
+        c["slow_passes"],
+        c["slow_pass_preempted"],
+        c["slow_pass_blocked"],
+        c["longest_put_ms"],
+    );
 }
 
 /// In lock-step mode the controller waits for each β at its SMI instant, so a run is
@@ -305,7 +291,7 @@ fn a_remote_identifier_tracks_as_a_local_one() {
 #[test]
 fn remote_bounds_equal_the_local_runs_when_no_sample_is_lost() {
     let _g = spin_lock();
-    let far = Far::make();
+    let Some(far) = Far::make("remote bounds equal the local run's in lock-step") else { return };
     let (ok0, base) = local_run("rml", "10", "lockstep");
     assert!(ok0, "the local lock-step run failed: {base}");
     let (ok, s, far_rep) = remote_run(&far, "rmlr", "10", "lockstep", |_, _, _| {});
@@ -329,45 +315,33 @@ fn remote_bounds_equal_the_local_runs_when_no_sample_is_lost() {
 #[test]
 fn a_link_down_for_a_second_is_held_reported_and_rejoined() {
     let _g = spin_lock();
-    let far = Far::make();
-    for attempt in 0..2 {
+    let claim = "a link down for a second is held, reported and rejoined (tests/remote.rs)";
+    let Some(far) = Far::make(claim) else { return };
+    // a run the host spoiled (the plant stale because it woke that late) measured the host,
+    // not the link: at most two runs
+    attempts(claim, 2, |attempt| {
         let (ok, s, far_rep) = link_down_run(&far, &format!("rmd{attempt}"));
-        if !ok && attempt == 0 && host_stall(&s) {
-            // the plant's host stalled beyond the controller's staleness limit: the host
-            // was measured, not the link; one more run
-            eprintln!("HOST STALL: the run with the link down ended early ({}); once more", s["failure"]);
-            continue;
+        if let Some(why) = spoiled_by_a_stale_plant(ok, &s) {
+            return Attempt::Spoiled(why);
         }
-        assert_link_down_run(&far, ok, &s, &far_rep);
-        return;
-    }
+        assert_link_down_run(ok, &s, &far_rep);
+        Attempt::Proven(())
+    });
 }
 
 /// A 10 s real-time run with the link down for 1 s from t = 4 s.
 fn link_down_run(far: &Far, tag: &str) -> (bool, serde_json::Value, serde_json::Value) {
-    remote_run(far, tag, "10", "realtime", |p, _, fs| {
+    remote_run(far, tag, "10", "realtime", |p, _, _| {
         wait_until_run_time(p, 4.0);
-        match &far.netns {
-            Some(ns) => {
-                netns::ip(&["link", "set", &ns.veth, "down"]).unwrap();
-                std::thread::sleep(Duration::from_secs(1));
-                netns::ip(&["link", "set", &ns.veth, "up"]).unwrap();
-            }
-            None => {
-                eprintln!("LOOPBACK FALLBACK: the link's outage is the identifier side stopped for 1 s");
-                let pid = fs.child.id() as i32;
-                // SAFETY: plain kill(2) of our own child.
-                unsafe { libc::kill(pid, libc::SIGSTOP) };
-                std::thread::sleep(Duration::from_secs(1));
-                unsafe { libc::kill(pid, libc::SIGCONT) };
-            }
-        }
+        netns::ip(&["link", "set", &far.netns.veth, "down"]).unwrap();
+        std::thread::sleep(Duration::from_secs(1));
+        netns::ip(&["link", "set", &far.netns.veth, "up"]).unwrap();
     })
 }
 
 /// What the link-down run must show: completed, outage reported, ρ̂ held, losses counted,
 /// the identifier back.
-fn assert_link_down_run(far: &Far, ok: bool, s: &serde_json::Value, far_rep: &serde_json::Value) {
+fn assert_link_down_run(ok: bool, s: &serde_json::Value, far_rep: &serde_json::Value) {
     assert!(ok, "the run with the link down for 1 s did not complete with exit 0: {s}");
     assert_eq!(s["status"], "ok", "{s}");
     assert_over_zenoh(s, far_rep);
@@ -390,8 +364,7 @@ fn assert_link_down_run(far: &Far, ok: bool, s: &serde_json::Value, far_rep: &se
     assert!(n(c, "last_bounds_k") + 2 * 200 >= steps, "no bounds after the outage: {c}");
     assert!(n(c, "link_outages") >= 1 && f(c, "longest_outage_ms") >= 700.0, "{c}");
     eprintln!(
-        "{}: link down 1 s: outage {:.0} ms seen, {lost} samples lost ({lost_link} on the link), {} filter restarts, {} bounds lost, max |e| last 2 s {:.3e} m; bounds latency p50/p99 {:.2}/{:.2} ms",
-        if far.netns.is_some() { "veth" } else { "LOOPBACK FALLBACK" },
+        "veth: link down 1 s: outage {:.0} ms seen, {lost} samples lost ({lost_link} on the link), {} filter restarts, {} bounds lost, max |e| last 2 s {:.3e} m; bounds latency p50/p99 {:.2}/{:.2} ms",
         f(c, "longest_outage_ms"),
         n(s, "filter_restarts"),
         n(c, "bounds_lost"),
@@ -409,8 +382,9 @@ fn assert_link_down_run(far: &Far, ok: bool, s: &serde_json::Value, far_rep: &se
 #[test]
 fn a_foreign_peer_and_a_killed_remote_identifier_are_reported() {
     let _g = spin_lock();
-    let far = Far::make();
-    let (ok, s, far_rep) = foreign_and_kill_run(&far);
+    let claim = "a foreign peer and a killed remote identifier are reported (tests/remote.rs)";
+    let Some(far) = Far::make(claim) else { return };
+    let Some((ok, s, far_rep)) = foreign_and_kill_run(&far, claim) else { return };
     assert!(ok, "the run did not complete with exit 0: {s}");
     let events = s["events"].to_string();
     assert!(events.contains("a peer with a foreign run id 4242"), "the foreign peer is not in events: {events}");
@@ -423,8 +397,7 @@ fn a_foreign_peer_and_a_killed_remote_identifier_are_reported() {
     // kill was at ~4 s); how close to the end depends on the far side's share of the cores
     assert!(n(c, "last_bounds_k") > 60_000, "no bounds after the restart: {c}");
     eprintln!(
-        "{}: foreign peer: {} messages ignored; identifier killed and restarted ({} starts); {} filter restarts, max |e| last 2 s {:.3e} m",
-        if far.netns.is_some() { "veth" } else { "LOOPBACK FALLBACK" },
+        "veth: foreign peer: {} messages ignored; identifier killed and restarted ({} starts); {} filter restarts, max |e| last 2 s {:.3e} m",
         n(c, "foreign_run"),
         n(&far_rep["counters"], "identifier_starts"),
         n(&s, "filter_restarts"),
@@ -433,9 +406,9 @@ fn a_foreign_peer_and_a_killed_remote_identifier_are_reported() {
 }
 
 /// The run of the test above: a foreign peer from the start, the remote identifier killed
-/// at t ≈ 4 s. A run that a host stall ended early is reported and made once more.
-fn foreign_and_kill_run(far: &Far) -> (bool, serde_json::Value, serde_json::Value) {
-    for attempt in 0..2 {
+/// at t ≈ 4 s. A run the host spoiled (a stale plant that woke that late) is made once more.
+fn foreign_and_kill_run(far: &Far, claim: &str) -> Option<(bool, serde_json::Value, serde_json::Value)> {
+    attempts(claim, 2, |attempt| {
         let r = remote_run(far, &format!("rmk{attempt}"), "10", "realtime", |p, endpoint, fs| {
             let foreign = foreign_peer(far, p, endpoint);
             wait_until_run_time(p, 4.0);
@@ -447,13 +420,11 @@ fn foreign_and_kill_run(far: &Far) -> (bool, serde_json::Value, serde_json::Valu
             drop(foreign);
             let _ = std::fs::remove_dir_all(std::env::temp_dir().join(format!("{p}g-foreign")));
         });
-        if !r.0 && attempt == 0 && host_stall(&r.1) {
-            eprintln!("HOST STALL: the run ended early ({}); once more", r.1["failure"]);
-            continue;
+        match spoiled_by_a_stale_plant(r.0, &r.1) {
+            Some(why) => Attempt::Spoiled(why),
+            None => Attempt::Proven(r),
         }
-        return r;
-    }
-    unreachable!("the second attempt returns")
+    })
 }
 
 /// A second identifier-side bridge on the stack's keys that serves another run (id 4242),

@@ -3,8 +3,11 @@
 //! never run concurrently with each other on a 2-core machine.
 #![allow(dead_code)]
 
+pub mod attempts;
 pub mod ecat_emu;
 pub mod netns;
+#[allow(unused_imports)]
+pub use attempts::{attempts, plant_stale_stall, supervision_stall, watchdog_stall, Attempt};
 #[allow(unused_imports)]
 pub use ecat_emu::EcatEmu;
 #[allow(unused_imports)]
@@ -135,12 +138,12 @@ pub fn suite_held_up(v: &serde_json::Value) -> bool {
     v["held_up_max_ns"].as_f64().is_some_and(|ns| beyond_held_up_limit(v, ns))
 }
 
-/// A `smiarc conformance --json` report that measured the host, not the plant: the suite
-/// was held up ([`suite_held_up`]), or the plant was, once: its samples on time at the
-/// median (within a period), one burst more than 10 periods late, and only the rows that
-/// time the samples failed (the rate, consecutive k). A plant late all the time, or any
-/// other row failing, is the plant's.
-pub fn conformance_host_stall(v: &serde_json::Value) -> bool {
+/// A `smiarc conformance --json` report that measured the host, not the plant, and the
+/// evidence: the suite was held up ([`suite_held_up`]), or the plant was, once: its
+/// samples on time at the median (within a period), one burst more than 10 periods late,
+/// and only the rows that time the samples failed (the rate, consecutive k). A plant late
+/// all the time, or any other row failing, is the plant's (`None`).
+pub fn conformance_host_stall(v: &serde_json::Value) -> Option<String> {
     let period_ns = 1e9 / v["rate_hz"].as_f64().unwrap_or(f64::INFINITY);
     let ns = |k: &str| v[k].as_f64().unwrap_or(f64::NAN);
     let timing = ["samples at the declared rate", "consecutive k, t = k·h"];
@@ -149,28 +152,25 @@ pub fn conformance_host_stall(v: &serde_json::Value) -> bool {
         .is_some_and(|c| c.iter().filter(|r| r["pass"] != true).all(|r| timing.iter().any(|t| r["name"] == *t)));
     let plant_held_up =
         ns("lateness_p50_ns") < period_ns && beyond_held_up_limit(v, ns("lateness_max_ns")) && only_timing;
-    suite_held_up(v) || plant_held_up
+    (suite_held_up(v) || plant_held_up).then(|| {
+        format!(
+            "the host held the suite up for {} ns (held_up_max_ns) or the plant for {} ns (lateness_max_ns, p50 {} ns), {:.0} ns a period",
+            v["held_up_max_ns"], v["lateness_max_ns"], v["lateness_p50_ns"], period_ns
+        )
+    })
 }
 
-/// Why a drive bridge's failed conformance run (`v`, the bridge's plant.json `rep`) may
-/// be made again, if it may: a `cycle` (datagram, frame) answered too late, a gap in k the
-/// bridge counted and nothing else failed; or a host stall ([`conformance_host_stall`]).
-/// `None`: the failure is the bridge's.
+/// Why a drive bridge's failed conformance run (`v`, the bridge's plant.json `rep`) was
+/// spoiled by the host, if it was: a `cycle` (datagram, frame) answered too late, a gap in
+/// k the bridge counted (`samples_skipped_feedback_lost`) and nothing else failed; or a
+/// host stall ([`conformance_host_stall`]). `None`: the failure is the bridge's.
 pub fn bridge_conformance_retry(v: &serde_json::Value, rep: &serde_json::Value, cycle: &str) -> Option<String> {
     let failed = failed_rows(v);
-    let only_gaps = failed.len() == 1
-        && failed[0].contains("consecutive k")
-        && rep["samples_skipped_feedback_lost"].as_u64().unwrap_or(0) > 0;
-    if conformance_host_stall(v) {
-        Some(format!(
-            "HOST STALL: the host held the suite up for {} ns or the plant side for {} ns",
-            v["held_up_max_ns"], v["lateness_max_ns"]
-        ))
-    } else if only_gaps {
-        Some(format!("a late {cycle} made a counted gap"))
-    } else {
-        None
-    }
+    let skipped = rep["samples_skipped_feedback_lost"].as_u64().unwrap_or(0);
+    let only_gaps = failed.len() == 1 && failed[0].contains("consecutive k") && skipped > 0;
+    conformance_host_stall(v).or_else(|| {
+        only_gaps.then(|| format!("a late {cycle}: {skipped} samples skipped for lost feedback (counted by the bridge), the only failed row consecutive k"))
+    })
 }
 
 pub fn read_json(p: &Path) -> serde_json::Value {
@@ -473,23 +473,36 @@ pub fn settled_error(trace: &Path, settle_s: f64, min_s: f64) -> (f64, Option<f6
 }
 
 /// A run's tracking: max |e| over the last 2 s below `bound` when the run had no safe stop;
-/// after a safe stop (a host stall beyond the budget, its transient the host's), below
-/// `bound` again from 1 s after the last one ([`settled_error`]), or reported when that
-/// was too close to the end to judge.
-pub fn assert_tracks_or_recovers(s: &serde_json::Value, trace: &Path, bound: f64) {
+/// after a safe stop that a host stall explains ([`supervision_stall`]: its transient is
+/// the host's), below `bound` again from 1 s after the last one ([`settled_error`]). A
+/// stop too close to the end to judge the recovery spoils the attempt; a stop the host does
+/// not explain, or an error beyond the bound, fails.
+pub fn tracks_or_recovers(s: &serde_json::Value, trace: &Path, bound: f64) -> Attempt<()> {
     let last2 = s["max_abs_error_last2s"].as_f64().unwrap_or(f64::NAN);
     if s["safe_stops"] == 0 {
         assert!(last2 < bound, "tracking lost: max |e| last 2 s = {last2} m (bound {bound})");
-        return;
+        return Attempt::Proven(());
     }
+    let stall = supervision_stall(s)
+        .unwrap_or_else(|| panic!("a safe stop that no host stall explains (the plant's counters): {s}"));
     match settled_error(trace, 1.0, 0.5) {
         (t, Some(e)) => {
-            assert!(e < bound, "not recovered 1 s after the last safe stop (t = {t:.3} s): max |e| {e} m (bound {bound})");
-            eprintln!("HOST STALL: {} safe stops, the last at t = {t:.3} s; max |e| from 1 s after it {e:.3e} m", s["safe_stops"]);
+            assert!(
+                e < bound,
+                "not recovered 1 s after the last safe stop (t = {t:.3} s): max |e| {e} m (bound {bound})"
+            );
+            eprintln!("HOST STALL: {stall}; the last stop at t = {t:.3} s; max |e| from 1 s after it {e:.3e} m");
+            Attempt::Proven(())
         }
-        (t, None) => eprintln!(
-            "HOST STALL: {} safe stops, the last at t = {t:.3} s, too close to the end to judge the recovery (max |e| last 2 s {last2:.3e} m)",
-            s["safe_stops"]
-        ),
+        (t, None) => {
+            Attempt::Spoiled(format!("{stall}; the last at t = {t:.3} s, too close to the end to judge the recovery"))
+        }
     }
+}
+
+/// [`tracks_or_recovers`] on a run made once: a spoiled judgement is a claim not proven
+/// (listed; it fails unless `SMIARC_NOT_PROVEN_OK=1`).
+pub fn assert_tracks_or_recovers(claim: &str, s: &serde_json::Value, trace: &Path, bound: f64) {
+    let mut once = Some(tracks_or_recovers(s, trace, bound));
+    attempts(claim, 1, |_| once.take().expect("one attempt"));
 }

@@ -100,6 +100,64 @@ impl Netns {
     }
 }
 
+/// What a test does when no namespace can be made ([`Netns::required`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum NoNetns {
+    /// `CI=true`: CI runs as root, so this is a broken set-up: fail.
+    Fail,
+    /// `SMIARC_ALLOW_NO_NETNS=1` outside CI: say NOT RUN, list it, and return.
+    NotRun,
+    /// Otherwise: fail, saying how to allow it.
+    FailUnlessAllowed,
+}
+
+impl NoNetns {
+    pub fn from_env() -> NoNetns {
+        let var = |k: &str, v: &str| std::env::var(k).is_ok_and(|x| x.eq_ignore_ascii_case(v));
+        if var("CI", "true") || var("CI", "1") {
+            NoNetns::Fail
+        } else if var("SMIARC_ALLOW_NO_NETNS", "1") {
+            NoNetns::NotRun
+        } else {
+            NoNetns::FailUnlessAllowed
+        }
+    }
+}
+
+impl Netns {
+    /// A namespace for `test`, which cannot make its claim without one. When none can be
+    /// made: under `CI=true` the test fails (a broken set-up); outside CI it fails too,
+    /// unless `SMIARC_ALLOW_NO_NETNS=1`, with which it prints NOT RUN, is put on the "not
+    /// proven" list and returns `None` (docs/testing.md).
+    pub fn required(test: &str) -> Option<Netns> {
+        Netns::create_or(test, Netns::create(), NoNetns::from_env())
+    }
+
+    /// [`Netns::required`] with the attempt and the rule given.
+    pub fn create_or(test: &str, made: Result<Netns, String>, rule: NoNetns) -> Option<Netns> {
+        let e = match made {
+            Ok(n) => return Some(n),
+            Err(e) => e,
+        };
+        let why = format!("{test}: NOT RUN: cannot make a network namespace with a veth pair ({e})");
+        match rule {
+            NoNetns::Fail => panic!("{why}; under CI=true (root) that is a broken set-up"),
+            NoNetns::FailUnlessAllowed => {
+                panic!("{why}; run as root, or set SMIARC_ALLOW_NO_NETNS=1 to list it as not run")
+            }
+            NoNetns::NotRun => {
+                eprintln!("\n!!! {why}\n");
+                super::attempts::not_proven(
+                    &super::attempts::NotProven { ok: true, ..super::attempts::NotProven::from_env() },
+                    test,
+                    &[format!("NOT RUN: {e}")],
+                );
+                None
+            }
+        }
+    }
+}
+
 impl Drop for Netns {
     fn drop(&mut self) {
         let _ = ip(&["link", "del", &self.veth]); // the peer goes with it
