@@ -12,8 +12,9 @@
 //! force quantisation is a bounded input disturbance of ±0.02 N that the robust term
 //! absorbs: tracking stays within the paper's 0.1 % claim (5e-4 m), which is asserted
 //! whenever the run had < 2 % deadline misses and no safe stop, and with 20× the simulated
-//! error as a second bound when, in addition, no command was missed more than twice in a
-//! row (a command held over a longer stall is a model error of its own); measured:
+//! error as a second bound when, in addition, every missed period was bridged by the
+//! controller's horizon (`periods_held` = 0: a command held over a stall is a model error
+//! of its own); measured:
 //! 9.6e-6 m against simulate's 5.1e-6 m. On an overloaded machine the stack's own real-time loop
 //! degrades with plant-sim just as much: every run asserts the loop closed, the bounds stayed
 //! consistent and nothing was silently absorbed, and a run the host denied the healthy
@@ -195,9 +196,9 @@ fn paper_scenario_through_the_bridge_to_an_emulator_in_a_network_namespace() {
     .max_abs_error_last2s
     .unwrap();
     // tracking is compared with simulate on a healthy real-time run only: < 2 % deadline
-    // misses, no safe stop (u = 0 for even a few periods costs millimetres), no command
-    // missed more than twice in a row, no drive watchdog; a run the host denied that is
-    // spoiled (the plant's counters say how), at most 3 runs
+    // misses, no safe stop (u = 0 for even a few periods costs millimetres), every missed
+    // period bridged by a horizon entry (none held the last command), no drive watchdog; a
+    // run the host denied that is spoiled (the plant's counters say how), at most 3 runs
     attempts(claim, 3, |attempt| netns_run(&netns, attempt, sim));
 }
 
@@ -215,8 +216,11 @@ fn netns_run(netns: &Netns, attempt: u32, sim: f64) -> Attempt<()> {
     let misses = s["deadline_misses"].as_u64().unwrap();
     let e2 = s["max_abs_error_last2s"].as_f64().unwrap();
     eprintln!(
-        "through the drive over a veth pair (run {attempt}): max|e| last 2 s {e2:.3e} m (simulate {sim:.3e}), rms {:.3e}, {misses} deadline misses, {} safe stops, width/initial {}, drive cycle round trip {}, datagrams sent {} lost {}",
+        "through the drive over a veth pair (run {attempt}): max|e| last 2 s {e2:.3e} m (simulate {sim:.3e}), rms {:.3e}, {misses} deadline misses ({} on the horizon, {} held, longest {}), {} safe stops, width/initial {}, drive cycle round trip {}, datagrams sent {} lost {}",
         s["rms_error_last2s"].as_f64().unwrap(),
+        s["periods_on_horizon"],
+        s["periods_held"],
+        s["max_consecutive_misses"],
         s["safe_stops"],
         s["width_ratio_final"],
         p["cycle_round_trip"],
@@ -242,9 +246,14 @@ fn netns_run(netns: &Netns, attempt: u32, sim: f64) -> Attempt<()> {
     }
     // the paper's claim, even with commands held over a stall of up to 10 periods
     assert!(e2 <= 5e-4, "max|e| last 2 s = {e2}");
-    let stall = s["max_consecutive_misses"].as_u64().unwrap();
-    if stall > 2 {
-        return Attempt::Spoiled(format!("a command missed {stall} periods in a row (max_consecutive_misses)"));
+    // a missed period is bridged by the controller's horizon (its entry for the period);
+    // one with no entry held the last command instead, a model error of its own
+    let held = s["periods_held"].as_u64().unwrap();
+    if held > 0 {
+        return Attempt::Spoiled(format!(
+            "{held} missed periods held the last command (periods_held; longest silence {} periods)",
+            s["max_consecutive_misses"]
+        ));
     }
     let bound = (20.0 * sim).min(5e-4);
     assert!(e2 <= bound, "max|e| last 2 s = {e2}, simulate {sim}, bound {bound}");
