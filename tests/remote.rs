@@ -205,8 +205,9 @@ fn assert_over_zenoh(s: &serde_json::Value, far: &serde_json::Value) {
 }
 
 /// Remote watching: from the far side, `smiarc top --zenoh-connect … --once --json` lists
-/// the stack and gives its snapshot.
-fn watch_over_zenoh(far: &Far, p: &str, endpoint: &str) {
+/// the stack and gives its snapshot. `Err`: top saw no stack (its stderr), judged once the
+/// run's summary is there ([`starved_launcher`]); anything else it shows wrong fails.
+fn watch_over_zenoh(far: &Far, p: &str, endpoint: &str) -> Result<(), String> {
     let mut c = far.command();
     c.args(["top", "--zenoh-connect", endpoint, "--once", "--json", "--wait", "5"]);
     let o = wait_output(
@@ -214,16 +215,27 @@ fn watch_over_zenoh(far: &Far, p: &str, endpoint: &str) {
         Duration::from_secs(20),
         &["top"],
     );
-    assert!(o.status.success(), "top over zenoh: {}", String::from_utf8_lossy(&o.stderr));
+    if !o.status.success() {
+        return Err(String::from_utf8_lossy(&o.stderr).trim().to_string());
+    }
     let v = json(&o);
     assert_eq!(v["transport"], "zenoh", "{v}");
     assert!(v["stacks"].as_array().unwrap().iter().any(|x| x == p), "{p} not listed: {v}");
     assert_eq!(v["snapshots"][p]["prefix"], p, "{v}");
     eprintln!("top over zenoh lists {}", v["stacks"]);
+    Ok(())
 }
 
 fn ms(lat: &serde_json::Value, k: &str) -> f64 {
     n(lat, k) as f64 / 1e6
+}
+
+/// A run whose launcher the host starved, by its own counters: more than a tenth of the
+/// telemetry lost (`telemetry_lost` of `samples_published`), so it could not tell a
+/// monitor where the run was.
+fn starved_launcher(s: &serde_json::Value) -> Option<String> {
+    let (lost, published) = (n(s, "telemetry_lost"), n(s, "samples_published"));
+    (lost * 10 > published).then(|| format!("the launcher lost {lost} of {published} telemetry messages (> 1/10)"))
 }
 
 #[test]
@@ -236,10 +248,15 @@ fn a_remote_identifier_tracks_as_a_local_one() {
     // at most three pairs; any other failure of either run fails the test
     attempts(claim, 3, |attempt| {
         let (ok0, base) = local_run(&format!("rmb{attempt}"), "10", "realtime");
+        let mut watched = Ok(());
         let (ok, s, far_rep) = remote_run(&far, &format!("rmr{attempt}"), "10", "realtime", |p, endpoint, _| {
-            watch_over_zenoh(&far, p, endpoint)
+            watched = watch_over_zenoh(&far, p, endpoint)
         });
         print_pair(attempt, ok, &s, ok0, &base);
+        if let Err(top) = watched {
+            let why = starved_launcher(&s).unwrap_or_else(|| panic!("top over zenoh: {top}\nthe run: {s}"));
+            return Attempt::Spoiled(format!("top over zenoh saw no stack ({top}): {why}"));
+        }
         for (run, ok, r) in [("remote", ok, &s), ("local", ok0, &base)] {
             if let Some(why) = spoiled_by_a_stale_plant(ok, r).or_else(|| supervision_stall(r)) {
                 return Attempt::Spoiled(format!("the {run} run: {why}"));
