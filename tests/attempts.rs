@@ -61,12 +61,13 @@ fn a_failure_is_not_retried() {
 
 #[test]
 fn a_stop_after_a_silence_beyond_the_budget_is_the_hosts_one_within_it_is_not() {
-    let s = json!({"safe_stops": 1, "budget_exhaustions": 1, "max_consecutive_misses": 200, "supervision_budget_periods": 150});
+    let mut s = json!({"status": "ok", "safe_stops": 1, "budget_exhaustions": 1, "max_consecutive_misses": 200, "supervision_budget_periods": 150});
     assert!(supervision_stall(&s).is_some());
-    let s = json!({"safe_stops": 1, "budget_exhaustions": 1, "max_consecutive_misses": 100, "supervision_budget_periods": 150});
+    s["status"] = "failed".into();
+    assert!(supervision_stall(&s).is_none(), "a failed run's silence (its controller gone) is not the host's");
+    let s = json!({"status": "ok", "safe_stops": 1, "budget_exhaustions": 1, "max_consecutive_misses": 100, "supervision_budget_periods": 150});
     assert!(supervision_stall(&s).is_none());
-    let s =
-        json!({"safe_stops": 1, "fault_stops": 1, "max_consecutive_misses": 200, "supervision_budget_periods": 150});
+    let s = json!({"status": "ok", "safe_stops": 1, "fault_stops": 1, "max_consecutive_misses": 200, "supervision_budget_periods": 150});
     assert!(supervision_stall(&s).is_none(), "a fault's stop is not the host's");
 }
 

@@ -258,10 +258,13 @@ fn a_remote_identifier_tracks_as_a_local_one() {
             return Attempt::Spoiled(format!("top over zenoh saw no stack ({top}): {why}"));
         }
         for (run, ok, r) in [("remote", ok, &s), ("local", ok0, &base)] {
-            if let Some(why) = spoiled_by_a_stale_plant(ok, r).or_else(|| supervision_stall(r)) {
+            if let Some(why) = spoiled_by_a_stale_plant(ok, r) {
                 return Attempt::Spoiled(format!("the {run} run: {why}"));
             }
             assert!(ok && r["status"] == "ok", "the {run} run failed: {r}");
+            if let Some(why) = supervision_stall(r) {
+                return Attempt::Spoiled(format!("the {run} run: {why}"));
+            }
             assert_eq!(r["safe_stops"], 0, "the {run} run: a safe stop no host stall explains: {r}");
         }
         // the bounds came over zenoh, every sample accounted for, and θ never left ρ̂

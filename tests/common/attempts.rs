@@ -110,11 +110,16 @@ fn u(v: &serde_json::Value, k: &str) -> u64 {
     v[k].as_u64().unwrap_or(0)
 }
 
-/// A run's safe stops that a host stall explains, by the plant's own counters: at least one
-/// stop of the supervision (budget, horizon or miss counter; not a plant fault's), and a
-/// silence longer than the budget (`max_consecutive_misses` > `supervision_budget_periods`)
-/// or miss-counter trips. `None`: no safe stop, or one the host does not explain.
+/// A run's safe stops that a host stall explains, by the plant's own counters: the run
+/// ended `ok` (a failed or faulted run's silence has its own cause: a controller lost or
+/// stale is the stack's failure), at least one stop of the supervision (budget, horizon or
+/// miss counter; not a plant fault's), and a silence longer than the budget
+/// (`max_consecutive_misses` > `supervision_budget_periods`) or miss-counter trips.
+/// `None`: no safe stop, or one the host does not explain.
 pub fn supervision_stall(s: &serde_json::Value) -> Option<String> {
+    if s["status"] != "ok" {
+        return None;
+    }
     let stops = u(s, "safe_stops");
     let (budget, horizon, counter) = (u(s, "budget_exhaustions"), u(s, "horizon_exhaustions"), u(s, "counter_trips"));
     let (silence, limit) = (u(s, "max_consecutive_misses"), u(s, "supervision_budget_periods"));
