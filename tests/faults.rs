@@ -104,30 +104,32 @@ fn kill_and_restart(
 #[test]
 fn identifier_killed_then_restarted_only_tightens() {
     let _g = spin_lock();
-    let (s, _d, out, _r) = kill_and_restart("fid", "7001", "identifier", &[], 1500);
-    assert!(s["identifier_lost_events"].as_u64().unwrap() >= 1, "the controller did not notice: {s}");
-    // the loss is an event with its time, and the restarted identifier rejoined
-    let lost: Vec<&serde_json::Value> =
-        s["events"].as_array().unwrap().iter().filter(|e| e["kind"] == "process_lost").collect();
-    assert!(lost.iter().any(|e| e["role"] == "identifier" && e["rejoined"] == true), "{}", s["events"]);
-    assert_eq!(s["verdict"]["kind"], "degraded", "{}", s["verdict"]);
-    assert_eq!(s["theta_inside_bounds_always"], true);
-    assert!(s["max_abs_u"].as_f64().unwrap() <= 20.0);
-    // keeps tracking: bounded well inside the trajectory's 0.5 m (a quiet machine gives
-    // ~1e-5 m). A host stall beyond the budget safe-stops the plant, and its transient is
-    // the host's (u = 0 for a 150 ms stall of the controller: 0.9 m on this 2 Hz
-    // trajectory, back under 1e-5 m 0.75 s after the re-arm): such a run must recover
-    assert_tracks_or_recovers(
-        "the identifier killed and restarted: tracking (tests/faults.rs)",
-        &s,
-        &out.join("trace.csv"),
-        1e-2,
-    );
-    eprintln!("identifier lost and rejoined: max |e| last 2 s = {}", s["max_abs_error_last2s"]);
-    let idr = read_json(&out.join("identifier.json"));
-    assert!(idr["smi_steps"].as_u64().unwrap() > 10, "the restarted identifier did not work: {idr}");
-    assert!(s["beta_entries_looser"].as_u64().unwrap() > 0, "the fresh OBE's wide β should have been ignored");
-    assert_rho_never_widens(&out.join("trace.csv"));
+    // a host stall beyond the budget safe-stops the plant, and its transient is the host's;
+    // a run whose last such stop came too close to the end to judge the recovery is spoiled
+    // and made again (tests/common/attempts.rs), at most 3 runs
+    let claim = "the identifier killed and restarted: the run keeps tracking, ρ̂ only tightens (tests/faults.rs)";
+    attempts(claim, 3, |attempt| {
+        let (s, _d, out, _r) = kill_and_restart(&format!("fid{attempt}"), "7001", "identifier", &[], 1500);
+        assert!(s["identifier_lost_events"].as_u64().unwrap() >= 1, "the controller did not notice: {s}");
+        // the loss is an event with its time, and the restarted identifier rejoined
+        let lost: Vec<&serde_json::Value> =
+            s["events"].as_array().unwrap().iter().filter(|e| e["kind"] == "process_lost").collect();
+        assert!(lost.iter().any(|e| e["role"] == "identifier" && e["rejoined"] == true), "{}", s["events"]);
+        assert_eq!(s["verdict"]["kind"], "degraded", "{}", s["verdict"]);
+        assert_eq!(s["theta_inside_bounds_always"], true);
+        assert!(s["max_abs_u"].as_f64().unwrap() <= 20.0);
+        let idr = read_json(&out.join("identifier.json"));
+        assert!(idr["smi_steps"].as_u64().unwrap() > 10, "the restarted identifier did not work: {idr}");
+        assert!(s["beta_entries_looser"].as_u64().unwrap() > 0, "the fresh OBE's wide β should have been ignored");
+        assert_rho_never_widens(&out.join("trace.csv"));
+        // keeps tracking: bounded well inside the trajectory's 0.5 m (a quiet machine gives
+        // ~1e-5 m). A host stall beyond the budget safe-stops the plant, and its transient is
+        // the host's (u = 0 for a 150 ms stall of the controller: 0.9 m on this 2 Hz
+        // trajectory, back under 1e-5 m 0.75 s after the re-arm): such a run must recover
+        let tracked = tracks_or_recovers(&s, &out.join("trace.csv"), 1e-2);
+        eprintln!("identifier lost and rejoined: max |e| last 2 s = {}", s["max_abs_error_last2s"]);
+        tracked
+    });
 }
 
 #[test]
