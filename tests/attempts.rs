@@ -39,7 +39,7 @@ fn every_attempt_spoiled_is_listed_and_passes_only_when_allowed() {
     });
     assert_eq!((v, calls.get()), (None, 3));
     let text = std::fs::read_to_string(&l.file).unwrap();
-    assert_eq!(text, "claim A | 3 attempts, all spoiled | #1: stall 1 ; #2: stall 2 ; #3: stall 3\n");
+    assert_eq!(text, "claim A | 3 attempt(s), all spoiled | #1: stall 1 ; #2: stall 2 ; #3: stall 3\n");
 }
 
 #[test]
@@ -92,7 +92,7 @@ fn a_stale_plant_that_woke_on_time_is_not_the_hosts() {
 #[test]
 fn the_list_line_names_the_claim_and_each_attempts_evidence() {
     let l = not_proven_line("claim X", &["a\nb".into(), "c".into()]);
-    assert_eq!(l, "claim X | 2 attempts, all spoiled | #1: a b ; #2: c");
+    assert_eq!(l, "claim X | 2 attempt(s), all spoiled | #1: a b ; #2: c");
 }
 
 #[test]

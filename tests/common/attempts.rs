@@ -83,7 +83,7 @@ pub fn not_proven_file() -> std::path::PathBuf {
 /// One line of the list: the claim, the number of attempts and each one's evidence.
 pub fn not_proven_line(claim: &str, evidence: &[String]) -> String {
     let each: Vec<String> = evidence.iter().enumerate().map(|(i, e)| format!("#{}: {e}", i + 1)).collect();
-    format!("{claim} | {} attempts, all spoiled | {}", evidence.len(), each.join(" ; ").replace('\n', " "))
+    format!("{claim} | {} attempt(s), all spoiled | {}", evidence.len(), each.join(" ; ").replace('\n', " "))
 }
 
 /// Appends the claim to the list and fails, unless the list's rule lets it pass.
