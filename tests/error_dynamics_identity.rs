@@ -8,7 +8,7 @@
 //! reproducible, and a failure prints the offending input.
 
 use smiarc_contract::model::{Basis, ModelStructure};
-use smiarc_contract::scenario::{Trajectory, TrajectoryKind};
+use smiarc_contract::scenario::Trajectory;
 use smiarc_contract::{load_scenario, Scenario};
 use smiarc_controller::error_dynamics::{lambda_bar, s_and_phi_c};
 use smiarc_controller::trajectory::DesiredTrajectory;
@@ -135,7 +135,7 @@ fn random_input(rng: &mut SplitMix) -> f64 {
 fn error_dynamics_identity_holds_for_the_paper_scenario() {
     let sc = paper();
     let plant = ClassOnePlant::from_scenario(&sc);
-    let traj = DesiredTrajectory::from_config(&sc.trajectory);
+    let traj = DesiredTrajectory::from_scenario(&sc);
     let mut rng = SplitMix(0x5eed_0032);
     for _ in 0..20_000 {
         let xbar = random_state(&mut rng, sc.model.order);
@@ -183,13 +183,9 @@ fn random_system(rng: &mut SplitMix, n: usize) -> (ModelStructure, ClassOnePlant
     };
     let x0 = vec![0.0; n];
     let plant = ClassOnePlant::new(&model, &theta, unc, &x0, 1e-4, 4);
-    let traj = DesiredTrajectory::from_config(&Trajectory {
-        kind: TrajectoryKind::Sine,
-        amplitude: rng.range(0.01, 2.0),
-        frequency_hz: rng.range(0.1, 5.0),
-        phase: rng.range(0.0, TAU),
-        offset: rng.range(-1.0, 1.0),
-    });
+    let (amplitude, frequency_hz) = (rng.range(0.01, 2.0), rng.range(0.1, 5.0));
+    let (phase, offset) = (rng.range(0.0, TAU), rng.range(-1.0, 1.0));
+    let traj = DesiredTrajectory::from_config(&Trajectory::sine(amplitude, frequency_hz, phase, offset), 0.0);
     let lambda = 10f64.powf(rng.range(-0.5, 2.0));
     (model, plant, traj, lambda)
 }

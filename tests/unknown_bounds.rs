@@ -134,7 +134,7 @@ fn correct_rho0(sc: &Scenario) -> (Vec<f64>, Vec<f64>) {
 /// catches up with 20 N, whatever the controller: docs/unknown-bounds.md).
 fn on_trajectory(sc: &Scenario) -> String {
     let mut xd = vec![0.0; sc.model.order + 1];
-    DesiredTrajectory::from_config(&sc.trajectory).derivatives(0.0, &mut xd);
+    DesiredTrajectory::from_scenario(sc).derivatives(0.0, &mut xd);
     format!("plant.x0={}", list(&xd[..sc.model.order]))
 }
 

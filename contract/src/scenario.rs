@@ -16,6 +16,7 @@ pub const EMBEDDED: &[(&str, &str)] = &[
     ("small-epsilon", include_str!("../../scenarios/small-epsilon.toml")),
     ("outliers", include_str!("../../scenarios/outliers.toml")),
     ("outside-bounds", include_str!("../../scenarios/outside-bounds.toml")),
+    ("moves", include_str!("../../scenarios/moves.toml")),
 ];
 
 /// A configuration error: the offending field (dotted path) and the rule it breaks.
@@ -97,25 +98,14 @@ pub struct PlantParams {
     pub outlier_index: usize,
     #[serde(default)]
     pub outlier_magnitude: f64,
+    /// [x_min, x_max], m: the axis's travel (a drive's software position limits, 0x607D).
+    /// A trajectory that leaves it is refused; a measured x outside it safe-stops the plant
+    /// side (a `travel` fault, docs/plant-contract.md). Absent: no limit.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub travel: Option<[f64; 2]>,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum TrajectoryKind {
-    Sine,
-}
-
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Trajectory {
-    pub kind: TrajectoryKind,
-    pub amplitude: f64,
-    pub frequency_hz: f64,
-    #[serde(default)]
-    pub phase: f64,
-    #[serde(default)]
-    pub offset: f64,
-}
+pub use crate::trajectory::{Move, Trajectory, TrajectoryKind};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -393,7 +383,8 @@ pub fn apply_override(doc: &mut toml::Value, ov: &str) -> Result<(), ConfigError
 }
 
 /// A scenario may start from another: `base = "paper"` (an embedded name or a path); its
-/// own tables are merged over the base's, key by key.
+/// own tables are merged over the base's, key by key (a `[trajectory]` of another kind
+/// replaces the base's).
 fn resolve_base(text: &str, depth: usize) -> Result<toml::Value, ConfigError> {
     let mut doc: toml::Value =
         toml::from_str(text).map_err(|e| ConfigError::new("", format!("not valid TOML: {e}")))?;
@@ -411,8 +402,20 @@ fn resolve_base(text: &str, depth: usize) -> Result<toml::Value, ConfigError> {
             .map_err(|e| ConfigError::new("base", format!("cannot read `{base}`: {e}")))?,
     };
     let mut merged = resolve_base(&base_text, depth + 1)?;
+    drop_other_trajectory_kind(&mut merged, &doc);
     merge(&mut merged, doc);
     Ok(merged)
+}
+
+/// A `[trajectory]` of another kind than the base's replaces the base's table whole (its
+/// fields belong to its kind), instead of being merged over it key by key.
+fn drop_other_trajectory_kind(base: &mut toml::Value, doc: &toml::Value) {
+    let kind = |v: &toml::Value| v.get("trajectory").and_then(|t| t.get("kind")).cloned();
+    if let (Some(own), Some(table)) = (kind(doc), base.as_table_mut()) {
+        if table.get("trajectory").and_then(|t| t.get("kind")) != Some(&own) {
+            table.remove("trajectory");
+        }
+    }
 }
 
 fn merge(into: &mut toml::Value, from: toml::Value) {
@@ -464,7 +467,7 @@ fn coerce_like(old: &toml::Value, new: toml::Value, field: &str) -> Result<toml:
 /// long at 10 kHz is 6·10⁹ periods).
 pub const MAX_DURATION_S: f64 = 604_800.0;
 
-fn positive(field: &str, v: f64) -> Result<(), ConfigError> {
+pub(crate) fn positive(field: &str, v: f64) -> Result<(), ConfigError> {
     if v.is_finite() && v > 0.0 {
         Ok(())
     } else {
@@ -472,7 +475,7 @@ fn positive(field: &str, v: f64) -> Result<(), ConfigError> {
     }
 }
 
-fn non_negative(field: &str, v: f64) -> Result<(), ConfigError> {
+pub(crate) fn non_negative(field: &str, v: f64) -> Result<(), ConfigError> {
     if v.is_finite() && v >= 0.0 {
         Ok(())
     } else {
@@ -673,18 +676,35 @@ impl Scenario {
         if !pl.outlier_magnitude.is_finite() {
             return Err(ConfigError::new("plant.outlier_magnitude", "must be finite"));
         }
+        if let Some([lo, hi]) = pl.travel {
+            if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+                return Err(ConfigError::new(
+                    "plant.travel",
+                    format!("must be [x_min, x_max], finite, with x_min < x_max, m (got [{lo}, {hi}])"),
+                ));
+            }
+            if !(lo..=hi).contains(&pl.x0[0]) {
+                return Err(ConfigError::new(
+                    "plant.x0[0]",
+                    format!("the axis starts outside plant.travel = [{lo}, {hi}] m (got {})", pl.x0[0]),
+                ));
+            }
+        }
         Ok(())
     }
 
-    /// `[trajectory]`: finite, non-negative amplitude and frequency.
+    /// `[trajectory]`: the fields of its kind (crate::trajectory), then, with
+    /// `plant.travel`, x_d inside the travel over the whole run.
     fn validate_trajectory(&self) -> Result<(), ConfigError> {
         let t = &self.trajectory;
-        non_negative("trajectory.amplitude", t.amplitude)?;
-        non_negative("trajectory.frequency_hz", t.frequency_hz)?;
-        if !t.phase.is_finite() || !t.offset.is_finite() {
-            return Err(ConfigError::new("trajectory", "phase and offset must be finite"));
+        t.validate(self.model.order)?;
+        let start = self.plant.x0.first().copied().unwrap_or(0.0);
+        match self.plant.travel {
+            Some(travel) => t.check_travel(start, travel, self.rates.control_period_s, self.duration_s),
+            // a plan that fails is refused even without a travel
+            None if t.kind == TrajectoryKind::Moves => t.plan_moves(start).map(|_| ()),
+            None => Ok(()),
         }
-        Ok(())
     }
 
     /// `[controller]`: gains, u_max, Γ, θ̂(0) inside ρ̂(0), the horizon, the PID gains.

@@ -146,7 +146,7 @@ impl ControllerCore {
         let mut core = ControllerCore {
             kind,
             model: sc.model.clone(),
-            traj: DesiredTrajectory::from_config(&sc.trajectory),
+            traj: DesiredTrajectory::from_scenario(sc),
             period: sc.rates.control_period_s,
             lambda_bar: lb,
             ks1: c.ks1,

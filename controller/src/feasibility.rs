@@ -14,13 +14,17 @@
 //! guaranteed statement, up to Δ, which can help or hurt by δ). **at_center** is
 //! max_t |u_d(t; θc)| at the box's centre: the figure to quote.
 //!
-//! The trajectory is sampled over one period (a sine; [`SAMPLES`] points).
+//! The trajectory is sampled over one period (a sine; [`SAMPLES`] points), or over the whole
+//! plan of moves ([`MOVE_SAMPLES`] points).
 
 use crate::trajectory::DesiredTrajectory;
 use smiarc_contract::scenario::Scenario;
 
 /// Points per trajectory period.
 pub const SAMPLES: usize = 2000;
+
+/// Points over a plan of moves (to the end of its last dwell).
+pub const MOVE_SAMPLES: usize = 50_000;
 
 /// The input the task needs for a box of parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -40,11 +44,16 @@ pub struct Feasibility {
 
 impl Feasibility {
     pub fn from_scenario(sc: &Scenario) -> Self {
-        let traj = DesiredTrajectory::from_config(&sc.trajectory);
+        let traj = DesiredTrajectory::from_scenario(sc);
         let n = sc.model.order;
         let p = sc.n_params();
-        let f = sc.trajectory.frequency_hz;
-        let (points, span) = if f > 0.0 { (SAMPLES, 1.0 / f) } else { (1, 0.0) };
+        let span = traj.span();
+        let points = match &traj {
+            _ if span <= 0.0 => 1,
+            DesiredTrajectory::Sine(_) => SAMPLES,
+            // moves: their accelerations last a_max/j_max or longer; the whole plan, finely
+            DesiredTrajectory::Moves(_) => MOVE_SAMPLES,
+        };
         let mut xd = vec![0.0; n + 1];
         let mut phi = vec![0.0; p - 1];
         let mut r = Vec::with_capacity(points * p);

@@ -108,7 +108,7 @@ impl HorizonPlanner {
             predictor: c.horizon_predictor,
             kind,
             model: sc.model.clone(),
-            traj: DesiredTrajectory::from_config(&sc.trajectory),
+            traj: DesiredTrajectory::from_scenario(sc),
             lambda_bar: lb,
             period: sc.rates.control_period_s,
             ks1: c.ks1,
@@ -241,7 +241,7 @@ mod tests {
 
     fn desired_state(sc: &Scenario, t: f64) -> Vec<f64> {
         let mut xd = vec![0.0; 3];
-        DesiredTrajectory::from_config(&sc.trajectory).derivatives(t, &mut xd);
+        DesiredTrajectory::from_scenario(sc).derivatives(t, &mut xd);
         xd[..2].to_vec()
     }
 

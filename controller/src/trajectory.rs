@@ -1,29 +1,77 @@
-//! The desired trajectory x_d(t), bounded with bounded derivatives up to order n.
+//! The desired trajectory x_d(t), bounded with bounded derivatives up to order n: a sine,
+//! or jerk-limited moves (smiarc_contract::moves: planned once, sampled without allocating).
 
-use smiarc_contract::scenario::{Trajectory, TrajectoryKind};
+use smiarc_contract::moves::MovesProfile;
+use smiarc_contract::scenario::{Scenario, Trajectory, TrajectoryKind};
 use std::f64::consts::TAU;
 
 /// x_d = offset + A·sin(2π f t + phase).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct DesiredTrajectory {
+pub struct Sine {
     amplitude: f64,
     omega: f64,
     phase: f64,
     offset: f64,
 }
 
+/// The desired trajectory of a scenario.
+#[derive(Debug, Clone, PartialEq)]
+pub enum DesiredTrajectory {
+    Sine(Sine),
+    Moves(MovesProfile),
+}
+
 impl DesiredTrajectory {
-    pub fn from_config(t: &Trajectory) -> Self {
+    /// The scenario's trajectory; moves start from rest at plant.x0[0].
+    pub fn from_scenario(sc: &Scenario) -> Self {
+        Self::from_config(&sc.trajectory, sc.plant.x0.first().copied().unwrap_or(0.0))
+    }
+
+    /// `t`, with moves from rest at `start`. A validated scenario always plans; a plan that
+    /// fails (an unvalidated one) holds `start`.
+    pub fn from_config(t: &Trajectory, start: f64) -> Self {
         match t.kind {
-            TrajectoryKind::Sine => DesiredTrajectory {
-                amplitude: t.amplitude,
-                omega: TAU * t.frequency_hz,
+            TrajectoryKind::Sine => DesiredTrajectory::Sine(Sine {
+                amplitude: t.amplitude(),
+                omega: TAU * t.frequency_hz(),
                 phase: t.phase,
                 offset: t.offset,
-            },
+            }),
+            TrajectoryKind::Moves => DesiredTrajectory::Moves(
+                t.plan_moves(start).unwrap_or_else(|_| MovesProfile::hold(start)),
+            ),
         }
     }
 
+    /// Writes [x_d, ẋ_d, …, x_d⁽ᵏ⁾] into `out` (k = out.len() − 1).
+    #[inline]
+    pub fn derivatives(&self, t: f64, out: &mut [f64]) {
+        match self {
+            DesiredTrajectory::Sine(s) => s.derivatives(t, out),
+            DesiredTrajectory::Moves(m) => m.sample(t, out),
+        }
+    }
+
+    /// x_d(t).
+    pub fn position(&self, t: f64) -> f64 {
+        match self {
+            DesiredTrajectory::Sine(s) => s.position(t),
+            DesiredTrajectory::Moves(m) => m.position(t),
+        }
+    }
+
+    /// The span worth sampling for a bound over the whole run: one period of a sine (0 for
+    /// a constant), the moves up to their last dwell's end.
+    pub fn span(&self) -> f64 {
+        match self {
+            DesiredTrajectory::Sine(s) if s.omega > 0.0 => TAU / s.omega,
+            DesiredTrajectory::Sine(_) => 0.0,
+            DesiredTrajectory::Moves(m) => m.end(),
+        }
+    }
+}
+
+impl Sine {
     /// Writes [x_d, ẋ_d, …, x_d⁽ᵏ⁾] into `out` (k = out.len() − 1): the i-th derivative is
     /// A·ωⁱ·sin(arg + iπ/2), i.e. the cycle sin, cos, −sin, −cos of one `sin_cos(arg)`.
     #[inline]
@@ -57,8 +105,8 @@ mod tests {
 
     #[test]
     fn the_derivatives_are_the_shifted_sines() {
-        let cfg = Trajectory { kind: TrajectoryKind::Sine, amplitude: 0.5, frequency_hz: 2.0, phase: 0.3, offset: 0.1 };
-        let d = DesiredTrajectory::from_config(&cfg);
+        let cfg = Trajectory::sine(0.5, 2.0, 0.3, 0.1);
+        let DesiredTrajectory::Sine(d) = DesiredTrajectory::from_config(&cfg, 0.0) else { panic!("a sine") };
         let mut out = [0.0; 5];
         for t in [0.0, 0.123, 7.77, 19.9999] {
             d.derivatives(t, &mut out);
