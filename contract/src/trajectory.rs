@@ -223,3 +223,7 @@ fn refuse_foreign(fields: &[(&str, bool)], kind: TrajectoryKind) -> Result<(), C
         None => Ok(()),
     }
 }
+
+#[cfg(test)]
+#[path = "trajectory_tests.rs"]
+mod tests;

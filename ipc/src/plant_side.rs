@@ -15,7 +15,7 @@ mod args;
 mod fault;
 mod runtime;
 pub use args::{PlantReport, PlantSideArgs};
-pub use fault::{cia402_error_text, FaultKind, PlantFault};
+pub use fault::{cia402_error_text, travel_text, FaultKind, PlantFault, TRAVEL_ERROR_CODE};
 pub use runtime::{Answer, PlantSide};
 
 /// A nap is only taken when the deadline is further away than this (waking a halted

@@ -1,6 +1,7 @@
 //! Faults the plant side saw: a drive's (CiA 402 statusword fault, with its error code
 //! 0x603F), an encoder's (an implausible position step), a device's (EtherCAT: the drive
-//! left OP, with its AL status code). Each safe-stops the plant at once; each is listed in
+//! left OP, with its AL status code), the travel's (a measured x outside `plant.travel`,
+//! the software position limits 0x607D). Each safe-stops the plant at once; each is listed in
 //! `plant.json` (`faults`), so that the launcher names it in the run's `events`, its
 //! verdict and its exit code (docs/plant-contract.md, "Faults").
 
@@ -16,6 +17,9 @@ pub enum FaultKind {
     Encoder,
     /// The device itself (EtherCAT: it left OP; `code` is its AL status code, 0x0134).
     Device,
+    /// The measured x left `plant.travel`, the software position limits (a drive's 0x607D);
+    /// `code` is CiA 402's 0x8612 (reference limit).
+    Travel,
 }
 
 impl FaultKind {
@@ -24,6 +28,7 @@ impl FaultKind {
             FaultKind::Drive => "drive fault",
             FaultKind::Encoder => "encoder fault",
             FaultKind::Device => "device fault",
+            FaultKind::Travel => "travel limit",
         }
     }
 }
@@ -82,6 +87,17 @@ pub fn cia402_error_text(code: u16) -> &'static str {
     }
 }
 
+/// CiA 402's error code for a position outside the software position limits.
+pub const TRAVEL_ERROR_CODE: u16 = 0x8612;
+
+/// The text of a travel fault.
+pub fn travel_text(x: f64, travel: [f64; 2]) -> String {
+    format!(
+        "measured x = {x:.6} m outside plant.travel = [{}, {}] m, the software position limits 0x607D",
+        travel[0], travel[1]
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -96,6 +112,23 @@ mod tests {
             text: cia402_error_text(0x2310).into(),
         };
         assert_eq!(f.line(), "drive fault 0x2310 (continuous over-current) at t = 1.500 s (k = 1500)");
+    }
+
+    #[test]
+    fn a_travel_fault_reads_as_the_drives_reference_limit() {
+        let f = PlantFault {
+            kind: FaultKind::Travel,
+            k: 20,
+            t_s: 0.002,
+            code: Some("0x8612".into()),
+            text: travel_text(0.31, [-0.15, 0.25]),
+        };
+        assert_eq!(
+            f.line(),
+            "travel limit 0x8612 (measured x = 0.310000 m outside plant.travel = [-0.15, 0.25] m, \
+             the software position limits 0x607D) at t = 0.002 s (k = 20)"
+        );
+        assert!(serde_json::to_string(&f).unwrap().contains("\"kind\":\"travel\""));
     }
 
     #[test]

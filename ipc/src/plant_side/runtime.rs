@@ -57,6 +57,10 @@ pub struct PlantSide {
     spin_ns: u64,
     timeout_s: f64,
     start_ns: u64,
+    /// `plant.travel`, enforced on each published x (a drive's software position limits).
+    travel: Option<[f64; 2]>,
+    /// The last published x was outside the travel (a travel fault is recorded on leaving).
+    outside: bool,
 }
 
 impl PlantSide {
@@ -97,6 +101,8 @@ impl PlantSide {
             spin_ns,
             timeout_s: ctx.args.peer_timeout,
             start_ns: 0,
+            travel: sc.plant.travel,
+            outside: false,
         })
     }
 
@@ -144,6 +150,7 @@ impl PlantSide {
     /// Publishes sample k: x̄ (`order` entries), the input applied over [t_{k−1}, t_k],
     /// the supervision's status bits and `extra` ones. Returns the publication time.
     pub fn publish(&mut self, k: u64, xbar: [f64; MAX_ORDER], order: usize, u_applied: f64, extra: u32) -> u64 {
+        self.check_travel(k, xbar[0]);
         let mut status = self.rule.status_bits() | extra;
         if k + 1 == self.steps {
             status |= sample_status::FINAL;
@@ -229,8 +236,12 @@ impl PlantSide {
     }
 
     /// The input to apply over [t_k, t_{k+1}].
+    /// Outside the travel it stays safe-stopped (an ARM_REQUEST there is refused again).
     pub fn input(&mut self) -> f64 {
         self.rep.periods_run += 1;
+        if self.outside {
+            self.rule.force_safe_stop();
+        }
         self.rule.input()
     }
 
@@ -245,6 +256,19 @@ impl PlantSide {
             text: text.to_string(),
         });
         self.rule.force_safe_stop();
+    }
+
+    /// The software position limits: a measured x outside `plant.travel` is a travel fault
+    /// (safe stop at once), recorded when x leaves the travel (not again while it stays out;
+    /// [`PlantSide::input`] keeps it stopped until x is back inside).
+    fn check_travel(&mut self, k: u64, x: f64) {
+        let Some(travel) = self.travel else { return };
+        let outside = !(travel[0]..=travel[1]).contains(&x);
+        if outside && !self.outside {
+            let text = super::travel_text(x, travel);
+            self.fault(super::FaultKind::Travel, k, Some(super::TRAVEL_ERROR_CODE), &text);
+        }
+        self.outside = outside;
     }
 
     /// After the period's input went out: the horizon that followed its command, and now
