@@ -197,10 +197,11 @@ impl Trajectory {
                 None => self.offset + a * (w * t + self.phase).sin(),
             };
             if !(travel[0]..=travel[1]).contains(&x) {
+                let side = if x > travel[1] { "> x_max" } else { "< x_min" };
                 return Err(ConfigError::new(
                     self.field_at(prof.as_ref(), t),
                     format!(
-                        "the trajectory leaves plant.travel = [{}, {}] m: x_d = {x:.6} m at t = {t:.4} s",
+                        "the trajectory leaves plant.travel = [{}, {}] m: x_d = {x} m {side} at t = {t:.4} s",
                         travel[0], travel[1]
                     ),
                 ));

@@ -88,13 +88,16 @@ fn a_move_that_leaves_the_travel_is_refused_with_its_time_and_value() {
     let (field, rule) = refused(&sc);
     assert_eq!(field, "trajectory.moves[0].target", "{rule}");
     assert!(rule.starts_with("the trajectory leaves plant.travel = [-0.15, 0.15] m: x_d = 0.150"), "{rule}");
+    assert!(rule.contains(" m > x_max at t = "), "{rule}");
     // the first move crosses 0.15 m while cruising at 0.5 m/s: between 0.3 and 0.4 s
     let t: f64 = rule.rsplit("t = ").next().and_then(|s| s.trim_end_matches(" s").parse().ok()).unwrap_or(-1.0);
     assert!(t > 0.3 && t < 0.4, "{rule}");
     // the second move (to −0.1) against a lower limit
     let mut sc = moves();
     sc.plant.travel = Some([-0.05, 0.25]);
-    assert_eq!(refused(&sc).0, "trajectory.moves[1].target");
+    let (field, rule) = refused(&sc);
+    assert_eq!(field, "trajectory.moves[1].target");
+    assert!(rule.contains("x_d = -0.05") && rule.contains(" m < x_min at t = "), "{rule}");
 }
 
 #[test]
