@@ -127,3 +127,28 @@ fn a_measured_x_outside_the_travel_safe_stops_and_is_reported() {
     assert_eq!(plant["fault_stops"], 1, "one safe stop, by the fault: {plant}");
     assert!(wait_no_processes(&p, Duration::from_secs(2)).is_some(), "processes left behind");
 }
+
+fn summary(scenario: &str, d: &TempDir) -> serde_json::Value {
+    let out = d.join(scenario);
+    let o = run(
+        &["simulate", "--scenario", scenario, "--out", out.to_str().unwrap(), "--json", "--no-mcap"],
+        Duration::from_secs(120),
+    );
+    assert!(o.status.success(), "{scenario}: {}", stderr(&o));
+    json(&o)
+}
+
+/// `excite` (a multisine) stays inside the travel and u_max, and, moving all the time,
+/// narrows the friction bound B more than the moves, whose dwells carry no information on it.
+#[test]
+fn simulate_excite_identifies_within_the_limits() {
+    let d = TempDir::new("excite");
+    let (ex, mv) = (summary("excite", &d), summary("moves", &d));
+    assert_eq!(ex["status"], "ok");
+    assert_eq!(ex["theta_inside_bounds_always"], true);
+    assert_eq!(ex["saturated_fraction"], 0.0, "a multisine far below u_max");
+    let e = ex["max_abs_error"].as_f64().unwrap_or(f64::NAN);
+    assert!(e <= 3e-4, "max |e| = {e} m: it starts on the trajectory");
+    let width = |s: &serde_json::Value| s["width_ratio_final"][1].as_f64().unwrap_or(f64::NAN);
+    assert!(width(&ex) < 0.6 && width(&mv) > 0.75, "B's width: excite {}, moves {}", width(&ex), width(&mv));
+}

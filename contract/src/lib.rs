@@ -2,8 +2,9 @@
 //!
 //! * [`scenario`]: the scenario format (TOML), its overrides (`--set a.b=v`) and its
 //!   validation, with errors that name the field and the rule.
-//! * [`trajectory`], [`moves`]: the desired trajectory's kinds and the jerk-limited
-//!   moves' profile (ruckig, planned once, sampled without allocating);
+//! * [`trajectory`], [`moves`], [`signals`]: the desired trajectory's kinds, the
+//!   jerk-limited moves' profile (ruckig, planned once, sampled without allocating), the
+//!   excitation signals (multisine, chirp);
 //! * [`model`]: the known structure of the paper's system class (1): order n, basis
 //!   functions φ(x̄, t), the bound δ of the lumped uncertainty (2).
 //! * [`messages`], [`services`], [`validate`]: the messages between the processes, their
@@ -21,6 +22,8 @@ pub mod model;
 pub mod moves;
 pub mod scenario;
 pub mod services;
+pub mod signals;
+mod signals_check;
 pub mod states;
 pub mod trajectory;
 pub mod validate;

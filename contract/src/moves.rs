@@ -119,12 +119,8 @@ impl MovesProfile {
     pub fn sample(&self, t: f64, out: &mut [f64]) {
         let s = self.segment_at(t);
         let d = (t - s.t0).max(0.0);
-        let state = [
-            s.p + d * (s.v + d * (s.a / 2.0 + d * s.j / 6.0)),
-            s.v + d * (s.a + d * s.j / 2.0),
-            s.a + d * s.j,
-            s.j,
-        ];
+        let state =
+            [s.p + d * (s.v + d * (s.a / 2.0 + d * s.j / 6.0)), s.v + d * (s.a + d * s.j / 2.0), s.a + d * s.j, s.j];
         for (i, o) in out.iter_mut().enumerate() {
             *o = state.get(i).copied().unwrap_or(0.0);
         }

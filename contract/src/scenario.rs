@@ -17,6 +17,7 @@ pub const EMBEDDED: &[(&str, &str)] = &[
     ("outliers", include_str!("../../scenarios/outliers.toml")),
     ("outside-bounds", include_str!("../../scenarios/outside-bounds.toml")),
     ("moves", include_str!("../../scenarios/moves.toml")),
+    ("excite", include_str!("../../scenarios/excite.toml")),
 ];
 
 /// A configuration error: the offending field (dotted path) and the rule it breaks.

@@ -3,6 +3,8 @@
 
 use crate::moves::{MoveLimits, MovesProfile, PlannedMove};
 use crate::scenario::{non_negative, positive, ConfigError};
+use crate::signals::{Chirp, Multisine};
+use crate::signals_check;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::TAU;
 
@@ -17,6 +19,11 @@ pub enum TrajectoryKind {
     Sine,
     /// Jerk-limited point-to-point moves (ruckig), each followed by a dwell.
     Moves,
+    /// x_d = offset + Σ amplitudesᵢ·sin(2π·frequencies_hzᵢ·t + phasesᵢ), for identification.
+    Multisine,
+    /// x_d = offset + amplitude·sin φ(t), the frequency sweeping f0_hz → f1_hz over sweep_s
+    /// and back (crate::signals::Chirp).
+    Chirp,
 }
 
 impl TrajectoryKind {
@@ -24,6 +31,18 @@ impl TrajectoryKind {
         match self {
             TrajectoryKind::Sine => "sine",
             TrajectoryKind::Moves => "moves",
+            TrajectoryKind::Multisine => "multisine",
+            TrajectoryKind::Chirp => "chirp",
+        }
+    }
+
+    /// The fields of this kind.
+    pub fn fields(self) -> &'static [&'static str] {
+        match self {
+            TrajectoryKind::Sine => &["amplitude", "frequency_hz", "phase", "offset"],
+            TrajectoryKind::Moves => &["moves", "repeat", "v_max", "a_max", "j_max"],
+            TrajectoryKind::Multisine => &["frequencies_hz", "amplitudes", "phases", "offset"],
+            TrajectoryKind::Chirp => &["amplitude", "f0_hz", "f1_hz", "sweep_s", "offset"],
         }
     }
 }
@@ -68,6 +87,24 @@ pub struct Trajectory {
     /// `moves`: |x⃛_d| ≤ j_max, m/s³.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub j_max: Option<f64>,
+    /// `multisine`: the components' frequencies, Hz.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub frequencies_hz: Vec<f64>,
+    /// `multisine`: their amplitudes, m.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub amplitudes: Vec<f64>,
+    /// `multisine`: their phases, rad (default 0).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub phases: Vec<f64>,
+    /// `chirp`: the start frequency, Hz.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub f0_hz: Option<f64>,
+    /// `chirp`: the frequency at the end of a sweep, Hz.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub f1_hz: Option<f64>,
+    /// `chirp`: one sweep's duration, s (f0 → f1; the next sweeps back).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sweep_s: Option<f64>,
 }
 
 impl Trajectory {
@@ -106,16 +143,64 @@ impl Trajectory {
     pub fn plan_moves(&self, start: f64) -> Result<MovesProfile, ConfigError> {
         let moves: Vec<PlannedMove> =
             self.moves.iter().map(|m| PlannedMove { target: m.target, dwell_s: m.dwell_s }).collect();
-        MovesProfile::plan(start, &moves, self.repeat.unwrap_or(1), self.move_limits()).map_err(|e| {
-            ConfigError::new(format!("trajectory.moves[{}]", e.move_index), format!("ruckig: {}", e.why))
-        })
+        MovesProfile::plan(start, &moves, self.repeat.unwrap_or(1), self.move_limits())
+            .map_err(|e| ConfigError::new(format!("trajectory.moves[{}]", e.move_index), format!("ruckig: {}", e.why)))
+    }
+
+    /// `multisine`: its components (validated fields).
+    pub fn multisine(&self) -> Multisine {
+        Multisine::new(self.offset, &self.frequencies_hz, &self.amplitudes, &self.phases)
+    }
+
+    /// `chirp`: the sweep (validated fields).
+    pub fn chirp(&self) -> Chirp {
+        Chirp {
+            amplitude: self.amplitude(),
+            offset: self.offset,
+            f0_hz: self.f0_hz.unwrap_or(0.0),
+            f1_hz: self.f1_hz.unwrap_or(0.0),
+            sweep_s: self.sweep_s.unwrap_or(1.0),
+        }
+    }
+
+    /// Which fields are set.
+    fn set_fields(&self) -> [(&'static str, bool); 15] {
+        [
+            ("amplitude", self.amplitude.is_some()),
+            ("frequency_hz", self.frequency_hz.is_some()),
+            ("phase", self.phase != 0.0),
+            ("offset", self.offset != 0.0),
+            ("moves", !self.moves.is_empty()),
+            ("repeat", self.repeat.is_some()),
+            ("v_max", self.v_max.is_some()),
+            ("a_max", self.a_max.is_some()),
+            ("j_max", self.j_max.is_some()),
+            ("frequencies_hz", !self.frequencies_hz.is_empty()),
+            ("amplitudes", !self.amplitudes.is_empty()),
+            ("phases", !self.phases.is_empty()),
+            ("f0_hz", self.f0_hz.is_some()),
+            ("f1_hz", self.f1_hz.is_some()),
+            ("sweep_s", self.sweep_s.is_some()),
+        ]
     }
 
     /// Checks the fields of the kind and refuses those of another.
     pub fn validate(&self, order: usize) -> Result<(), ConfigError> {
+        let own = self.kind.fields();
+        if let Some((name, _)) = self.set_fields().iter().find(|(n, set)| *set && !own.contains(n)) {
+            return Err(ConfigError::new(
+                format!("trajectory.{name}"),
+                format!("does not apply to kind = \"{}\" (its fields: {})", self.kind.as_str(), own.join(", ")),
+            ));
+        }
+        if !self.phase.is_finite() || !self.offset.is_finite() {
+            return Err(ConfigError::new("trajectory", "phase and offset must be finite"));
+        }
         match self.kind {
             TrajectoryKind::Sine => self.validate_sine(),
             TrajectoryKind::Moves => self.validate_moves(order),
+            TrajectoryKind::Multisine => signals_check::multisine(self),
+            TrajectoryKind::Chirp => signals_check::chirp(self, order),
         }
     }
 
@@ -123,32 +208,16 @@ impl Trajectory {
         let a = required("trajectory.amplitude", self.amplitude, "sine")?;
         let f = required("trajectory.frequency_hz", self.frequency_hz, "sine")?;
         non_negative("trajectory.amplitude", a)?;
-        non_negative("trajectory.frequency_hz", f)?;
-        if !self.phase.is_finite() || !self.offset.is_finite() {
-            return Err(ConfigError::new("trajectory", "phase and offset must be finite"));
-        }
-        let foreign = [
-            ("moves", !self.moves.is_empty()),
-            ("repeat", self.repeat.is_some()),
-            ("v_max", self.v_max.is_some()),
-            ("a_max", self.a_max.is_some()),
-            ("j_max", self.j_max.is_some()),
-        ];
-        refuse_foreign(&foreign, self.kind)
+        non_negative("trajectory.frequency_hz", f)
     }
 
     fn validate_moves(&self, order: usize) -> Result<(), ConfigError> {
-        let foreign = [
-            ("amplitude", self.amplitude.is_some()),
-            ("frequency_hz", self.frequency_hz.is_some()),
-            ("phase", self.phase != 0.0),
-            ("offset", self.offset != 0.0),
-        ];
-        refuse_foreign(&foreign, self.kind)?;
         if order > 2 {
             return Err(ConfigError::new(
                 "trajectory.kind",
-                format!("\"moves\" gives x_d, ẋ_d, ẍ_d continuous (x⃛_d steps): model.order must be 1 or 2 (got {order})"),
+                format!(
+                    "\"moves\" gives x_d, ẋ_d, ẍ_d continuous (x⃛_d steps): model.order must be 1 or 2 (got {order})"
+                ),
             ));
         }
         for (name, v) in [("v_max", self.v_max), ("a_max", self.a_max), ("j_max", self.j_max)] {
@@ -178,6 +247,7 @@ impl Trajectory {
     fn field_at(&self, prof: Option<&MovesProfile>, t: f64) -> String {
         match prof {
             Some(p) => format!("trajectory.moves[{}].target", p.segment_at(t).move_index),
+            None if self.kind == TrajectoryKind::Multisine => "trajectory.amplitudes".into(),
             None => "trajectory.amplitude".into(),
         }
     }
@@ -186,15 +256,18 @@ impl Trajectory {
     pub fn check_travel(&self, start: f64, travel: [f64; 2], h: f64, duration: f64) -> Result<(), ConfigError> {
         let prof = match self.kind {
             TrajectoryKind::Moves => Some(self.plan_moves(start)?),
-            TrajectoryKind::Sine => None,
+            _ => None,
         };
         let (w, a) = (TAU * self.frequency_hz(), self.amplitude());
+        let (multi, chirp) = (self.multisine(), self.chirp());
         let steps = (duration / h).round() as u64;
         for k in 0..=steps {
             let t = k as f64 * h;
-            let x = match &prof {
-                Some(p) => p.position(t),
-                None => self.offset + a * (w * t + self.phase).sin(),
+            let x = match (&prof, self.kind) {
+                (Some(p), _) => p.position(t),
+                (None, TrajectoryKind::Multisine) => multi.position(t),
+                (None, TrajectoryKind::Chirp) => chirp.position(t),
+                (None, _) => self.offset + a * (w * t + self.phase).sin(),
             };
             if !(travel[0]..=travel[1]).contains(&x) {
                 let side = if x > travel[1] { "> x_max" } else { "< x_min" };
@@ -211,18 +284,8 @@ impl Trajectory {
     }
 }
 
-fn required(field: &str, v: Option<f64>, kind: &str) -> Result<f64, ConfigError> {
+pub(crate) fn required(field: &str, v: Option<f64>, kind: &str) -> Result<f64, ConfigError> {
     v.ok_or_else(|| ConfigError::new(field, format!("is required for kind = \"{kind}\"")))
-}
-
-fn refuse_foreign(fields: &[(&str, bool)], kind: TrajectoryKind) -> Result<(), ConfigError> {
-    match fields.iter().find(|(_, set)| *set) {
-        Some((name, _)) => Err(ConfigError::new(
-            format!("trajectory.{name}"),
-            format!("does not apply to kind = \"{}\"", kind.as_str()),
-        )),
-        None => Ok(()),
-    }
 }
 
 #[cfg(test)]

@@ -64,7 +64,7 @@ fn fields_of_another_kind_are_refused() {
     sc.trajectory.amplitude = Some(0.5);
     let (field, rule) = refused(&sc);
     assert_eq!(field, "trajectory.amplitude");
-    assert_eq!(rule, "does not apply to kind = \"moves\"");
+    assert!(rule.starts_with("does not apply to kind = \"moves\" (its fields: moves, repeat"), "{rule}");
     let err = load_scenario("paper", &["trajectory.v_max=1.0".into()]).err();
     assert_eq!(err.map(|e| e.field), Some("trajectory.v_max".into()));
     let err = load_scenario("paper", &["trajectory.kind=\"moves\"".into()]).err();
@@ -122,4 +122,53 @@ fn a_travel_must_be_ordered_and_hold_the_start() {
     let (field, rule) = refused(&sc);
     assert_eq!(field, "plant.x0[0]");
     assert!(rule.contains("outside plant.travel = [-0.15, 0.25] m (got 0.3)"), "{rule}");
+}
+
+fn excite() -> Scenario {
+    match load_scenario("excite", &[]) {
+        Ok(sc) => sc,
+        Err(e) => panic!("the embedded excite scenario: {e}"),
+    }
+}
+
+#[test]
+fn a_bad_multisine_is_named_by_its_field() {
+    let mut sc = excite();
+    sc.trajectory.frequencies_hz[1] = 0.0;
+    assert_eq!(refused(&sc).0, "trajectory.frequencies_hz[1]");
+    let mut sc = excite();
+    sc.trajectory.amplitudes.pop();
+    let (field, rule) = refused(&sc);
+    assert_eq!(field, "trajectory.amplitudes");
+    assert!(rule.contains("one amplitude per frequency (3)"), "{rule}");
+    let mut sc = excite();
+    sc.trajectory.phases = vec![0.0, f64::NAN, 0.0];
+    assert_eq!(refused(&sc).0, "trajectory.phases[1]");
+    let mut sc = excite();
+    sc.trajectory.frequencies_hz.clear();
+    assert_eq!(refused(&sc).0, "trajectory.frequencies_hz");
+    let mut sc = excite();
+    sc.plant.travel = Some([-0.1, 0.1]);
+    let (field, rule) = refused(&sc);
+    assert_eq!(field, "trajectory.amplitudes");
+    assert!(rule.contains("leaves plant.travel = [-0.1, 0.1] m"), "{rule}");
+}
+
+#[test]
+fn a_chirp_needs_its_sweep() {
+    let mut sc = excite();
+    sc.trajectory.kind = super::TrajectoryKind::Chirp;
+    sc.trajectory.frequencies_hz.clear();
+    sc.trajectory.amplitudes.clear();
+    sc.trajectory.phases.clear();
+    sc.trajectory.amplitude = Some(0.1);
+    sc.trajectory.f0_hz = Some(0.2);
+    sc.trajectory.f1_hz = Some(3.0);
+    assert_eq!(refused(&sc), ("trajectory.sweep_s".into(), "is required for kind = \"chirp\"".into()));
+    sc.trajectory.sweep_s = Some(0.0);
+    assert_eq!(refused(&sc).0, "trajectory.sweep_s");
+    sc.trajectory.sweep_s = Some(8.0);
+    assert_eq!(sc.validate(), Ok(()));
+    sc.trajectory.f1_hz = Some(f64::NAN);
+    assert_eq!(refused(&sc).0, "trajectory.f1_hz");
 }

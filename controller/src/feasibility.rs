@@ -23,7 +23,7 @@ use smiarc_contract::scenario::Scenario;
 /// Points per trajectory period.
 pub const SAMPLES: usize = 2000;
 
-/// Points over a plan of moves (to the end of its last dwell).
+/// Points over a plan of moves (to the end of its last dwell), a chirp or a multisine.
 pub const MOVE_SAMPLES: usize = 50_000;
 
 /// The input the task needs for a box of parameters.
@@ -52,7 +52,7 @@ impl Feasibility {
             _ if span <= 0.0 => 1,
             DesiredTrajectory::Sine(_) => SAMPLES,
             // moves: their accelerations last a_max/j_max or longer; the whole plan, finely
-            DesiredTrajectory::Moves(_) => MOVE_SAMPLES,
+            _ => MOVE_SAMPLES,
         };
         let mut xd = vec![0.0; n + 1];
         let mut phi = vec![0.0; p - 1];

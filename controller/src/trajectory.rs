@@ -3,6 +3,7 @@
 
 use smiarc_contract::moves::MovesProfile;
 use smiarc_contract::scenario::{Scenario, Trajectory, TrajectoryKind};
+use smiarc_contract::signals::{Chirp, Multisine};
 use std::f64::consts::TAU;
 
 /// x_d = offset + A·sin(2π f t + phase).
@@ -19,6 +20,9 @@ pub struct Sine {
 pub enum DesiredTrajectory {
     Sine(Sine),
     Moves(MovesProfile),
+    /// Boxed: its fixed arrays are large beside the other variants.
+    Multisine(Box<Multisine>),
+    Chirp(Chirp),
 }
 
 impl DesiredTrajectory {
@@ -37,9 +41,11 @@ impl DesiredTrajectory {
                 phase: t.phase,
                 offset: t.offset,
             }),
-            TrajectoryKind::Moves => DesiredTrajectory::Moves(
-                t.plan_moves(start).unwrap_or_else(|_| MovesProfile::hold(start)),
-            ),
+            TrajectoryKind::Moves => {
+                DesiredTrajectory::Moves(t.plan_moves(start).unwrap_or_else(|_| MovesProfile::hold(start)))
+            }
+            TrajectoryKind::Multisine => DesiredTrajectory::Multisine(Box::new(t.multisine())),
+            TrajectoryKind::Chirp => DesiredTrajectory::Chirp(t.chirp()),
         }
     }
 
@@ -49,6 +55,8 @@ impl DesiredTrajectory {
         match self {
             DesiredTrajectory::Sine(s) => s.derivatives(t, out),
             DesiredTrajectory::Moves(m) => m.sample(t, out),
+            DesiredTrajectory::Multisine(m) => m.derivatives(t, out),
+            DesiredTrajectory::Chirp(c) => c.derivatives(t, out),
         }
     }
 
@@ -57,16 +65,22 @@ impl DesiredTrajectory {
         match self {
             DesiredTrajectory::Sine(s) => s.position(t),
             DesiredTrajectory::Moves(m) => m.position(t),
+            DesiredTrajectory::Multisine(m) => m.position(t),
+            DesiredTrajectory::Chirp(c) => c.position(t),
         }
     }
 
     /// The span worth sampling for a bound over the whole run: one period of a sine (0 for
-    /// a constant), the moves up to their last dwell's end.
+    /// a constant), the moves up to their last dwell's end, a chirp's sweep there and back,
+    /// a multisine's slowest period (its components' peaks need not align within it: a
+    /// bound from it is a lower bound).
     pub fn span(&self) -> f64 {
         match self {
             DesiredTrajectory::Sine(s) if s.omega > 0.0 => TAU / s.omega,
             DesiredTrajectory::Sine(_) => 0.0,
             DesiredTrajectory::Moves(m) => m.end(),
+            DesiredTrajectory::Multisine(m) => m.slowest_period(),
+            DesiredTrajectory::Chirp(c) => 2.0 * c.sweep_s,
         }
     }
 }
