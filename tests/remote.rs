@@ -511,7 +511,7 @@ fn item_14_a_remote_run_without_an_identifier_leaves_no_shared_memory() {
 #[test]
 fn item_14_the_identifier_host_removes_its_prefix_after_a_run() {
     let _g = spin_lock();
-    let far = Far::make();
+    let Some(far) = Far::make("the identifier host removes its prefix after a run") else { return };
     let p = prefix("item14_host");
     let _r = Reaper(p.clone());
     let d = TempDir::new("item14_host");
