@@ -49,8 +49,8 @@ impl Severity {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum EventKind {
-    /// A process ended at the run's end (or after it).
-    ProcessExited { role: String, how: String },
+    /// A process ended at the run's end (or after it); `ok`: with exit status 0.
+    ProcessExited { role: String, how: String, ok: bool },
     /// A process ended before the run's end. `rejoined`: a restarted one was heard from
     /// afterwards; `ends_run`: the launcher ended the run for it.
     ProcessLost { role: String, how: String, rejoined: bool, ends_run: bool },
@@ -70,6 +70,9 @@ pub enum EventKind {
     /// The launcher ended the run: the wall-clock limit, no progress in lock-step, lost
     /// lock-step telemetry.
     Aborted { reason: String },
+    /// The plant side ended before the planned end, and nothing else says why (a plant side
+    /// that stopped early and exited 0).
+    EndedEarly { periods_run: u64, periods_planned: u64 },
     /// The run is shorter than the window of its last-2-s metrics.
     ShortRun { duration_s: f64, window_s: f64 },
     /// A remote identifier's link (Zenoh) event.
@@ -80,7 +83,9 @@ impl EventKind {
     /// The kind's severity (the only place it is decided).
     pub fn severity(&self) -> Severity {
         match self {
-            EventKind::ProcessExited { .. } | EventKind::Link => Severity::Healthy,
+            EventKind::ProcessExited { ok: true, .. } | EventKind::Link => Severity::Healthy,
+            // it did its part, but did not end cleanly (a bridge that failed to disable)
+            EventKind::ProcessExited { ok: false, .. } => Severity::Degraded,
             EventKind::ShortRun { .. } => Severity::Short,
             EventKind::ProcessLost { ends_run: true, .. } => Severity::Failed,
             EventKind::ProcessLost { role, rejoined, .. } => match role.as_str() {
@@ -88,7 +93,9 @@ impl EventKind {
                 "controller" if !rejoined => Severity::Failed,
                 _ => Severity::Degraded,
             },
-            EventKind::ProcessFailed { .. } | EventKind::Aborted { .. } => Severity::Failed,
+            EventKind::ProcessFailed { .. } | EventKind::Aborted { .. } | EventKind::EndedEarly { .. } => {
+                Severity::Failed
+            }
             EventKind::PlantFault { .. } => Severity::Faulted,
             EventKind::SafeStops { .. } | EventKind::SamplesLost { .. } | EventKind::PlantOutages { .. } => {
                 Severity::Degraded

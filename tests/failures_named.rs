@@ -201,7 +201,7 @@ fn item_3_a_lost_process_is_named_and_the_verdict_is_one() {
         let lost = events(&s, "process_lost");
         let e = lost.iter().find(|e| e["role"] == role).unwrap_or_else(|| panic!("{role}: {s:#}"));
         let t = e["t_s"].as_f64().unwrap();
-        assert!((0.9..2.5).contains(&t), "{role} killed ~1 s in, reported at {t}");
+        assert!((0.95..2.0).contains(&t), "{role} killed ~1 s in, reported at {t}");
         let named = format!("{role} lost");
         assert!(stdout.contains(&named) && stdout.contains("events:"), "{role}: not named in the summary:\n{stdout}");
         assert!(!stdout.contains("healthy"), "{role}: {stdout}");

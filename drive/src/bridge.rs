@@ -376,8 +376,9 @@ impl Bridge {
     /// (controlword, target torque). `fresh`: this period's command came in time.
     fn command_drive(&mut self, fb: &Feedback, fresh: bool) {
         let drive_fault = self.drive_fault();
+        let may = self.side.may_rearm();
         let rule = &mut self.side.rule;
-        if self.want_arm && fresh && !rule.armed() && fb.state == State::OperationEnabled && !drive_fault {
+        if self.want_arm && fresh && !rule.armed() && fb.state == State::OperationEnabled && !drive_fault && may {
             rule.rearm();
             self.want_arm = false;
         }

@@ -165,7 +165,7 @@ fn remote_events(bridge: Option<&BridgeReport>) -> Vec<Event> {
 /// whether each lost process rejoined), the plant side's faults, the interruption, then
 /// the counts over the whole run (safe stops, samples lost, plant outages) and the link's
 /// events.
-pub fn run_events(w: &Watch, r: &Reports) -> Vec<Event> {
+pub fn run_events(sc: &Scenario, w: &Watch, r: &Reports) -> Vec<Event> {
     let (plant, ctl) = (&r.plant, &r.controller);
     let ss = &plant.safe_stop;
     let mut timed: Vec<Event> = w.events.clone();
@@ -174,6 +174,16 @@ pub fn run_events(w: &Watch, r: &Reports) -> Vec<Event> {
     timed.sort_by(|a, b| a.t_s.unwrap_or(f64::MAX).total_cmp(&b.t_s.unwrap_or(f64::MAX)));
     if w.interrupted {
         timed.push(Event::new(None, EventKind::Interrupted, "stopped by SIGINT or SIGTERM"));
+    }
+    let failed = timed.iter().any(|e| e.severity() >= crate::verdict::Severity::Interrupted);
+    if !reached_end(sc, w, r) && !failed {
+        // the plant side stopped before the planned end and exited 0 (a STOP or SIGTERM it
+        // was sent, a plant side that ends early): never a healthy run
+        let (run, planned) = (plant.periods_run, sc.steps());
+        let text =
+            format!("the plant side ended after {run} of {planned} periods, before the planned end (see plant.log)");
+        let kind = EventKind::EndedEarly { periods_run: run, periods_planned: planned };
+        timed.push(Event::new(Some(run as f64 * sc.rates.control_period_s), kind, text));
     }
     let lost = r.identifier.samples_lost + ctl.samples_lost;
     timed.extend(crate::verdict::count_events(ss, lost, (ctl.plant_outages, ctl.longest_plant_silence_ms)));

@@ -148,7 +148,7 @@ pub fn run_stack_with_progress(
     let fin = finish::final_state(sc, watch.last_tel.as_ref(), watch.last_bounds.as_ref(), &reports.controller);
     let stack = finish::stack_summary(sc, opts, run_id, &watch, &reports, &ended);
     let end = RunEnd {
-        events: finish::run_events(&watch, &reports),
+        events: finish::run_events(sc, &watch, &reports),
         reached_end: finish::reached_end(sc, &watch, &reports),
         periods_run: (reports.plant.periods_run > 0).then_some(reports.plant.periods_run),
     };

@@ -138,8 +138,10 @@ impl<'a> Watch<'a> {
                 l.telemetry(&t);
             }
             self.rec.step(&step_record(&t, n, p)).map_err(crate::Error::io("cannot write the trace"))?;
+            // its publication time (the controller's, on this host): a last sample of a dead
+            // controller received after its exit was noticed is not a rejoin
+            self.last_tel_ns = t.header.stamp_ns;
             self.last_tel = Some(t);
-            self.last_tel_ns = now_ns();
         }
         Ok(any)
     }
@@ -206,7 +208,7 @@ impl<'a> Watch<'a> {
                 (Role::Controller, Some(t)) => t.t,
                 _ => self.run_time(now),
             };
-            let how = st.to_string();
+            let how = how_it_ended(&st);
             let early = self.done_at.is_none() && self.plant_done_at.is_none();
             let text = if early {
                 format!("{} lost ({how}) {t_run:.3} s into the run", r.name())
@@ -218,7 +220,7 @@ impl<'a> Watch<'a> {
                 self.plant_done_at.get_or_insert(now);
             }
             if !early {
-                let kind = EventKind::ProcessExited { role: r.name().into(), how };
+                let kind = EventKind::ProcessExited { role: r.name().into(), how, ok: st.success() };
                 self.events.push(Event::new(Some(t_run), kind, text));
                 continue;
             }
@@ -262,9 +264,13 @@ impl<'a> Watch<'a> {
         }
     }
 
-    /// Seconds since START (plant time 0, as in the recording).
+    /// Seconds since START (plant time 0, as in the recording); in lock-step, whose plant
+    /// time is not the wall clock's, the last recorded period's time.
     fn run_time(&self, now: u64) -> f64 {
-        now.saturating_sub(self.t0_ns) as f64 / 1e9
+        match (self.opts.mode, self.last_tel) {
+            (Mode::Lockstep, Some(t)) => t.t,
+            _ => now.saturating_sub(self.t0_ns) as f64 / 1e9,
+        }
     }
 
     /// The launcher ends the run: its event, and the failure.
@@ -310,6 +316,19 @@ impl<'a> Watch<'a> {
         }
         false
     }
+}
+
+/// How a child ended, with what its exit code means by the plant contract's codes
+/// (docs/plant-contract.md, "Exit codes").
+fn how_it_ended(st: &std::process::ExitStatus) -> String {
+    use smiarc_contract::ExitCode;
+    let meaning = match st.code().and_then(ExitCode::from_code) {
+        Some(ExitCode::PeerStale) => ": its input went stale",
+        Some(ExitCode::NoPeer) => ": a peer never came",
+        Some(ExitCode::Error) => ": bad input or set-up",
+        Some(ExitCode::Ok) | None => "",
+    };
+    format!("{st}{meaning}")
 }
 
 /// A process that exited before the run's end.

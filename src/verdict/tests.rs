@@ -25,9 +25,20 @@ fn no_events_is_healthy_ok_and_exit_0() {
 
 #[test]
 fn a_process_that_exited_at_the_end_is_information() {
-    let e = Event::new(Some(3.0), EventKind::ProcessExited { role: "plant".into(), how: "exit status: 0".into() }, "x");
+    let kind = EventKind::ProcessExited { role: "plant".into(), how: "exit status: 0".into(), ok: true };
+    let e = Event::new(Some(3.0), kind, "x");
     assert_eq!(e.severity(), Severity::Healthy);
     assert_eq!(judged(&[e]), (Severity::Healthy, RunStatus::Ok, 0));
+    // at the end, but not cleanly: degraded
+    let kind = EventKind::ProcessExited { role: "plant".into(), how: "exit status: 1".into(), ok: false };
+    assert_eq!(judged(&[Event::new(Some(3.0), kind, "x")]).0, Severity::Degraded);
+}
+
+#[test]
+fn a_plant_side_that_ended_early_without_a_reason_fails_the_run() {
+    let kind = EventKind::EndedEarly { periods_run: 1200, periods_planned: 3000 };
+    let e = Event::new(Some(1.2), kind, "the plant side ended after 1200 of 3000 periods");
+    assert_eq!(judged(&[e]), (Severity::Failed, RunStatus::Failed, 1));
 }
 
 #[test]

@@ -230,18 +230,22 @@ impl PlantSide {
         let t_pub = self.publish(k, xbar, order, u_applied, extra);
         let answer = self.await_command(k, t_k, t_pub, life);
         if let Answer::Fresh { rearm: true, .. } = answer {
-            self.rule.rearm();
+            if self.may_rearm() {
+                self.rule.rearm();
+            }
         }
         answer
     }
 
-    /// The input to apply over [t_k, t_{k+1}].
-    /// Outside the travel it stays safe-stopped (an ARM_REQUEST there is refused again).
+    /// Whether an ARM_REQUEST may re-arm the plant: not while the last measured x is outside
+    /// the travel (the request is refused; the travel fault is not counted again).
+    pub fn may_rearm(&self) -> bool {
+        !self.outside
+    }
+
+    /// The input to apply over [t_k, t_{k+1}] (0 while safe-stopped).
     pub fn input(&mut self) -> f64 {
         self.rep.periods_run += 1;
-        if self.outside {
-            self.rule.force_safe_stop();
-        }
         self.rule.input()
     }
 
