@@ -72,7 +72,11 @@ impl PrefixLock {
                 if !same_inode(&file, &path) {
                     continue; // a sweep removed it after we opened it
                 }
-                return Err(LockError::Held { pid: holder_pid(&mut file) });
+                match holder_pid(&mut file, &path) {
+                    // the holder let go while we read (it unlinks before it unlocks): again
+                    None if !same_inode(&file, &path) => continue,
+                    pid => return Err(LockError::Held { pid }),
+                }
             }
             if same_inode(&file, &path) {
                 write_pid(&mut file).map_err(|e| io("cannot write", e))?;
@@ -159,10 +163,15 @@ fn write_pid(file: &mut File) -> std::io::Result<()> {
 
 /// The holder's PID: it writes it just after taking the lock, so a launcher that lost a
 /// race by microseconds waits for it a little (at most 200 ms).
-fn holder_pid(file: &mut File) -> Option<u32> {
+/// The holder's PID, waited for (bounded: it writes it right after it locks); none when the
+/// file was unlinked meanwhile (the holder released it).
+fn holder_pid(file: &mut File, path: &std::path::Path) -> Option<u32> {
     for _ in 0..100 {
         if let Some(p) = read_pid(file) {
             return Some(p);
+        }
+        if !same_inode(file, path) {
+            return None;
         }
         std::thread::sleep(std::time::Duration::from_millis(2));
     }
