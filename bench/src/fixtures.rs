@@ -56,6 +56,7 @@ pub fn scenario_with_params(p: usize) -> Scenario {
         };
         sc.model.basis.push(b);
         sc.model.parameter_names.push(format!("theta{}", j + 4));
+        sc.model.parameter_units.push(if j == 0 { "N/m" } else { "N" }.to_string());
         sc.plant.theta.push(0.001);
         sc.controller.gamma.push(100.0);
         sc.controller.theta_hat0.push(0.0);
