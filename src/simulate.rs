@@ -185,15 +185,8 @@ impl Recorder {
         events.extend(crate::verdict::short_run(self.scenario.duration_s, crate::metrics::WINDOW_S));
         let verdict = crate::verdict::verdict(&events);
         let (status, error) = (verdict.status(), verdict.error());
-        let mut pipe = self.pipe;
         let found = self.feasibility.finish();
-        let end = format!(
-            "run ended: {}{}",
-            status.as_str(),
-            error.as_deref().map(|e| format!(" ({e})")).unwrap_or_default()
-        );
-        pipe.event(self.metrics.recorded_duration(), &end);
-        let (sha, rows) = pipe.finish().map_err(std::io::Error::other)?;
+        let (sha, rows) = close_pipe(self.pipe, self.metrics.recorded_duration(), &verdict)?;
         let sc = &self.scenario;
         let c = &sc.controller;
         let m = &self.metrics;
@@ -257,6 +250,14 @@ impl Recorder {
         std::fs::write(self.dir.join("summary.json"), json + "\n")?;
         Ok(summary)
     }
+}
+
+/// The recording's last event (how the run ended, at `t`), then the recording closed:
+/// its hash and rows.
+fn close_pipe(mut pipe: Pipe, t: f64, verdict: &crate::verdict::Verdict) -> std::io::Result<(String, u64)> {
+    let why = verdict.error().map(|e| format!(" ({e})")).unwrap_or_default();
+    pipe.event(t, &format!("run ended: {}{why}", verdict.status().as_str()));
+    pipe.finish().map_err(std::io::Error::other)
 }
 
 /// How a run ended, for its summary: what happened (typed), whether it reached its planned
@@ -372,14 +373,8 @@ pub fn simulate_until(
         bounds_frozen: ctrl.shrink_counters().frozen,
         relocation: ctrl.relocation_counters(),
     };
-    let events = if stopped {
-        vec![Event::new(
-            Some(rec.metrics().recorded_duration()),
-            EventKind::Interrupted,
-            "stopped by SIGINT or SIGTERM",
-        )]
-    } else {
-        vec![]
-    };
+    let t_end = rec.metrics().recorded_duration();
+    let events = stopped.then(|| Event::new(Some(t_end), EventKind::Interrupted, "stopped by SIGINT or SIGTERM"));
+    let events = events.into_iter().collect();
     rec.finish_as(&fin, None, RunEnd { events, reached_end: !stopped, periods_run: None }).map(|s| (s, stopped))
 }
