@@ -281,6 +281,8 @@ fn frames_stopped_longer_than_the_watchdog_fault_the_drive_and_the_bridge_stays_
     let device = faults.iter().find(|f| f["fault"] == "device").unwrap_or_else(|| panic!("{s:#}"));
     assert_eq!(device["code"], "0x001B", "the AL status code of an SM watchdog: {device}");
     assert!(device["text"].as_str().unwrap().contains("SAFE-OP"), "{device}");
+    // and the drive's own fault after it, with its code: a device fault first does not hide it
+    assert!(faults.iter().any(|f| f["fault"] == "drive" && f["code"] == "0x8130"), "{s:#}");
     assert_eq!(s["status"], "faulted", "{s:#}");
 }
 

@@ -184,6 +184,9 @@ struct Bridge {
     want_arm: bool,
     encoder_latched: bool,
     fault_latched: bool,
+    /// The statusword's fault of this episode was recorded (with its 0x603F code), whether
+    /// or not a device fault latched first.
+    statusword_fault_seen: bool,
     reset_requested: bool,
     /// (k, x, v) of the last fresh feedback.
     prev_fb: Option<(u64, f64, f64)>,
@@ -228,6 +231,7 @@ impl Bridge {
             want_arm: false,
             encoder_latched: false,
             fault_latched: false,
+            statusword_fault_seen: false,
             reset_requested: args.fault_reset,
             prev_fb: None,
             published_any: false,
@@ -320,9 +324,13 @@ impl Bridge {
                 faults.push((FaultKind::Device, None, why.to_string()));
             }
         }
-        if state.is_fault() && !self.fault_latched {
-            self.fault_latched = true;
-            link.rep.drive_faults += 1;
+        if state.is_fault() && !self.statusword_fault_seen {
+            // recorded with its code also when a device fault (the drive left OP) came first
+            self.statusword_fault_seen = true;
+            if !self.fault_latched {
+                self.fault_latched = true;
+                link.rep.drive_faults += 1;
+            }
             let text = cia402_error_text(fb.error_code);
             eprintln!("drive-bridge: drive fault at k = {k}: error code 0x{:04X} ({text})", fb.error_code);
             faults.push((FaultKind::Drive, Some(fb.error_code), text.to_string()));
@@ -384,6 +392,7 @@ impl Bridge {
         }
         if drive_fault && self.reset_requested && !fb.state.is_fault() && self.link.t.device_fault().is_none() {
             self.fault_latched = false;
+            self.statusword_fault_seen = false;
             self.encoder_latched = false;
             self.reset_requested = self.args.fault_reset;
         }
