@@ -6,6 +6,21 @@ use smiarc_contract::health::{name_of, LatencyWindow, StackHealth};
 use smiarc_contract::messages::role;
 use std::fmt::Write;
 
+/// The latency line of the last 100 ms (round trip and controller step), as the text
+/// snapshot and the live view both show it.
+pub fn latency_line(h: &StackHealth) -> String {
+    let (rt, c) = (&h.round_trip, &h.compute);
+    format!(
+        "last 100 ms: round trip (sample → command) µs p50 {} p90 {} p99 {} max {}; controller step µs p50 {} p99 {}",
+        us(rt, rt.p50),
+        us(rt, rt.p90),
+        us(rt, rt.p99),
+        us(rt, rt.max),
+        us(c, c.p50),
+        us(c, c.p99)
+    )
+}
+
 /// A latency window's percentile `v`, µs ("—" for an empty window).
 fn us(w: &LatencyWindow, v: u64) -> String {
     if w.count == 0 {
@@ -65,17 +80,7 @@ pub fn to_text(prefix: &str, h: &StackHealth) -> String {
         "since the start: identifier {} bounds, {} OBE updates, {} divergences",
         h.bounds_received, h.obe_updates, h.obe_divergences
     );
-    let (rt, c) = (&h.round_trip, &h.compute);
-    let _ = writeln!(
-        s,
-        "last 100 ms: round trip (sample → command) µs p50 {} p90 {} p99 {} max {}; controller step µs p50 {} p99 {}",
-        us(rt, rt.p50),
-        us(rt, rt.p90),
-        us(rt, rt.p99),
-        us(rt, rt.max),
-        us(c, c.p50),
-        us(c, c.p99)
-    );
+    let _ = writeln!(s, "{}", latency_line(h));
     let _ =
         writeln!(s, "last 100 ms: max |e| {} m, u now {} N (|u| ≤ {} N)", sci(h.e_abs_max), num(h.u_last, 2), h.u_max);
     for i in 0..(h.p as usize).min(h.names.len()) {

@@ -7,7 +7,7 @@ use ratatui::style::{Color, Modifier, Style};
 use ratatui::text::{Line, Span};
 use ratatui::widgets::{Block, Borders, Gauge, Paragraph, Row, Sparkline, Table};
 use ratatui::Frame;
-use smiarc_contract::health::{name_of, LatencyWindow, StackHealth};
+use smiarc_contract::health::{name_of, StackHealth};
 use smiarc_contract::messages::role;
 
 /// What the screen shows besides the message.
@@ -99,17 +99,8 @@ fn processes(f: &mut Frame, area: Rect, h: &StackHealth, age_s: f64) {
     f.render_widget(t, area);
 }
 
-fn us(w: &LatencyWindow, v: u64) -> String {
-    if w.count == 0 {
-        "—".into()
-    } else {
-        format!("{:.1}", v as f64 / 1e3)
-    }
-}
-
 fn stack(f: &mut Frame, area: Rect, h: &StackHealth) {
     let pct = |n: u64| if h.sample_k > 0 { 100.0 * n as f64 / h.sample_k as f64 } else { 0.0 };
-    let (rt, c) = (&h.round_trip, &h.compute);
     let lines = vec![
         Line::from(format!(
             "since the start: late periods {} ({:.2} %)  on the horizon {}  safe stops {} ({} periods)  samples lost {}",
@@ -120,15 +111,7 @@ fn stack(f: &mut Frame, area: Rect, h: &StackHealth) {
             h.periods_in_safe_stop,
             h.samples_lost
         )),
-        Line::from(format!(
-            "last 100 ms: round trip (sample → command) µs p50 {}  p90 {}  p99 {}  max {}   controller step p50 {}  p99 {}",
-            us(rt, rt.p50),
-            us(rt, rt.p90),
-            us(rt, rt.p99),
-            us(rt, rt.max),
-            us(c, c.p50),
-            us(c, c.p99)
-        )),
+        Line::from(super::text::latency_line(h)),
         Line::from(format!(
             "since the start: identifier {} bounds, {} OBE updates, {} divergences",
             h.bounds_received, h.obe_updates, h.obe_divergences
