@@ -163,16 +163,6 @@ impl Recorder {
         &self.metrics
     }
 
-    /// Closes the trace, writes `summary.json` for a run that ran to its end with nothing
-    /// to report, returns the summary.
-    pub fn finish(
-        self,
-        fin: &FinalState,
-        stack: Option<crate::stack_summary::StackSummary>,
-    ) -> std::io::Result<Summary> {
-        self.finish_as(fin, stack, RunEnd { events: vec![], reached_end: true, periods_run: None })
-    }
-
     /// Writes `summary.json` with how the run ended: its events (a run shorter than the
     /// metrics' window adds its own), and from them the one verdict, `status` and `error`.
     pub fn finish_as(
